@@ -1,0 +1,224 @@
+//! The default fragment set: the footprint cut by the classification squares
+//! themselves.
+//!
+//! Instead of the paper's strip rectangles, the fragments here are the exact
+//! pieces `footprint ∩ square` of the squares at which a descent stops:
+//!
+//! ```text
+//! visit(square):
+//!     a = area(footprint ∩ square)              exact, by polygon clipping
+//!     if a == 0: skip
+//!     if square is a leaf, or of level >= g, or a == area(square):
+//!         sum += mean(square) * a                 a fragment (formula 3)
+//!     else: visit each child
+//! ```
+//!
+//! with `g = min(k, depth)`, `k` from formula (9). The guarantees of the
+//! strip construction hold, and more:
+//! - the pieces cover the footprint exactly and never overlap (squares are
+//!   disjoint), so the area ratio is exactly 1;
+//! - squares inside the footprint are taken whole at any level, so the work
+//!   is proportional to the outline's length in level-`g` squares
+//!   (formula (6)), not to the area;
+//! - the only approximation is a partly covered square of level `g` standing
+//!   in with its mean for the covered part; those squares cover about
+//!   `sqrt 2 P l(g)` (formula (7)), so the colour error is at most about
+//!   `sqrt 2 · delta` times the texture's local contrast; at `g = depth` the
+//!   squares are texels and the result is the exact box-filtered integral.
+//!
+//! Above the tile (levels `< 0`, under repeat and mirror) a square spans
+//! `2^m x 2^m` whole tiles and its mean is the tile mean, so quads spanning
+//! millions of tiles cost what their outline costs.
+//!
+//! Coordinates: everything is in the footprint's local frame (tile units,
+//! origin at its first corner); squares are placed through its [`Origin`]
+//! so their edges are exact multiples of `2^-level` in absolute terms.
+//!
+//! [`Origin`]: crate::quad::Origin
+
+use crate::fragment::grid_offset;
+use crate::level::side;
+use crate::polygon::Rect;
+use crate::quad::Footprint;
+use crate::tree::{NodeRef, Tree};
+use crate::wrap::Wrap;
+
+/// Totals gathered by one descent (or several: one per wrap piece).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Accum {
+    /// `Σ mean × covered area × weight`, per channel.
+    pub sum: [f64; 4],
+    /// Fragments: squares the descent stopped at with a covered part.
+    pub fragments: u32,
+    /// Daughter fragments: tile pieces (whole tiles inside a coarse square
+    /// counted by their area).
+    pub daughters: u64,
+    /// Squares whose covered area was computed.
+    pub visited: u32,
+    /// The hard visit cap stopped the descent somewhere above level `g`.
+    pub capped: bool,
+}
+
+/// How a tile sits in the local frame.
+#[derive(Clone, Copy, Debug)]
+pub struct TilePlace {
+    /// Local coordinates of the tile's corner `(s, t) = (0, 0)` before
+    /// reflection (its lower corner in the plane).
+    pub x: f64,
+    pub y: f64,
+    /// Mirrored on s / on t (odd tile under mirror wrap).
+    pub mirrored: [bool; 2],
+}
+
+impl TilePlace {
+    /// Unit-tile rectangle `[s0, t0, s1, t1]` in local coordinates.
+    #[inline]
+    pub fn rect(&self, u: [f64; 4]) -> Rect {
+        let (x0, x1) = if self.mirrored[0] {
+            (self.x + 1.0 - u[2], self.x + 1.0 - u[0])
+        } else {
+            (self.x + u[0], self.x + u[2])
+        };
+        let (y0, y1) = if self.mirrored[1] {
+            (self.y + 1.0 - u[3], self.y + 1.0 - u[1])
+        } else {
+            (self.y + u[1], self.y + u[3])
+        };
+        Rect { x0, y0, x1, y1 }
+    }
+}
+
+/// One descent over the tiled plane.
+pub struct Descent<'a> {
+    pub tree: &'a Tree,
+    pub fp: &'a Footprint,
+    /// Wrap modes; only repeat vs mirror matters here (clamp and black have
+    /// been reduced to a tiled plane by [`crate::wrap::pieces`]).
+    pub wrap: [Wrap; 2],
+    /// Stop level `g`.
+    pub stop: i32,
+    /// Hard cap on visited squares.
+    pub cap: u32,
+    /// Multiplier of this piece (clamp squash).
+    pub weight: f64,
+}
+
+impl Descent<'_> {
+    pub fn run(&self, acc: &mut Accum) {
+        let b = self.fp.bbox;
+        let ext = (b.x1 - b.x0).max(b.y1 - b.y0);
+        if !(ext > 0.0) {
+            return;
+        }
+        let j0 = (-ext.log2()).floor().clamp(-60.0, 0.0) as i32;
+        let js = j0.min(self.stop).max(-60);
+        let l = side(js);
+        let offs = [
+            grid_offset(&self.fp.origin, 0, js),
+            grid_offset(&self.fp.origin, 1, js),
+        ];
+        let cx0 = ((b.x0 + offs[0]) / l).floor();
+        let cx1 = ((b.x1 + offs[0]) / l).floor();
+        let cy0 = ((b.y0 + offs[1]) / l).floor();
+        let cy1 = ((b.y1 + offs[1]) / l).floor();
+        let mut cy = cy0;
+        while cy <= cy1 {
+            let mut cx = cx0;
+            while cx <= cx1 {
+                self.square(js, cx * l - offs[0], cy * l - offs[1], l, acc);
+                cx += 1.0;
+            }
+            cy += 1.0;
+        }
+    }
+
+    fn add(&self, acc: &mut Accum, mean: [f32; 4], a: f64) {
+        for (s, m) in acc.sum.iter_mut().zip(mean) {
+            *s += f64::from(m) * a * self.weight;
+        }
+        acc.fragments = acc.fragments.saturating_add(1);
+    }
+
+    /// A square of level `j <= 0` with lower corner `(x0, y0)` (local), side `l`.
+    fn square(&self, j: i32, x0: f64, y0: f64, l: f64, acc: &mut Accum) {
+        let r = Rect {
+            x0,
+            y0,
+            x1: x0 + l,
+            y1: y0 + l,
+        };
+        let a = self.fp.area_in(&r);
+        if a <= 0.0 {
+            return;
+        }
+        acc.visited = acc.visited.saturating_add(1);
+        let full = a >= r.area() * (1.0 - 1e-12);
+        let capped = acc.visited >= self.cap;
+        acc.capped |= capped && j < self.stop && !full;
+        if j >= self.stop || full || capped {
+            self.add(acc, self.tree.mean(), a);
+            acc.daughters = acc
+                .daughters
+                .saturating_add(a.ceil().min(u64::MAX as f64) as u64);
+            return;
+        }
+        if j < 0 {
+            let h = 0.5 * l;
+            for (dx, dy) in [(0.0, 0.0), (h, 0.0), (0.0, h), (h, h)] {
+                self.square(j + 1, x0 + dx, y0 + dy, h, acc);
+            }
+            return;
+        }
+        // a tile: its absolute index decides mirroring
+        let o = &self.fp.origin;
+        let rel = [(x0 + o.frac[0]).round(), (y0 + o.frac[1]).round()];
+        let odd = |axis: usize| {
+            self.wrap[axis] == Wrap::Mirror
+                && o.tile[axis].wrapping_add(rel[axis] as i64).rem_euclid(2) == 1
+        };
+        let place = TilePlace {
+            x: x0,
+            y: y0,
+            mirrored: [odd(0), odd(1)],
+        };
+        acc.daughters = acc.daughters.saturating_add(1);
+        self.node(self.tree.root(), &place, Some(a), acc);
+    }
+
+    fn node(&self, node: NodeRef, place: &TilePlace, known: Option<f64>, acc: &mut Accum) {
+        let r = place.rect(self.tree.unit_rect(&node.rect));
+        let a = match known {
+            Some(a) => a,
+            None => {
+                let a = self.fp.area_in(&r);
+                if a <= 0.0 {
+                    return;
+                }
+                acc.visited = acc.visited.saturating_add(1);
+                a
+            }
+        };
+        let nd = self.tree.node(node.index);
+        let full = a >= r.area() * (1.0 - 1e-12);
+        let at_stop = i32::from(node.level) >= self.stop;
+        let capped = acc.visited >= self.cap;
+        if nd.is_leaf() || at_stop || full || capped {
+            acc.capped |= capped && !nd.is_leaf() && !at_stop && !full;
+            self.add(acc, nd.mean, a);
+            return;
+        }
+        let b = self.fp.bbox;
+        if let Some(children) = self.tree.children(&node) {
+            for ch in children {
+                if ch.rect.is_empty() {
+                    continue;
+                }
+                let cr = place.rect(self.tree.unit_rect(&ch.rect));
+                if cr.x0 >= b.x1 || cr.x1 <= b.x0 || cr.y0 >= b.y1 || cr.y1 <= b.y0 {
+                    continue;
+                }
+                self.node(ch, place, None, acc);
+            }
+        }
+    }
+}

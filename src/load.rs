@@ -1,0 +1,179 @@
+//! Reading texture files: PNG/JPEG through `image`, OpenEXR through `exr`,
+//! SVG through [`crate::svg`].
+//!
+//! 8- and 16-bit images are sRGB-encoded unless the caller says
+//! [`ColourSpace::Linear`] (data and normal maps); float images (EXR, 32-bit
+//! float PNG-like formats) are always linear.
+
+use std::path::Path;
+
+use crate::colour::ColourSpace;
+use crate::error::{Error, Result};
+use crate::raster::{Progress, Texels, build_tree};
+use crate::tree::Tree;
+
+/// How to turn a file into a tree.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LoadOptions {
+    /// Encoding of integer-coded images (ignored for float data).
+    pub colour_space: ColourSpace,
+    /// Depth for vector (SVG) textures; `None` uses [`crate::vector::DEFAULT_DEPTH`].
+    pub vector_depth: Option<u8>,
+}
+
+fn decode_err(path: &Path, reason: impl std::fmt::Display) -> Error {
+    Error::Decode {
+        path: path.to_owned(),
+        reason: reason.to_string(),
+    }
+}
+
+fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
+/// Read a raster image file into texels (not for SVG).
+pub fn load_texels(path: &Path, space: ColourSpace) -> Result<Texels> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    if extension(path) == "exr" || bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+        return load_exr(path, &bytes);
+    }
+    let img = image::load_from_memory(&bytes).map_err(|e| decode_err(path, e))?;
+    let (w, h) = (img.width(), img.height());
+    use image::DynamicImage as D;
+    match img {
+        D::ImageLuma8(b) => Texels::from_u8(b.as_raw(), w, h, 1, w as usize, space),
+        D::ImageLumaA8(b) => Texels::from_u8(b.as_raw(), w, h, 2, 2 * w as usize, space),
+        D::ImageRgb8(b) => Texels::from_u8(b.as_raw(), w, h, 3, 3 * w as usize, space),
+        D::ImageRgba8(b) => Texels::from_u8(b.as_raw(), w, h, 4, 4 * w as usize, space),
+        D::ImageLuma16(b) => Texels::from_u16(b.as_raw(), w, h, 1, w as usize, space),
+        D::ImageLumaA16(b) => Texels::from_u16(b.as_raw(), w, h, 2, 2 * w as usize, space),
+        D::ImageRgb16(b) => Texels::from_u16(b.as_raw(), w, h, 3, 3 * w as usize, space),
+        D::ImageRgba16(b) => Texels::from_u16(b.as_raw(), w, h, 4, 4 * w as usize, space),
+        D::ImageRgb32F(b) => Texels::from_f32(b.as_raw(), w, h, 3, 3 * w as usize),
+        D::ImageRgba32F(b) => Texels::from_f32(b.as_raw(), w, h, 4, 4 * w as usize),
+        other => {
+            let b = other.to_rgba32f();
+            Texels::from_f32(b.as_raw(), w, h, 4, 4 * w as usize)
+        }
+    }
+    .map_err(|e| decode_err(path, e))
+}
+
+fn load_exr(path: &Path, bytes: &[u8]) -> Result<Texels> {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgba_channels(
+            |res, _channels| {
+                (
+                    res.width(),
+                    res.height(),
+                    vec![0f32; res.width() * res.height() * 4],
+                )
+            },
+            |(w, _h, px), pos, (r, g, b, a): (f32, f32, f32, f32)| {
+                let i = (pos.y() * *w + pos.x()) * 4;
+                px[i..i + 4].copy_from_slice(&[r, g, b, a]);
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .map_err(|e| decode_err(path, e))?;
+    let (w, h, px) = image.layer_data.channel_data.pixels;
+    let (w32, h32) = (
+        u32::try_from(w).map_err(|_| decode_err(path, "too wide"))?,
+        u32::try_from(h).map_err(|_| decode_err(path, "too tall"))?,
+    );
+    Texels::from_f32(&px, w32, h32, 4, 4 * w).map_err(|e| decode_err(path, e))
+}
+
+/// Read any supported texture file (PNG, JPEG, EXR, SVG) into a tree.
+pub fn load_tree(
+    path: &Path,
+    options: &LoadOptions,
+    progress: Option<Progress<'_>>,
+) -> Result<Tree> {
+    if extension(path) == "svg" {
+        // RESTORE-WHEN-VECTOR-LANDS
+        let _ = options.vector_depth;
+        return Err(decode_err(path, "svg pending"));
+    }
+    let texels = load_texels(path, options.colour_space)?;
+    build_tree(&texels, progress)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("fragtex-load-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(name)
+    }
+
+    #[test]
+    fn png_grey_and_rgba_read_back_in_linear() {
+        let p = tmp("g.png");
+        let img = image::GrayImage::from_fn(3, 2, |x, y| image::Luma([(x * 100 + y) as u8]));
+        img.save(&p).unwrap();
+        let t = load_texels(&p, ColourSpace::Linear).unwrap();
+        assert_eq!((t.width(), t.height(), t.channels()), (3, 2, 1));
+        assert_eq!(t.get(2, 1)[0], 201.0 / 255.0);
+        let s = load_texels(&p, ColourSpace::Srgb).unwrap();
+        assert!((s.get(2, 1)[0] - crate::colour::srgb_to_linear(201.0 / 255.0)).abs() < 1e-6);
+
+        let p = tmp("c.png");
+        let img = image::RgbaImage::from_fn(2, 2, |_, _| image::Rgba([255, 0, 0, 128]));
+        img.save(&p).unwrap();
+        let t = load_texels(&p, ColourSpace::Srgb).unwrap();
+        let a = 128.0 / 255.0;
+        assert_eq!(t.get(0, 0), [a, 0.0, 0.0, a]);
+    }
+
+    #[test]
+    fn sixteen_bit_png() {
+        let p = tmp("g16.png");
+        let img = image::ImageBuffer::<image::Luma<u16>, _>::from_fn(2, 1, |x, _| {
+            image::Luma([x as u16 * 65535])
+        });
+        img.save(&p).unwrap();
+        let t = load_texels(&p, ColourSpace::Linear).unwrap();
+        assert_eq!(t.get(1, 0)[0], 1.0);
+    }
+
+    #[test]
+    fn exr_round_trip() {
+        let p = tmp("f.exr");
+        exr::prelude::write_rgba_file(&p, 3, 2, |x, y| (x as f32 * 0.5, y as f32, 2.0f32, 1.0f32))
+            .unwrap();
+        let t = load_texels(&p, ColourSpace::Srgb).unwrap();
+        assert_eq!(t.channels(), 4);
+        assert_eq!(t.get(2, 1), [1.0, 1.0, 2.0, 1.0]);
+    }
+
+    #[test]
+    fn missing_and_garbage_files_are_clear_errors() {
+        let e = load_texels(Path::new("/nonexistent/x.png"), ColourSpace::Srgb).unwrap_err();
+        assert!(matches!(e, Error::Io { .. }), "{e}");
+        let p = tmp("junk.png");
+        std::fs::write(&p, b"not a png").unwrap();
+        let e = load_texels(&p, ColourSpace::Srgb).unwrap_err();
+        assert!(matches!(e, Error::Decode { .. }), "{e}");
+        let p = tmp("junk.exr");
+        std::fs::write(&p, [0x76, 0x2f, 0x31, 0x01, 0, 0]).unwrap();
+        assert!(matches!(
+            load_texels(&p, ColourSpace::Srgb),
+            Err(Error::Decode { .. })
+        ));
+    }
+}

@@ -1,0 +1,372 @@
+//! Planar polygon geometry in f64: clipping to axis-aligned rectangles, area
+//! and first/second moments.
+//!
+//! Coordinates are whatever space the caller works in (the integrator uses
+//! texture-plane coordinates relative to a local origin near the footprint so
+//! that small footprints keep full precision far from the origin).
+//!
+//! # Exactness
+//! Clipping a *simple* polygon (convex or not) against a rectangle with
+//! Sutherland–Hodgman may leave zero-width "bridges" along the rectangle's
+//! sides where the true intersection has several pieces, but the signed area
+//! and every moment of the result equal those of the true intersection,
+//! because bridges are traversed once in each direction. Areas and moments are
+//! all the integrator takes from a clipped polygon.
+
+/// A point in the plane.
+pub type Pt = [f64; 2];
+
+/// An axis-aligned rectangle `[x0, x1] x [y0, y1]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rect {
+    pub x0: f64,
+    pub y0: f64,
+    pub x1: f64,
+    pub y1: f64,
+}
+
+impl Rect {
+    #[inline]
+    pub fn area(&self) -> f64 {
+        (self.x1 - self.x0).max(0.0) * (self.y1 - self.y0).max(0.0)
+    }
+
+    #[inline]
+    pub fn intersect(&self, o: &Rect) -> Rect {
+        Rect {
+            x0: self.x0.max(o.x0),
+            y0: self.y0.max(o.y0),
+            x1: self.x1.min(o.x1),
+            y1: self.y1.min(o.y1),
+        }
+    }
+
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        !(self.x1 > self.x0 && self.y1 > self.y0)
+    }
+
+    /// Bounding box of points (empty input gives an inverted box).
+    pub fn bounding(pts: &[Pt]) -> Rect {
+        let mut r = Rect {
+            x0: f64::INFINITY,
+            y0: f64::INFINITY,
+            x1: f64::NEG_INFINITY,
+            y1: f64::NEG_INFINITY,
+        };
+        for p in pts {
+            r.x0 = r.x0.min(p[0]);
+            r.y0 = r.y0.min(p[1]);
+            r.x1 = r.x1.max(p[0]);
+            r.y1 = r.y1.max(p[1]);
+        }
+        r
+    }
+
+    #[inline]
+    pub fn contains_rect(&self, o: &Rect) -> bool {
+        o.x0 >= self.x0 && o.x1 <= self.x1 && o.y0 >= self.y0 && o.y1 <= self.y1
+    }
+}
+
+/// Capacity of a [`Poly`].
+///
+/// One half-plane cut of an `n`-gon keeps `k` vertices and adds one per
+/// crossing edge, at most `2 min(k, n - k)`, so the result has at most
+/// `4n/3` vertices. A quad (4) clipped by up to 4 wrap half-planes and then by
+/// a rectangle (8 cuts in all) stays below 4 (4/3)^8 < 40; in practice a
+/// convex input gains at most one vertex per cut (4 + 8 = 12). Pushing past
+/// capacity drops vertices instead of indexing out of bounds.
+pub const MAX_CLIPPED: usize = 40;
+
+/// A small fixed-capacity polygon, so clipping in the hot loop allocates
+/// nothing.
+#[derive(Clone, Copy, Debug)]
+pub struct Poly {
+    pub len: usize,
+    pub pts: [Pt; MAX_CLIPPED],
+}
+
+impl Poly {
+    pub fn new(pts: &[Pt]) -> Poly {
+        let mut p = Poly {
+            len: pts.len().min(MAX_CLIPPED),
+            pts: [[0.0; 2]; MAX_CLIPPED],
+        };
+        p.pts[..p.len].copy_from_slice(&pts[..p.len]);
+        p
+    }
+
+    #[inline]
+    pub fn points(&self) -> &[Pt] {
+        &self.pts[..self.len]
+    }
+
+    #[inline]
+    fn push(&mut self, p: Pt) {
+        // Capacity is sized for <= 4 input vertices and 4 cuts; a longer
+        // result cannot arise, but never index out of bounds if it did.
+        if self.len < MAX_CLIPPED {
+            self.pts[self.len] = p;
+            self.len += 1;
+        }
+    }
+
+    /// Clip against one axis-aligned half-plane: keep `coord(p, axis) >= v`
+    /// when `keep_above`, else `<= v`.
+    fn clip_axis(&self, axis: usize, v: f64, keep_above: bool) -> Poly {
+        let mut out = Poly {
+            len: 0,
+            pts: [[0.0; 2]; MAX_CLIPPED],
+        };
+        let n = self.len;
+        if n == 0 {
+            return out;
+        }
+        let inside = |p: &Pt| {
+            if keep_above {
+                p[axis] >= v
+            } else {
+                p[axis] <= v
+            }
+        };
+        let mut prev = self.pts[n - 1];
+        let mut prev_in = inside(&prev);
+        for i in 0..n {
+            let cur = self.pts[i];
+            let cur_in = inside(&cur);
+            if cur_in != prev_in {
+                out.push(cross_axis(prev, cur, axis, v));
+            }
+            if cur_in {
+                out.push(cur);
+            }
+            prev = cur;
+            prev_in = cur_in;
+        }
+        out
+    }
+
+    /// The polygon clipped to a rectangle (Sutherland–Hodgman); passes whose
+    /// line the polygon does not cross are skipped.
+    pub fn clip_rect(&self, r: &Rect) -> Poly {
+        let b = Rect::bounding(self.points());
+        let mut p = *self;
+        if b.x0 < r.x0 {
+            p = p.clip_axis(0, r.x0, true);
+        }
+        if b.x1 > r.x1 {
+            p = p.clip_axis(0, r.x1, false);
+        }
+        if b.y0 < r.y0 {
+            p = p.clip_axis(1, r.y0, true);
+        }
+        if b.y1 > r.y1 {
+            p = p.clip_axis(1, r.y1, false);
+        }
+        p
+    }
+
+    /// Area of the part of the polygon inside `r`, without building it when
+    /// the answer is trivial (disjoint, or polygon inside `r`).
+    pub fn area_in(&self, r: &Rect) -> f64 {
+        let b = Rect::bounding(self.points());
+        if b.x0 >= r.x1 || b.x1 <= r.x0 || b.y0 >= r.y1 || b.y1 <= r.y0 {
+            return 0.0;
+        }
+        if r.contains_rect(&b) {
+            return self.signed_area();
+        }
+        self.clip_rect(r).signed_area()
+    }
+
+    /// Clip to a half-plane `x >= v` / `x <= v` (axis 0) or on `y` (axis 1).
+    pub fn clip_half(&self, axis: usize, v: f64, keep_above: bool) -> Poly {
+        self.clip_axis(axis, v, keep_above)
+    }
+
+    /// Signed area (positive counter-clockwise in a y-up frame).
+    pub fn signed_area(&self) -> f64 {
+        signed_area(self.points())
+    }
+
+    /// Apply `f` to every vertex.
+    pub fn map(&self, f: impl Fn(Pt) -> Pt) -> Poly {
+        let mut p = *self;
+        for q in &mut p.pts[..p.len] {
+            *q = f(*q);
+        }
+        p
+    }
+}
+
+/// The point where segment `a`-`b` crosses the line `coord[axis] == v`.
+/// The crossing coordinate is set exactly to `v`, so clipped pieces tile the
+/// plane without gaps.
+#[inline]
+fn cross_axis(a: Pt, b: Pt, axis: usize, v: f64) -> Pt {
+    let other = 1 - axis;
+    let t = (v - a[axis]) / (b[axis] - a[axis]);
+    let mut p = [0.0; 2];
+    p[axis] = v;
+    p[other] = a[other] + t * (b[other] - a[other]);
+    p
+}
+
+/// Shoelace area of a closed polygon, computed relative to its first vertex so
+/// that the result keeps its relative precision for tiny polygons far from
+/// the origin.
+pub fn signed_area(pts: &[Pt]) -> f64 {
+    if pts.len() < 3 {
+        return 0.0;
+    }
+    let o = pts[0];
+    let mut acc = 0.0;
+    for w in pts[1..].windows(2) {
+        let (ax, ay) = (w[0][0] - o[0], w[0][1] - o[1]);
+        let (bx, by) = (w[1][0] - o[0], w[1][1] - o[1]);
+        acc += ax * by - bx * ay;
+    }
+    0.5 * acc
+}
+
+/// Perimeter of a closed polygon.
+pub fn perimeter(pts: &[Pt]) -> f64 {
+    let n = pts.len();
+    (0..n)
+        .map(|i| {
+            let a = pts[i];
+            let b = pts[(i + 1) % n];
+            (b[0] - a[0]).hypot(b[1] - a[1])
+        })
+        .sum()
+}
+
+/// Moments `[∫1, ∫x, ∫y, ∫xy]` over a closed polygon, about the origin `o`
+/// (coordinates are taken relative to `o`), by Green's theorem. Signed like
+/// [`signed_area`].
+pub fn moments(pts: &[Pt], o: Pt) -> [f64; 4] {
+    let n = pts.len();
+    if n < 3 {
+        return [0.0; 4];
+    }
+    let mut m = [0.0; 4];
+    for i in 0..n {
+        let (x0, y0) = (pts[i][0] - o[0], pts[i][1] - o[1]);
+        let j = (i + 1) % n;
+        let (x1, y1) = (pts[j][0] - o[0], pts[j][1] - o[1]);
+        let c = x0 * y1 - x1 * y0;
+        m[0] += c;
+        m[1] += (x0 + x1) * c;
+        m[2] += (y0 + y1) * c;
+        m[3] += (x0 * y1 + 2.0 * x0 * y0 + 2.0 * x1 * y1 + x1 * y0) * c;
+    }
+    [m[0] / 2.0, m[1] / 6.0, m[2] / 6.0, m[3] / 24.0]
+}
+
+/// Whether point `p` lies inside a closed polygon under the nonzero rule.
+pub fn contains(pts: &[Pt], p: Pt) -> bool {
+    let n = pts.len();
+    let mut winding = 0i32;
+    for i in 0..n {
+        let a = pts[i];
+        let b = pts[(i + 1) % n];
+        let side = (b[0] - a[0]) * (p[1] - a[1]) - (p[0] - a[0]) * (b[1] - a[1]);
+        if a[1] <= p[1] {
+            if b[1] > p[1] && side > 0.0 {
+                winding += 1;
+            }
+        } else if b[1] <= p[1] && side < 0.0 {
+            winding -= 1;
+        }
+    }
+    winding != 0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn area_and_moments_of_unit_square() {
+        let sq = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        assert_eq!(signed_area(&sq), 1.0);
+        let m = moments(&sq, [0.0, 0.0]);
+        assert!((m[0] - 1.0).abs() < 1e-15);
+        assert!((m[1] - 0.5).abs() < 1e-15);
+        assert!((m[2] - 0.5).abs() < 1e-15);
+        assert!((m[3] - 0.25).abs() < 1e-15);
+        assert_eq!(perimeter(&sq), 4.0);
+    }
+
+    #[test]
+    fn clipping_a_triangle_to_a_rect() {
+        // right triangle (0,0),(2,0),(0,2) clipped to [0,1]^2 keeps 1 - 0 = area 1
+        let tri = Poly::new(&[[0.0, 0.0], [2.0, 0.0], [0.0, 2.0]]);
+        let c = tri.clip_rect(&Rect {
+            x0: 0.0,
+            y0: 0.0,
+            x1: 1.0,
+            y1: 1.0,
+        });
+        assert!((c.signed_area() - 1.0).abs() < 1e-15);
+        let c = tri.clip_rect(&Rect {
+            x0: 1.0,
+            y0: 1.0,
+            x1: 2.0,
+            y1: 2.0,
+        });
+        assert!(c.signed_area().abs() < 1e-15);
+    }
+
+    #[test]
+    fn clipping_a_concave_quad_keeps_its_area() {
+        // an arrowhead; clip by a window that cuts it into two pieces
+        let q = Poly::new(&[[0.0, 0.0], [4.0, 2.0], [0.0, 4.0], [1.0, 2.0]]);
+        let total = q.signed_area();
+        let r1 = Rect {
+            x0: -1.0,
+            y0: -1.0,
+            x1: 5.0,
+            y1: 2.0,
+        };
+        let r2 = Rect {
+            x0: -1.0,
+            y0: 2.0,
+            x1: 5.0,
+            y1: 5.0,
+        };
+        let a = q.clip_rect(&r1).signed_area() + q.clip_rect(&r2).signed_area();
+        assert!((a - total).abs() < 1e-12);
+        // a window cutting the two prongs apart: for x in [0, 0.5] the line
+        // at x crosses the quad in [x/2, 2x] and [4 - 2x, 4 - x/2], so the
+        // clipped area is 2 * integral of 1.5x over [0, 0.5] = 0.375
+        let w = Rect {
+            x0: -1.0,
+            y0: -1.0,
+            x1: 0.5,
+            y1: 5.0,
+        };
+        let inside = q.clip_rect(&w).signed_area();
+        assert!((inside - 0.375).abs() < 1e-12, "{inside}");
+        let outside = q.clip_half(0, 0.5, true).signed_area();
+        assert!((inside + outside - total).abs() < 1e-12);
+    }
+
+    #[test]
+    fn tiny_polygon_far_away_keeps_precision() {
+        let o = 1.0e7;
+        let e = 1.0e-6;
+        let sq = [[o, o], [o + e, o], [o + e, o + e], [o, o + e]];
+        let a = signed_area(&sq);
+        assert!((a - e * e).abs() / (e * e) < 1e-6, "{a}");
+    }
+
+    #[test]
+    fn point_in_polygon() {
+        let q = [[0.0, 0.0], [4.0, 2.0], [0.0, 4.0], [1.0, 2.0]];
+        assert!(contains(&q, [2.0, 2.0]));
+        assert!(!contains(&q, [0.5, 2.0]));
+        assert!(!contains(&q, [5.0, 2.0]));
+    }
+}

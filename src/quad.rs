@@ -1,0 +1,330 @@
+//! The pixel quad `abcd`: a pixel's footprint on the texture plane.
+//!
+//! # Space
+//! Corners are in texture-plane coordinates `(s, t)` in **tile units** (one
+//! unit texture per unit square, OpenImageIO's orientation: `t` down), in
+//! order around the pixel. Either winding is accepted.
+//!
+//! # Normalisation
+//! [`Footprint::new`] checks the corners and turns the quad into one or two
+//! *simple, counter-clockwise* polygons (in a y-up sense; the sign convention
+//! only matters for the area's sign) in a **local frame** whose origin is
+//! corner `a`:
+//! - a simple quad (convex or not) stays one polygon;
+//! - a self-intersecting (bow-tie) quad becomes its two triangular lobes,
+//!   split at the crossing point, each counted with positive area: the
+//!   footprint is the set of points the quad's outline winds around.
+//!
+//! Coordinates relative to `a` keep the footprint's own precision however far
+//! it is from the origin; the integer tile of `a` and `a`'s offset within it
+//! are kept separately ([`Origin`]) so grid lines can be placed exactly.
+
+use crate::error::{Error, Result};
+use crate::polygon::{Poly, Pt, Rect, perimeter, signed_area};
+
+/// Four corners `a, b, c, d` in texture-plane coordinates (tile units).
+pub type Quad = [[f64; 2]; 4];
+
+/// Where the local frame sits: `absolute = tile + frac + local` per axis,
+/// with `tile` an integer and `frac` in `[0, 1)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Origin {
+    pub tile: [i64; 2],
+    pub frac: [f64; 2],
+}
+
+impl Origin {
+    /// The origin at point `p`, split into integer tile and fraction.
+    pub fn at(p: Pt) -> Origin {
+        let f = [p[0].floor(), p[1].floor()];
+        Origin {
+            // Saturating casts: beyond 2^63 tiles nothing is precise anyway,
+            // and only the parity of the tile index is ever used from it.
+            tile: [f[0] as i64, f[1] as i64],
+            frac: [p[0] - f[0], p[1] - f[1]],
+        }
+    }
+}
+
+/// What kind of footprint the quad turned out to be.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// A proper area footprint.
+    Area,
+    /// All corners collinear (zero area): filtered as a line sample.
+    Line,
+    /// All corners coincide: filtered as a point sample.
+    Point,
+}
+
+/// Relative area below which a quad counts as degenerate: a quad whose area
+/// is under `1e-10` of its bounding box's squared extent is a line for every
+/// practical purpose, and its area could not be computed to better than a
+/// few digits anyway.
+pub const DEGENERATE_AREA: f64 = 1e-10;
+
+/// Half-width, relative to its length, of the thin rectangle a line sample
+/// is integrated over.
+pub const LINE_HALF_WIDTH: f64 = 1e-7;
+
+/// A checked, normalised footprint.
+#[derive(Clone, Debug)]
+pub struct Footprint {
+    pub origin: Origin,
+    /// One simple CCW polygon, or two for a bow-tie (local coordinates).
+    pub polys: Vec<Poly>,
+    /// Bounding box of each polygon (local).
+    pub bounds: Vec<Rect>,
+    /// Area of each polygon (positive).
+    pub areas: Vec<f64>,
+    /// Bounding box of the whole footprint (local).
+    pub bbox: Rect,
+    /// Total area `S_pp` (tile units squared).
+    pub area: f64,
+    /// Perimeter `P_pp` of the quad's outline (tile units).
+    pub perimeter: f64,
+    pub kind: Kind,
+}
+
+/// Proper crossing point of segments `p0-p1` and `q0-q1`, if they cross in
+/// their interiors.
+fn crossing(p0: Pt, p1: Pt, q0: Pt, q1: Pt) -> Option<Pt> {
+    let r = [p1[0] - p0[0], p1[1] - p0[1]];
+    let s = [q1[0] - q0[0], q1[1] - q0[1]];
+    let den = r[0] * s[1] - r[1] * s[0];
+    if den == 0.0 {
+        return None;
+    }
+    let qp = [q0[0] - p0[0], q0[1] - p0[1]];
+    let t = (qp[0] * s[1] - qp[1] * s[0]) / den;
+    let u = (qp[0] * r[1] - qp[1] * r[0]) / den;
+    if t > 0.0 && t < 1.0 && u > 0.0 && u < 1.0 {
+        Some([p0[0] + t * r[0], p0[1] + t * r[1]])
+    } else {
+        None
+    }
+}
+
+fn ccw(pts: &[Pt]) -> Poly {
+    let mut v: Vec<Pt> = pts.to_vec();
+    if signed_area(&v) < 0.0 {
+        v.reverse();
+    }
+    Poly::new(&v)
+}
+
+impl Footprint {
+    /// Check a quad and normalise it. Non-finite corners are an error.
+    pub fn new(quad: &Quad) -> Result<Footprint> {
+        if quad.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(Error::NonFinite("quad corner"));
+        }
+        let origin = Origin::at(quad[0]);
+        let a = quad[0];
+        let local: [Pt; 4] = quad.map(|p| [p[0] - a[0], p[1] - a[1]]);
+        if local.iter().flatten().any(|v| !v.is_finite()) {
+            // corners at opposite ends of the f64 range overflow the difference
+            return Err(Error::InvalidArgument("quad corners too far apart".into()));
+        }
+        let bbox = Rect::bounding(&local);
+        let ext = (bbox.x1 - bbox.x0).max(bbox.y1 - bbox.y0);
+        let per = perimeter(&local);
+        let [la, lb, lc, ld] = local;
+        let lobes: Vec<Poly> = if let Some(x) = crossing(la, lb, lc, ld) {
+            vec![ccw(&[x, lb, lc]), ccw(&[x, ld, la])]
+        } else if let Some(x) = crossing(lb, lc, ld, la) {
+            vec![ccw(&[la, lb, x]), ccw(&[x, lc, ld])]
+        } else {
+            vec![ccw(&local)]
+        };
+        let areas: Vec<f64> = lobes.iter().map(|p| p.signed_area().abs()).collect();
+        let area: f64 = areas.iter().sum();
+        if ext == 0.0 {
+            return Ok(Self::point(origin));
+        }
+        if !(area > DEGENERATE_AREA * ext * ext) {
+            return Ok(Self::line(origin, &local, ext));
+        }
+        let bounds = lobes.iter().map(|p| Rect::bounding(p.points())).collect();
+        Ok(Footprint {
+            origin,
+            polys: lobes,
+            bounds,
+            areas,
+            bbox,
+            area,
+            perimeter: per,
+            kind: Kind::Area,
+        })
+    }
+
+    /// A point sample at the local origin: a square far below any texel so
+    /// it picks the one cell containing the point.
+    fn point(origin: Origin) -> Footprint {
+        let e = 1e-12;
+        let sq = [[0.0, 0.0], [e, 0.0], [e, e], [0.0, e]];
+        Self::from_rect_pts(origin, &sq, Kind::Point)
+    }
+
+    /// A line sample: the segment between the two corners farthest apart,
+    /// widened to a rectangle of half-width [`LINE_HALF_WIDTH`] x length.
+    fn line(origin: Origin, local: &[Pt; 4], _ext: f64) -> Footprint {
+        let mut best = (0.0, 0, 1);
+        for i in 0..4 {
+            for j in i + 1..4 {
+                let d = (local[j][0] - local[i][0]).hypot(local[j][1] - local[i][1]);
+                if d > best.0 {
+                    best = (d, i, j);
+                }
+            }
+        }
+        let (len, i, j) = best;
+        let (p, q) = (local[i], local[j]);
+        let h = LINE_HALF_WIDTH * len;
+        let n = [-(q[1] - p[1]) / len * h, (q[0] - p[0]) / len * h];
+        let pts = [
+            [p[0] - n[0], p[1] - n[1]],
+            [q[0] - n[0], q[1] - n[1]],
+            [q[0] + n[0], q[1] + n[1]],
+            [p[0] + n[0], p[1] + n[1]],
+        ];
+        Self::from_rect_pts(origin, &pts, Kind::Line)
+    }
+
+    fn from_rect_pts(origin: Origin, pts: &[Pt; 4], kind: Kind) -> Footprint {
+        let poly = ccw(pts);
+        let area = poly.signed_area().abs();
+        let bbox = Rect::bounding(pts);
+        Footprint {
+            origin,
+            polys: vec![poly],
+            bounds: vec![bbox],
+            areas: vec![area],
+            bbox,
+            area,
+            perimeter: perimeter(pts),
+            kind,
+        }
+    }
+
+    /// A footprint from already-normalised CCW polygons (clipped or mapped
+    /// pieces of another footprint), keeping its perimeter and kind for the
+    /// level computation. `None` when nothing of positive area remains.
+    pub fn from_polys(
+        origin: Origin,
+        polys: Vec<Poly>,
+        perimeter: f64,
+        kind: Kind,
+    ) -> Option<Footprint> {
+        let polys: Vec<Poly> = polys
+            .into_iter()
+            .filter(|p| p.signed_area() > 0.0)
+            .collect();
+        if polys.is_empty() {
+            return None;
+        }
+        let areas: Vec<f64> = polys.iter().map(|p| p.signed_area()).collect();
+        let bounds: Vec<Rect> = polys.iter().map(|p| Rect::bounding(p.points())).collect();
+        let bbox = bounds.iter().fold(bounds[0], |a, b| Rect {
+            x0: a.x0.min(b.x0),
+            y0: a.y0.min(b.y0),
+            x1: a.x1.max(b.x1),
+            y1: a.y1.max(b.y1),
+        });
+        let area = areas.iter().sum();
+        Some(Footprint {
+            origin,
+            polys,
+            bounds,
+            areas,
+            bbox,
+            area,
+            perimeter,
+            kind,
+        })
+    }
+
+    /// Area of the footprint inside a rectangle (local coordinates).
+    #[inline]
+    pub fn area_in(&self, r: &Rect) -> f64 {
+        let mut a = 0.0;
+        for ((p, b), ar) in self.polys.iter().zip(&self.bounds).zip(&self.areas) {
+            if b.x0 >= r.x1 || b.x1 <= r.x0 || b.y0 >= r.y1 || b.y1 <= r.y0 {
+                continue;
+            }
+            a += if r.contains_rect(b) {
+                *ar
+            } else {
+                p.clip_rect(r).signed_area()
+            };
+        }
+        a.max(0.0)
+    }
+
+    /// The footprint's polygons clipped to a rectangle (local coordinates).
+    pub fn clip(&self, r: &Rect) -> Vec<Poly> {
+        self.polys
+            .iter()
+            .map(|p| p.clip_rect(r))
+            .filter(|p| p.len >= 3)
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn convex_quad_either_winding() {
+        let q: Quad = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]];
+        let f = Footprint::new(&q).unwrap();
+        assert_eq!(f.kind, Kind::Area);
+        assert_eq!(f.area, 2.0);
+        assert_eq!(f.perimeter, 6.0);
+        let r: Quad = [q[0], q[3], q[2], q[1]];
+        assert_eq!(Footprint::new(&r).unwrap().area, 2.0);
+    }
+
+    #[test]
+    fn bow_tie_splits_into_two_lobes() {
+        // a-b-c-d crossing at (1, 0.5): two triangles of area 0.5 each
+        let q: Quad = [[0.0, 0.0], [2.0, 1.0], [2.0, 0.0], [0.0, 1.0]];
+        let f = Footprint::new(&q).unwrap();
+        assert_eq!(f.polys.len(), 2);
+        assert!((f.area - 1.0).abs() < 1e-15);
+        assert!(f.areas.iter().all(|a| (a - 0.5).abs() < 1e-15));
+    }
+
+    #[test]
+    fn degenerate_quads_become_line_or_point() {
+        let p = [3.5, -2.25];
+        assert_eq!(Footprint::new(&[p; 4]).unwrap().kind, Kind::Point);
+        let line: Quad = [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.5, 0.5]];
+        let f = Footprint::new(&line).unwrap();
+        assert_eq!(f.kind, Kind::Line);
+        assert!(f.area > 0.0 && f.area < 1e-6);
+    }
+
+    #[test]
+    fn non_finite_is_an_error() {
+        let mut q: Quad = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        q[2][1] = f64::NAN;
+        assert!(matches!(Footprint::new(&q), Err(Error::NonFinite(_))));
+        q[2][1] = f64::INFINITY;
+        assert!(Footprint::new(&q).is_err());
+        let far: Quad = [[-1e308, 0.0], [1e308, 0.0], [1e308, 1.0], [-1e308, 1.0]];
+        assert!(Footprint::new(&far).is_err());
+    }
+
+    #[test]
+    fn far_from_origin_keeps_small_footprints_exact() {
+        let o = 1.0e7 + 0.25;
+        let e = 1.0e-9;
+        let q: Quad = [[o, o], [o + e, o], [o + e, o + e], [o, o + e]];
+        let f = Footprint::new(&q).unwrap();
+        assert_eq!(f.origin.tile, [10_000_000, 10_000_000]);
+        assert_eq!(f.origin.frac, [0.25, 0.25]);
+        assert!((f.area - e * e).abs() / (e * e) < 1e-6);
+    }
+}
