@@ -16,12 +16,15 @@ use crate::wrap::{Wrap, squash_width};
 /// A fragment's extent on one axis within one class of tiles.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AxisPart {
-    /// Extent inside the tile, `0 <= lo < hi <= 1`, in the tile's own
-    /// (unreflected) coordinates.
+    /// Extent inside the tile, `0 <= lo <= hi <= 1`, in the tile's own
+    /// (reflected where mirrored) coordinates: where to read the tree.
     pub lo: f64,
     pub hi: f64,
-    /// Number of tiles this class stands for, times the clamp squash factor.
-    pub weight: f64,
+    /// Total length this class stands for on the plane (local coordinates:
+    /// the piece's own length, times the number of whole tiles in a run, or
+    /// the full beyond-edge length under clamp). Measured in the local frame,
+    /// not from `hi - lo`, so a tiny fragment keeps its precision.
+    pub length: f64,
     /// Tiles this class stands for (for the daughter-fragment count).
     pub tiles: u64,
 }
@@ -37,21 +40,21 @@ pub fn axis_parts(wrap: Wrap, tile: i64, frac: f64, lo: f64, hi: f64, cells: u32
     let mut out = [AxisPart {
         lo: 0.0,
         hi: 0.0,
-        weight: 0.0,
+        length: 0.0,
         tiles: 0,
     }; 3];
     let mut n = 0;
-    let mut push = |lo: f64, hi: f64, mirrored: bool, weight: f64, tiles: u64| {
-        if hi > lo && weight > 0.0 {
-            let (lo, hi) = if mirrored {
-                (1.0 - hi, 1.0 - lo)
+    let mut push = |u0: f64, u1: f64, mirrored: bool, length: f64, tiles: u64| {
+        if length > 0.0 {
+            let (u0, u1) = if mirrored {
+                (1.0 - u1, 1.0 - u0)
             } else {
-                (lo, hi)
+                (u0, u1)
             };
             out[n] = AxisPart {
-                lo: lo.clamp(0.0, 1.0),
-                hi: hi.clamp(0.0, 1.0),
-                weight,
+                lo: u0.clamp(0.0, 1.0),
+                hi: u1.clamp(0.0, 1.0),
+                length,
                 tiles,
             };
             n += 1;
@@ -60,20 +63,21 @@ pub fn axis_parts(wrap: Wrap, tile: i64, frac: f64, lo: f64, hi: f64, cells: u32
     match wrap {
         Wrap::Repeat | Wrap::Mirror => {
             let mirror = wrap == Wrap::Mirror;
+            // tile-relative coordinates: tile index i covers [i, i + 1)
             let u0 = lo + frac;
             let u1 = hi + frac;
             let i0 = u0.floor();
             let i1 = (u1.ceil() - 1.0).max(i0);
             let odd = |i: f64| mirror && (tile.wrapping_add(i as i64)).rem_euclid(2) == 1;
             if i0 == i1 {
-                push(u0 - i0, u1 - i0, odd(i0), 1.0, 1);
+                push(u0 - i0, u1 - i0, odd(i0), hi - lo, 1);
             } else {
-                push(u0 - i0, 1.0, odd(i0), 1.0, 1);
+                push(u0 - i0, 1.0, odd(i0), (i0 + 1.0 - frac) - lo, 1);
                 let run = i1 - i0 - 1.0;
                 if run > 0.0 {
                     push(0.0, 1.0, false, run, run.min(u64::MAX as f64) as u64);
                 }
-                push(0.0, u1 - i1, odd(i1), 1.0, 1);
+                push(0.0, u1 - i1, odd(i1), hi - (i1 - frac), 1);
             }
         }
         Wrap::Clamp | Wrap::Black => {
@@ -82,20 +86,14 @@ pub fn axis_parts(wrap: Wrap, tile: i64, frac: f64, lo: f64, hi: f64, cells: u32
             let b1 = b0 + 1.0;
             let (ilo, ihi) = (lo.max(b0), hi.min(b1));
             if wrap == Wrap::Clamp {
+                // beyond an edge the texture is the edge texel's: read it
+                // from a strip inside that texel
                 let eps = squash_width(cells);
-                let below = hi.min(b0) - lo;
-                if below > 0.0 {
-                    push(0.0, eps, false, below / eps, 1);
-                }
-                if ihi > ilo {
-                    push(ilo - b0, ihi - b0, false, 1.0, 1);
-                }
-                let above = hi - lo.max(b1);
-                if above > 0.0 {
-                    push(1.0 - eps, 1.0, false, above / eps, 1);
-                }
-            } else if ihi > ilo {
-                push(ilo - b0, ihi - b0, false, 1.0, 1);
+                push(0.0, eps, false, hi.min(b0) - lo, 1);
+                push(ilo - b0, ihi - b0, false, ihi - ilo, 1);
+                push(1.0 - eps, 1.0, false, hi - lo.max(b1), 1);
+            } else {
+                push(ilo - b0, ihi - b0, false, ihi - ilo, 1);
             }
         }
     }
@@ -164,10 +162,10 @@ mod tests {
         let (p, n) = axis_parts(Wrap::Repeat, 0, 0.25, 0.0, 1e6 + 0.25, 8);
         assert_eq!(n, 3);
         assert_eq!((p[0].lo, p[0].hi), (0.25, 1.0));
-        assert_eq!((p[1].weight, p[1].tiles), (999_999.0, 999_999));
+        assert_eq!((p[1].length, p[1].tiles), (999_999.0, 999_999));
         assert_eq!((p[2].lo, p[2].hi), (0.0, 0.5));
-        let len: f64 = p[..n].iter().map(|a| (a.hi - a.lo) * a.weight).sum();
-        assert!((len - 1e6).abs() < 1e-6);
+        let len: f64 = p[..n].iter().map(|a| a.length).sum();
+        assert!((len - (1e6 + 0.25)).abs() < 1e-6);
     }
 
     #[test]
@@ -184,7 +182,7 @@ mod tests {
         let (p, n) = axis_parts(Wrap::Clamp, -3, 0.0, 0.0, 3.5, 4);
         assert_eq!(n, 2);
         assert_eq!((p[0].lo, p[0].hi), (0.0, 0.125));
-        assert_eq!(p[0].weight, 3.0 / 0.125);
+        assert_eq!(p[0].length, 3.0);
         assert_eq!((p[1].lo, p[1].hi), (0.0, 0.5));
         let (_, n) = axis_parts(Wrap::Black, 5, 0.0, 0.0, 0.5, 4);
         assert_eq!(n, 0);
@@ -211,6 +209,7 @@ mod tests {
                 want += f64::from(data[(y * w + x) as usize]) / f64::from(w * h);
             }
         }
-        assert!((got[0] - want).abs() < 1e-12, "{} vs {want}", got[0]);
+        // mixed nodes store f32 means: f32 precision
+        assert!((got[0] - want).abs() < 1e-6, "{} vs {want}", got[0]);
     }
 }

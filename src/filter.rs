@@ -66,6 +66,10 @@ pub enum Magnification {
 /// millisecond even for extreme anisotropy at a tiny delta.
 pub const DEFAULT_BUDGET: u32 = 16384;
 
+/// In strips mode, tree squares visited per fragment of the budget before
+/// the remaining daughter fragments fall back to tile means.
+pub const STRIPS_VISITS_PER_FRAGMENT: u32 = 64;
+
 /// Options of a lookup.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FilterOptions {
@@ -267,6 +271,11 @@ fn strips(
         return (m.map(|v| f64::from(v) * fp.area), fp.area);
     };
     let stop = k_used.min(i32::from(tree.depth()));
+    // Each daughter fragment's traversal is bounded by its outline in
+    // level-`stop` squares; this caps their total, so even `budget` long
+    // strips cannot take unbounded time: past it, daughters use tile means.
+    let cap = o.budget.saturating_mul(STRIPS_VISITS_PER_FRAGMENT);
+    let mut capped = false;
     let mut sum = [0.0f64; 4];
     let mut visited = 0u32;
     let mut dfs = 0u64;
@@ -282,18 +291,32 @@ fn strips(
                     x1: a.hi,
                     y1: b.hi,
                 };
-                let (s, v) = integrate_rect(tree, &r, stop);
-                let wgt = a.weight * b.weight;
-                for (acc, x) in sum.iter_mut().zip(s) {
-                    *acc += x * wgt;
+                let st = if visited >= cap {
+                    capped = true;
+                    0
+                } else {
+                    stop
+                };
+                // formula (3): the daughter's mean colour C* (a ratio of two
+                // quantities in tile coordinates, so their rounding cancels)
+                // times its area S measured in the local frame
+                let mean: [f64; 4] = if r.area() > 0.0 {
+                    let (s, v) = integrate_rect(tree, &r, st);
+                    visited = visited.saturating_add(v);
+                    s.map(|x| x / r.area())
+                } else {
+                    tree.point(a.lo, b.lo).map(f64::from)
+                };
+                let area = a.length * b.length;
+                for (acc, x) in sum.iter_mut().zip(mean) {
+                    *acc += x * area;
                 }
-                visited = visited.saturating_add(v);
                 dfs = dfs.saturating_add(a.tiles.saturating_mul(b.tiles));
             }
         }
     }
     let frag_area = total_area(&frags);
-    out.coarsened = k_used < k;
+    out.coarsened = k_used < k || capped;
     out.level_used = k_used;
     out.traversal_level = stop;
     out.estimated_error = estimated_error(k_used, fp.area, fp.perimeter);

@@ -103,7 +103,7 @@ pub fn strips(fp: &Footprint, family: Family, k: i32) -> Vec<Rect> {
         e[2] = e[2].min(p[b]);
         e[3] = e[3].max(p[b]);
     };
-    for poly in &fp.polys {
+    for poly in fp.polys() {
         let pts = poly.points();
         for i in 0..pts.len() {
             let (mut p, mut q) = (pts[i], pts[(i + 1) % pts.len()]);

@@ -71,13 +71,13 @@ impl Rect {
 
 /// Capacity of a [`Poly`].
 ///
-/// One half-plane cut of an `n`-gon keeps `k` vertices and adds one per
-/// crossing edge, at most `2 min(k, n - k)`, so the result has at most
-/// `4n/3` vertices. A quad (4) clipped by up to 4 wrap half-planes and then by
-/// a rectangle (8 cuts in all) stays below 4 (4/3)^8 < 40; in practice a
-/// convex input gains at most one vertex per cut (4 + 8 = 12). Pushing past
-/// capacity drops vertices instead of indexing out of bounds.
-pub const MAX_CLIPPED: usize = 40;
+/// The integrator clips only convex polygons (footprints are split into
+/// convex parts), and a half-plane cut adds at most one vertex to a convex
+/// polygon: a quad cut by up to 4 wrap half-planes and a rectangle's 4 sides
+/// has at most 4 + 8 = 12 vertices. Pushing past capacity (only a caller
+/// clipping a non-convex polygon could) drops vertices instead of indexing
+/// out of bounds.
+pub const MAX_CLIPPED: usize = 16;
 
 /// A small fixed-capacity polygon, so clipping in the hot loop allocates
 /// nothing.
@@ -245,23 +245,36 @@ pub fn perimeter(pts: &[Pt]) -> f64 {
 /// Moments `[∫1, ∫x, ∫y, ∫xy]` over a closed polygon, about the origin `o`
 /// (coordinates are taken relative to `o`), by Green's theorem. Signed like
 /// [`signed_area`].
+///
+/// Computed about the polygon's first vertex `p` and moved to `o` by the
+/// parallel-axis rule, so a tiny polygon far from `o` keeps its precision:
+/// `∫(x-o) = ∫(x-p) + (p-o) A`, and
+/// `∫(x-o)(y-o) = ∫(x-p)(y-p) + (py-oy) ∫(x-p) + (px-ox) ∫(y-p) + (px-ox)(py-oy) A`.
 pub fn moments(pts: &[Pt], o: Pt) -> [f64; 4] {
     let n = pts.len();
     if n < 3 {
         return [0.0; 4];
     }
+    let p = pts[0];
     let mut m = [0.0; 4];
     for i in 0..n {
-        let (x0, y0) = (pts[i][0] - o[0], pts[i][1] - o[1]);
+        let (x0, y0) = (pts[i][0] - p[0], pts[i][1] - p[1]);
         let j = (i + 1) % n;
-        let (x1, y1) = (pts[j][0] - o[0], pts[j][1] - o[1]);
+        let (x1, y1) = (pts[j][0] - p[0], pts[j][1] - p[1]);
         let c = x0 * y1 - x1 * y0;
         m[0] += c;
         m[1] += (x0 + x1) * c;
         m[2] += (y0 + y1) * c;
         m[3] += (x0 * y1 + 2.0 * x0 * y0 + 2.0 * x1 * y1 + x1 * y0) * c;
     }
-    [m[0] / 2.0, m[1] / 6.0, m[2] / 6.0, m[3] / 24.0]
+    let (a, mx, my, mxy) = (m[0] / 2.0, m[1] / 6.0, m[2] / 6.0, m[3] / 24.0);
+    let (dx, dy) = (p[0] - o[0], p[1] - o[1]);
+    [
+        a,
+        mx + dx * a,
+        my + dy * a,
+        mxy + dy * mx + dx * my + dx * dy * a,
+    ]
 }
 
 /// Whether point `p` lies inside a closed polygon under the nonzero rule.
@@ -355,11 +368,30 @@ mod tests {
 
     #[test]
     fn tiny_polygon_far_away_keeps_precision() {
+        // 1e7 + 2^-20 is exact in f64 (ulp(1e7) = 2^-29), so the input
+        // itself is precise and the area must be too
         let o = 1.0e7;
-        let e = 1.0e-6;
+        let e = (-20f64).exp2();
         let sq = [[o, o], [o + e, o], [o + e, o + e], [o, o + e]];
         let a = signed_area(&sq);
         assert!((a - e * e).abs() / (e * e) < 1e-6, "{a}");
+    }
+
+    #[test]
+    fn moments_about_a_far_origin_keep_precision() {
+        // a 1e-9 square at (0.3, 0.7): ∫x = x_c A exactly enough
+        let e = 1e-9;
+        let sq = [
+            [0.3, 0.7],
+            [0.3 + e, 0.7],
+            [0.3 + e, 0.7 + e],
+            [0.3, 0.7 + e],
+        ];
+        let m = moments(&sq, [0.0, 0.0]);
+        let a = e * e;
+        assert!((m[0] - a).abs() / a < 1e-6);
+        assert!((m[1] - (0.3 + e / 2.0) * a).abs() / (0.3 * a) < 1e-6);
+        assert!((m[3] - (0.3 + e / 2.0) * (0.7 + e / 2.0) * a).abs() / (0.21 * a) < 1e-6);
     }
 
     #[test]

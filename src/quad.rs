@@ -68,15 +68,19 @@ pub const DEGENERATE_AREA: f64 = 1e-10;
 pub const LINE_HALF_WIDTH: f64 = 1e-7;
 
 /// A checked, normalised footprint.
-#[derive(Clone, Debug)]
+///
+/// Its parts are one or two **convex** CCW polygons: a convex quad stays
+/// whole; a non-convex simple quad is split along the diagonal from its
+/// reflex corner (which always lies inside it); a bow-tie becomes its two
+/// lobes. Convex parts keep every clipped polygon small (a convex polygon
+/// gains at most one vertex per cut) and the clipping exact.
+#[derive(Clone, Copy, Debug)]
 pub struct Footprint {
     pub origin: Origin,
-    /// One simple CCW polygon, or two for a bow-tie (local coordinates).
-    pub polys: Vec<Poly>,
-    /// Bounding box of each polygon (local).
-    pub bounds: Vec<Rect>,
-    /// Area of each polygon (positive).
-    pub areas: Vec<f64>,
+    parts: [Poly; 2],
+    count: usize,
+    bounds: [Rect; 2],
+    areas: [f64; 2],
     /// Bounding box of the whole footprint (local).
     pub bbox: Rect,
     /// Total area `S_pp` (tile units squared).
@@ -106,11 +110,28 @@ fn crossing(p0: Pt, p1: Pt, q0: Pt, q1: Pt) -> Option<Pt> {
 }
 
 fn ccw(pts: &[Pt]) -> Poly {
-    let mut v: Vec<Pt> = pts.to_vec();
-    if signed_area(&v) < 0.0 {
-        v.reverse();
+    let mut p = Poly::new(pts);
+    if p.signed_area() < 0.0 {
+        p.pts[..p.len].reverse();
     }
-    Poly::new(&v)
+    p
+}
+
+/// A simple quad as convex CCW parts: itself, or two triangles split at
+/// the reflex corner.
+fn convex_parts(q: &[Pt; 4]) -> Vec<Poly> {
+    let orient = signed_area(q).signum();
+    let turn = |i: usize| {
+        let (a, b, c) = (q[(i + 3) % 4], q[i], q[(i + 1) % 4]);
+        (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
+    };
+    match (0..4).find(|&i| turn(i) * orient < 0.0) {
+        None => vec![ccw(q)],
+        Some(r) => vec![
+            ccw(&[q[r], q[(r + 1) % 4], q[(r + 2) % 4]]),
+            ccw(&[q[(r + 2) % 4], q[(r + 3) % 4], q[r]]),
+        ],
+    }
 }
 
 impl Footprint {
@@ -135,27 +156,19 @@ impl Footprint {
         } else if let Some(x) = crossing(lb, lc, ld, la) {
             vec![ccw(&[la, lb, x]), ccw(&[x, lc, ld])]
         } else {
-            vec![ccw(&local)]
+            convex_parts(&local)
         };
-        let areas: Vec<f64> = lobes.iter().map(|p| p.signed_area().abs()).collect();
-        let area: f64 = areas.iter().sum();
+        let area: f64 = lobes.iter().map(|p| p.signed_area().abs()).sum();
         if ext == 0.0 {
             return Ok(Self::point(origin));
         }
         if !(area > DEGENERATE_AREA * ext * ext) {
-            return Ok(Self::line(origin, &local, ext));
+            return Ok(Self::line(origin, &local));
         }
-        let bounds = lobes.iter().map(|p| Rect::bounding(p.points())).collect();
-        Ok(Footprint {
-            origin,
-            polys: lobes,
-            bounds,
-            areas,
-            bbox,
-            area,
-            perimeter: per,
-            kind: Kind::Area,
-        })
+        let mut fp = Self::from_polys(origin, lobes, per, Kind::Area)
+            .ok_or_else(|| Error::InvalidArgument("quad has no area".into()))?;
+        fp.bbox = bbox;
+        Ok(fp)
     }
 
     /// A point sample at the local origin: a square far below any texel so
@@ -168,7 +181,7 @@ impl Footprint {
 
     /// A line sample: the segment between the two corners farthest apart,
     /// widened to a rectangle of half-width [`LINE_HALF_WIDTH`] x length.
-    fn line(origin: Origin, local: &[Pt; 4], _ext: f64) -> Footprint {
+    fn line(origin: Origin, local: &[Pt; 4]) -> Footprint {
         let mut best = (0.0, 0, 1);
         for i in 0..4 {
             for j in i + 1..4 {
@@ -197,14 +210,21 @@ impl Footprint {
         let bbox = Rect::bounding(pts);
         Footprint {
             origin,
-            polys: vec![poly],
-            bounds: vec![bbox],
-            areas: vec![area],
+            parts: [poly, poly],
+            count: 1,
+            bounds: [bbox; 2],
+            areas: [area, 0.0],
             bbox,
             area,
             perimeter: perimeter(pts),
             kind,
         }
+    }
+
+    /// The convex CCW parts (local coordinates).
+    #[inline]
+    pub fn polys(&self) -> &[Poly] {
+        &self.parts[..self.count]
     }
 
     /// A footprint from already-normalised CCW polygons (clipped or mapped
@@ -216,39 +236,45 @@ impl Footprint {
         perimeter: f64,
         kind: Kind,
     ) -> Option<Footprint> {
-        let polys: Vec<Poly> = polys
-            .into_iter()
-            .filter(|p| p.signed_area() > 0.0)
-            .collect();
-        if polys.is_empty() {
-            return None;
-        }
-        let areas: Vec<f64> = polys.iter().map(|p| p.signed_area()).collect();
-        let bounds: Vec<Rect> = polys.iter().map(|p| Rect::bounding(p.points())).collect();
-        let bbox = bounds.iter().fold(bounds[0], |a, b| Rect {
-            x0: a.x0.min(b.x0),
-            y0: a.y0.min(b.y0),
-            x1: a.x1.max(b.x1),
-            y1: a.y1.max(b.y1),
-        });
-        let area = areas.iter().sum();
-        Some(Footprint {
+        let mut fp = Footprint {
             origin,
-            polys,
-            bounds,
-            areas,
-            bbox,
-            area,
+            parts: [Poly::new(&[]); 2],
+            count: 0,
+            bounds: [Rect {
+                x0: 0.0,
+                y0: 0.0,
+                x1: 0.0,
+                y1: 0.0,
+            }; 2],
+            areas: [0.0; 2],
+            bbox: Rect::bounding(&[]),
+            area: 0.0,
             perimeter,
             kind,
-        })
+        };
+        for p in polys.into_iter().filter(|p| p.signed_area() > 0.0).take(2) {
+            let b = Rect::bounding(p.points());
+            fp.parts[fp.count] = p;
+            fp.bounds[fp.count] = b;
+            fp.areas[fp.count] = p.signed_area();
+            fp.area += fp.areas[fp.count];
+            fp.bbox = Rect {
+                x0: fp.bbox.x0.min(b.x0),
+                y0: fp.bbox.y0.min(b.y0),
+                x1: fp.bbox.x1.max(b.x1),
+                y1: fp.bbox.y1.max(b.y1),
+            };
+            fp.count += 1;
+        }
+        (fp.count > 0).then_some(fp)
     }
 
     /// Area of the footprint inside a rectangle (local coordinates).
     #[inline]
     pub fn area_in(&self, r: &Rect) -> f64 {
         let mut a = 0.0;
-        for ((p, b), ar) in self.polys.iter().zip(&self.bounds).zip(&self.areas) {
+        for i in 0..self.count {
+            let (p, b, ar) = (&self.parts[i], &self.bounds[i], &self.areas[i]);
             if b.x0 >= r.x1 || b.x1 <= r.x0 || b.y0 >= r.y1 || b.y1 <= r.y0 {
                 continue;
             }
@@ -263,7 +289,7 @@ impl Footprint {
 
     /// The footprint's polygons clipped to a rectangle (local coordinates).
     pub fn clip(&self, r: &Rect) -> Vec<Poly> {
-        self.polys
+        self.polys()
             .iter()
             .map(|p| p.clip_rect(r))
             .filter(|p| p.len >= 3)
@@ -291,9 +317,20 @@ mod tests {
         // a-b-c-d crossing at (1, 0.5): two triangles of area 0.5 each
         let q: Quad = [[0.0, 0.0], [2.0, 1.0], [2.0, 0.0], [0.0, 1.0]];
         let f = Footprint::new(&q).unwrap();
-        assert_eq!(f.polys.len(), 2);
+        assert_eq!(f.polys().len(), 2);
         assert!((f.area - 1.0).abs() < 1e-15);
         assert!(f.areas.iter().all(|a| (a - 0.5).abs() < 1e-15));
+    }
+
+    #[test]
+    fn non_convex_quad_splits_at_its_reflex_corner() {
+        // arrowhead with reflex corner d = (1, 2): area 4 (two triangles of 2)
+        let q: Quad = [[0.0, 0.0], [4.0, 2.0], [0.0, 4.0], [1.0, 2.0]];
+        let f = Footprint::new(&q).unwrap();
+        assert_eq!(f.polys().len(), 2);
+        assert!((f.area - 6.0).abs() < 1e-12, "{}", f.area);
+        let convex: Quad = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        assert_eq!(Footprint::new(&convex).unwrap().polys().len(), 1);
     }
 
     #[test]
@@ -303,7 +340,12 @@ mod tests {
         let line: Quad = [[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [0.5, 0.5]];
         let f = Footprint::new(&line).unwrap();
         assert_eq!(f.kind, Kind::Line);
-        assert!(f.area > 0.0 && f.area < 1e-6);
+        // a rectangle 2 * 1e-7 * len wide along the segment (len = 2 sqrt 2)
+        assert!(
+            (f.area - 2.0 * LINE_HALF_WIDTH * 8.0).abs() < 1e-12,
+            "{}",
+            f.area
+        );
     }
 
     #[test]
@@ -319,8 +361,9 @@ mod tests {
 
     #[test]
     fn far_from_origin_keeps_small_footprints_exact() {
+        // offsets exactly representable next to 1e7 (ulp 2^-29)
         let o = 1.0e7 + 0.25;
-        let e = 1.0e-9;
+        let e = (-25f64).exp2();
         let q: Quad = [[o, o], [o + e, o], [o + e, o + e], [o, o + e]];
         let f = Footprint::new(&q).unwrap();
         assert_eq!(f.origin.tile, [10_000_000, 10_000_000]);

@@ -73,7 +73,7 @@ pub fn squash_width(cells: u32) -> f64 {
 
 /// A part of a footprint after clamp/black reduction: integrate `footprint`
 /// over the tiled plane and multiply by `weight`.
-#[derive(Clone, Debug)]
+#[derive(Clone, Copy, Debug)]
 pub struct Piece {
     pub footprint: Footprint,
     pub weight: f64,

@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Installs what the test suite needs beyond Rust: a C compiler with
+# sanitizers (gcc, already on the machine), pkg-config, OpenImageIO 2.4
+# (Debian) for the side-by-side host, cbindgen 0.29.4 for the header check,
+# and Pixar's usd-core for the USD harness. Idempotent: skips what is there.
+set -euo pipefail
+
+need_apt=()
+command -v pkg-config >/dev/null || need_apt+=(pkg-config)
+pkg-config --exists OpenImageIO 2>/dev/null || need_apt+=(libopenimageio-dev)
+command -v maketx >/dev/null || need_apt+=(openimageio-tools)
+if [ ${#need_apt[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ]; then
+    echo "apt-get install ${need_apt[*]}"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${need_apt[@]}" >/dev/null
+  else
+    echo "warning: not root, cannot install ${need_apt[*]}; tests that need them will fail" >&2
+  fi
+fi
+
+if ! command -v cbindgen >/dev/null || ! cbindgen --version | grep -q '0.29.4'; then
+  echo "cargo install cbindgen 0.29.4"
+  cargo install cbindgen --version 0.29.4 --locked --quiet
+fi
+
+if ! python3 -c 'import pxr, pytest' 2>/dev/null; then
+  echo "pip install usd-core pytest"
+  python3 -m pip install --quiet usd-core pytest
+fi

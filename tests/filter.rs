@@ -1,0 +1,617 @@
+//! Integration tests of `filter_footprint`: exactness, error bounds against
+//! the exact integrator, fragment-cover properties, and every hard case of
+//! the brief as its own named test.
+
+mod common;
+
+use common::{checker_1024, grey, parallelogram, photo};
+use fragtex::filter::DEFAULT_BUDGET;
+use fragtex::fragment::{Family, fragments, strips, total_area};
+use fragtex::quad::Footprint;
+use fragtex::reference::{exact, supersampled};
+use fragtex::*;
+use proptest::prelude::*;
+
+const REPEAT: [Wrap; 2] = [Wrap::Repeat; 2];
+
+fn opts(mode: Mode) -> FilterOptions {
+    FilterOptions {
+        mode,
+        ..FilterOptions::default()
+    }
+}
+
+fn both_modes() -> [FilterOptions; 2] {
+    [opts(Mode::Adaptive), opts(Mode::Strips)]
+}
+
+fn rot(c: [f64; 2], w: f64, h: f64, angle: f64) -> Quad {
+    let (s, co) = angle.sin_cos();
+    parallelogram(c, [w * co, w * s], [-h * s, h * co])
+}
+
+/// A 64 x 64 texture with texels in [0, 1] and real contrast everywhere.
+fn small_photo() -> Tree {
+    photo(64, 64)
+}
+
+// ---------------------------------------------------------------- exactness
+
+#[test]
+fn constant_texture_returns_the_constant_for_every_quad() {
+    let t = grey(37, 23, |_, _| 0.3125);
+    let quads: Vec<Quad> = vec![
+        rot([0.5, 0.5], 0.01, 0.02, 0.3),
+        rot([-3.7, 12.2], 5.0, 0.001, 1.1),
+        [[0.0, 0.0], [2.0, 1.0], [2.0, 0.0], [0.0, 1.0]], // bow-tie
+        [[0.0, 0.0], [4.0, 2.0], [0.0, 4.0], [1.0, 2.0]], // non-convex
+        [
+            [1e7, 1e7],
+            [1e7 + 1e-6, 1e7],
+            [1e7 + 1e-6, 1e7 + 1e-6],
+            [1e7, 1e7 + 1e-6],
+        ],
+        [[0.0, 0.0], [1e9, 0.0], [1e9, 1e9], [0.0, 1e9]],
+        [[0.25, 0.25]; 4],
+    ];
+    for q in &quads {
+        for o in both_modes() {
+            for wrap in [REPEAT, [Wrap::Clamp; 2], [Wrap::Mirror; 2]] {
+                for magnification in [Magnification::Box, Magnification::Bilinear] {
+                    let o = FilterOptions {
+                        wrap,
+                        magnification,
+                        ..o
+                    };
+                    let f = filter_footprint(q, &t, 0.05, &o).unwrap();
+                    assert!(
+                        (f.colour[0] - 0.3125).abs() < 1e-6,
+                        "{q:?} {o:?}: {}",
+                        f.colour[0]
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn adaptive_mode_is_exact_at_texel_level() {
+    // when formula (9) asks for squares finer than texels the adaptive mode
+    // clips against texels: the box-filtered integral, exactly
+    let t = small_photo();
+    for (i, q) in [
+        rot([0.3, 0.6], 0.05, 0.03, 0.4),
+        rot([2.1, -0.4], 0.2, 0.01, 2.0),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let f = filter_footprint(q, &t, 0.01, &FilterOptions::default()).unwrap();
+        assert_eq!(f.traversal_level, i32::from(t.depth()), "case {i}");
+        let e = exact(&t, q, REPEAT).unwrap();
+        assert!(
+            (f64::from(f.colour[0]) - e[0]).abs() < 1e-6,
+            "case {i}: {} vs {}",
+            f.colour[0],
+            e[0]
+        );
+        assert_eq!(f.area_ratio, 1.0);
+    }
+}
+
+#[test]
+fn exact_and_supersampled_references_agree() {
+    let t = small_photo();
+    let q = rot([0.4, 0.45], 0.3, 0.2, 0.7);
+    let e = exact(&t, &q, REPEAT).unwrap()[0];
+    let s = supersampled(&t, &q, REPEAT, 400, 7).unwrap()[0];
+    assert!((e - s).abs() < 2e-3, "{e} vs {s}");
+}
+
+// ---------------------------------------------------------------- checker, analytic
+
+#[test]
+fn checker_over_known_quads_matches_analytic_values() {
+    let t = checker_1024();
+    // one white square: s, t in [0, 1/8)
+    let q = [[0.01, 0.01], [0.1, 0.01], [0.1, 0.1], [0.01, 0.1]];
+    for o in both_modes() {
+        assert_eq!(filter_footprint(&q, &t, 0.05, &o).unwrap().colour[0], 1.0);
+    }
+    // a square straddling the corner of four checker squares symmetrically: 1/2
+    let q = rot([0.125, 0.125], 0.05, 0.05, 0.0);
+    for o in both_modes() {
+        let c = filter_footprint(&q, &t, 0.05, &o).unwrap().colour[0];
+        assert!((c - 0.5).abs() < 1e-6, "{c}");
+    }
+    // a rectangle [0.1, 0.2] x [0.0, 0.1]: s in [0.1, 0.125) white col 0,
+    // [0.125, 0.2] black col 1 (rows 0): white fraction 0.025/0.1 = 0.25
+    let q = [[0.1, 0.0], [0.2, 0.0], [0.2, 0.1], [0.1, 0.1]];
+    let c = filter_footprint(&q, &t, 0.05, &FilterOptions::default())
+        .unwrap()
+        .colour[0];
+    assert!((c - 0.25).abs() < 1e-6, "{c}");
+    // a right triangle with legs 0.25 from the checker corner (1/8, 1/8)
+    // (the fourth corner lies on its hypotenuse's opposite leg): in
+    // x' = s - 1/8, y' = t - 1/8 it is x' + y' <= 1/4. White square (1, 1),
+    // x', y' in [0, 1/8], lies wholly inside (area 1/64); the black squares
+    // (2, 1) and (1, 2) take the rest; white (2, 2) touches it at a point.
+    // Triangle area 1/32, so the mean is (1/64) / (1/32) = 1/2.
+    let q = [
+        [0.125, 0.125],
+        [0.375, 0.125],
+        [0.125, 0.375],
+        [0.125, 0.25],
+    ];
+    let e = exact(&t, &q, REPEAT).unwrap()[0];
+    assert!((e - 0.5).abs() < 1e-9, "{e}");
+    let c = filter_footprint(&q, &t, 0.05, &FilterOptions::default())
+        .unwrap()
+        .colour[0];
+    assert!((f64::from(c) - 0.5).abs() < 1e-6, "{c}");
+}
+
+// ---------------------------------------------------------------- properties
+
+fn quad_strategy() -> impl Strategy<Value = Quad> {
+    (
+        -4.0f64..4.0,
+        -4.0f64..4.0,
+        -7.0f64..0.0, // log2 of size
+        0.0f64..3.0,  // log2 of anisotropy
+        0.0f64..std::f64::consts::PI,
+        -0.3f64..0.3, // skew / perspective perturbation
+    )
+        .prop_map(|(cx, cy, ls, la, ang, skew)| {
+            let w = ls.exp2() * la.exp2().sqrt();
+            let h = ls.exp2() / la.exp2().sqrt();
+            let mut q = rot([cx, cy], w, h, ang);
+            // perturb one corner to make a general (perspective-like) quad
+            q[2][0] += skew * w;
+            q[2][1] += skew * h;
+            q
+        })
+}
+
+fn is_convex(q: &Quad) -> bool {
+    let mut sign = 0.0;
+    for i in 0..4 {
+        let (a, b, c) = (q[i], q[(i + 1) % 4], q[(i + 2) % 4]);
+        let cr = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
+        if cr != 0.0 {
+            if sign != 0.0 && cr.signum() != sign {
+                return false;
+            }
+            sign = cr.signum();
+        }
+    }
+    true
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, .. ProptestConfig::default() })]
+
+    /// Rules 1 and 2 for the strip construction: the fragments cover the
+    /// footprint (the footprint's area inside them is all of it) and no two
+    /// overlap; area ratio >= 1 and within the bound of estimate (8)
+    /// (`sqrt 2` times it for non-convex quads, see `fragment`).
+    #[test]
+    fn strips_cover_without_overlap_within_the_bound(q in quad_strategy(), d in prop::sample::select(vec![0.5, 0.2, 0.1, 0.05])) {
+        let fp = Footprint::new(&q).unwrap();
+        let k = fragtex::level::split_level(d, fp.area, fp.perimeter);
+        if let Some((_, frags)) = fragments(&fp, k, 4096) {
+            let covered: f64 = frags.iter().map(|r| fp.area_in(r)).sum();
+            prop_assert!((covered - fp.area).abs() <= 1e-9 * fp.area, "covered {covered} of {}", fp.area);
+            for (i, a) in frags.iter().enumerate() {
+                for b in &frags[i + 1..] {
+                    prop_assert!(a.intersect(b).area() <= 1e-12 * fp.area);
+                }
+            }
+            let ratio = total_area(&frags) / fp.area;
+            let est = fragtex::level::estimated_error(k, fp.area, fp.perimeter);
+            let bound = if is_convex(&q) { est } else { std::f64::consts::SQRT_2 * est };
+            prop_assert!(ratio >= 1.0 - 1e-12);
+            prop_assert!(ratio - 1.0 <= bound * (1.0 + 1e-9), "ratio {ratio} bound {bound}");
+        }
+    }
+
+    /// The colour error against the exact integral stays within what delta
+    /// allows: at most `2 delta` times the texture's contrast (1 here) in
+    /// adaptive mode (the bound in `adaptive` is `sqrt 2 delta` plus a
+    /// second-order term), and `3 delta` in strips mode, whose over-cover
+    /// (`<= sqrt 2 delta`) adds to the truncation error at level k.
+    #[test]
+    fn error_within_what_delta_allows(q in quad_strategy(), d in prop::sample::select(vec![0.5, 0.2, 0.1, 0.05, 0.01])) {
+        let t = small_photo();
+        let e = exact(&t, &q, REPEAT).unwrap()[0];
+        let a = filter_footprint(&q, &t, d, &opts(Mode::Adaptive)).unwrap();
+        prop_assert!(!a.coarsened);
+        prop_assert!((f64::from(a.colour[0]) - e).abs() <= 2.0 * d, "adaptive {} exact {e}", a.colour[0]);
+        let s = filter_footprint(&q, &t, d, &opts(Mode::Strips)).unwrap();
+        if !s.coarsened {
+            prop_assert!((f64::from(s.colour[0]) - e).abs() <= 3.0 * d, "strips {} exact {e}", s.colour[0]);
+        }
+    }
+
+    /// Under repeat, moving a footprint by whole tiles changes nothing.
+    #[test]
+    fn whole_tile_translation_is_invariant(q in quad_strategy(), dx in -1000i32..1000, dy in -1000i32..1000) {
+        let t = small_photo();
+        let moved = q.map(|p| [p[0] + f64::from(dx), p[1] + f64::from(dy)]);
+        for o in both_modes() {
+            let a = filter_footprint(&q, &t, 0.05, &o).unwrap().colour[0];
+            let b = filter_footprint(&moved, &t, 0.05, &o).unwrap().colour[0];
+            prop_assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+        }
+    }
+
+    /// Any finite quad gives a finite colour within the texture's range.
+    #[test]
+    fn finite_inputs_give_finite_bounded_results(
+        c in prop::array::uniform8(-1e9f64..1e9),
+        scale in prop::sample::select(vec![1e-12, 1e-6, 1e-3, 1.0, 1e3, 1e9]),
+        d in prop::sample::select(vec![1e-6, 0.05, 10.0]),
+    ) {
+        let t = small_photo();
+        let base = [c[0], c[1]];
+        let q: Quad = [base, [base[0] + c[2] * scale * 1e-9, base[1] + c[3] * scale * 1e-9],
+            [base[0] + c[4] * scale * 1e-9, base[1] + c[5] * scale * 1e-9],
+            [base[0] + c[6] * scale * 1e-9, base[1] + c[7] * scale * 1e-9]];
+        for o in both_modes() {
+            let f = filter_footprint(&q, &t, d, &o).unwrap();
+            prop_assert!(f.colour[0].is_finite() && (-1e-4..=1.0001).contains(&f.colour[0]), "{q:?}: {f:?}");
+            match o.mode {
+                Mode::Adaptive => prop_assert!(f.nodes_visited <= 8 * DEFAULT_BUDGET + 256),
+                // past the visit cap each of the <= 9 daughter classes of a
+                // fragment costs one square
+                Mode::Strips => prop_assert!(f.fragments <= DEFAULT_BUDGET
+                    && f.nodes_visited <= (fragtex::filter::STRIPS_VISITS_PER_FRAGMENT + 9) * DEFAULT_BUDGET + 16384),
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------- wrap modes
+
+#[test]
+fn wrap_modes_match_the_exact_integral() {
+    let t = small_photo();
+    let quads = [
+        rot([-0.1, 0.5], 0.5, 0.2, 0.3),
+        rot([1.05, 1.1], 0.3, 0.4, 1.0),
+        rot([-2.5, 3.5], 2.0, 1.5, 0.2),
+        rot([0.5, -0.02], 0.02, 0.1, 0.0),
+    ];
+    for wrap in [
+        [Wrap::Clamp; 2],
+        [Wrap::Mirror; 2],
+        [Wrap::Black; 2],
+        [Wrap::Clamp, Wrap::Mirror],
+        [Wrap::Black, Wrap::Repeat],
+    ] {
+        for q in &quads {
+            let e = exact(&t, q, wrap).unwrap()[0];
+            let o = FilterOptions {
+                wrap,
+                ..FilterOptions::default()
+            };
+            let a = filter_footprint(q, &t, 0.01, &o).unwrap().colour[0];
+            assert!(
+                (f64::from(a) - e).abs() < 0.02,
+                "{wrap:?} {q:?}: adaptive {a} vs {e}"
+            );
+            let o = FilterOptions {
+                mode: Mode::Strips,
+                ..o
+            };
+            let s = filter_footprint(q, &t, 0.01, &o).unwrap().colour[0];
+            assert!(
+                (f64::from(s) - e).abs() < 0.03,
+                "{wrap:?} {q:?}: strips {s} vs {e}"
+            );
+        }
+    }
+}
+
+#[test]
+fn black_outside_counts_area_but_no_colour() {
+    let t = grey(8, 8, |_, _| 1.0);
+    // half the quad lies left of s = 0
+    let q = [[-0.5, 0.25], [0.5, 0.25], [0.5, 0.75], [-0.5, 0.75]];
+    let o = FilterOptions {
+        wrap: [Wrap::Black, Wrap::Repeat],
+        ..FilterOptions::default()
+    };
+    for mode in [Mode::Adaptive, Mode::Strips] {
+        let c = filter_footprint(&q, &t, 0.05, &FilterOptions { mode, ..o })
+            .unwrap()
+            .colour[0];
+        assert!((c - 0.5).abs() < 1e-6, "{mode:?}: {c}");
+    }
+}
+
+#[test]
+fn clamp_extends_edge_texels() {
+    // left column 1, rest 0: far left of the tile, clamp gives 1
+    let t = grey(8, 8, |x, _| if x == 0 { 1.0 } else { 0.0 });
+    let q = rot([-50.0, 0.5], 3.0, 0.2, 0.1);
+    for mode in [Mode::Adaptive, Mode::Strips] {
+        let o = FilterOptions {
+            wrap: [Wrap::Clamp, Wrap::Clamp],
+            mode,
+            ..FilterOptions::default()
+        };
+        let c = filter_footprint(&q, &t, 0.05, &o).unwrap().colour[0];
+        assert!((c - 1.0).abs() < 1e-6, "{mode:?}: {c}");
+    }
+}
+
+// ---------------------------------------------------------------- hard cases
+
+#[test]
+fn hard_case_zero_area_point_sample() {
+    let t = grey(4, 4, |x, y| (x + 4 * y) as f32 / 16.0);
+    // texel (2, 1) covers s in [0.5, 0.75), t in [0.25, 0.5)
+    let q = [[0.6, 0.3]; 4];
+    for o in both_modes() {
+        let f = filter_footprint(&q, &t, 0.05, &o).unwrap();
+        assert_eq!(f.kind, Kind::Point);
+        assert!((f.colour[0] - 6.0 / 16.0).abs() < 1e-6, "{}", f.colour[0]);
+    }
+}
+
+#[test]
+fn hard_case_collinear_corners_line_sample() {
+    let t = grey(4, 4, |x, _| x as f32 / 4.0);
+    // a horizontal segment through row 0 from s = 0 to s = 1: mean of columns
+    let q = [[0.0, 0.1], [0.5, 0.1], [1.0, 0.1], [0.25, 0.1]];
+    for o in both_modes() {
+        let f = filter_footprint(&q, &t, 0.05, &o).unwrap();
+        assert_eq!(f.kind, Kind::Line);
+        assert!((f.colour[0] - 0.375).abs() < 1e-4, "{}", f.colour[0]);
+    }
+}
+
+#[test]
+fn hard_case_bow_tie() {
+    // left half 0, right half 1; bow-tie lobes: left triangle area 1/4 ... both lobes
+    let t = grey(2, 1, |x, _| x as f32);
+    // lobes: x in [0, 0.5] (left, black) and [0.5, 1] (right, white), equal areas
+    let q = [[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]];
+    for o in both_modes() {
+        let f = filter_footprint(&q, &t, 0.05, &o).unwrap();
+        assert!((f.area - 0.5).abs() < 1e-12);
+        assert!((f.colour[0] - 0.5).abs() < 0.05, "{o:?}: {}", f.colour[0]);
+    }
+    let e = exact(&t, &q, REPEAT).unwrap()[0];
+    assert!((e - 0.5).abs() < 1e-12);
+}
+
+#[test]
+fn hard_case_non_convex_quad() {
+    let t = small_photo();
+    let q = [[0.1, 0.1], [0.5, 0.3], [0.1, 0.5], [0.2, 0.3]];
+    let e = exact(&t, &q, REPEAT).unwrap()[0];
+    for o in both_modes() {
+        let c = filter_footprint(&q, &t, 0.02, &o).unwrap().colour[0];
+        assert!((f64::from(c) - e).abs() < 0.04, "{o:?}: {c} vs {e}");
+    }
+}
+
+#[test]
+fn hard_case_clockwise_equals_counter_clockwise() {
+    let t = small_photo();
+    let q = rot([0.3, 0.7], 0.2, 0.05, 0.8);
+    let r = [q[0], q[3], q[2], q[1]];
+    for o in both_modes() {
+        let a = filter_footprint(&q, &t, 0.05, &o).unwrap().colour[0];
+        let b = filter_footprint(&r, &t, 0.05, &o).unwrap().colour[0];
+        assert!((a - b).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn hard_case_corners_1e9_apart() {
+    let t = small_photo();
+    let q = [[0.0, 0.0], [1e9, 0.0], [1e9, 1e9], [0.0, 1e9]];
+    for o in both_modes() {
+        let f = filter_footprint(&q, &t, 0.05, &o).unwrap();
+        // the mean over ~10^18 whole tiles is the tile mean
+        assert!((f.colour[0] - t.mean()[0]).abs() < 1e-6, "{f:?}");
+        // work depends on the shape, not the size: a few times the squares
+        // formula (6) says the outline crosses at the level used
+        let crossed = fragtex::level::crossed_squares(f.level_used, f.area.sqrt() * 4.0);
+        assert!(f64::from(f.nodes_visited) <= 4.0 * crossed + 64.0, "{f:?}");
+    }
+}
+
+#[test]
+fn hard_case_quad_1e12_wide() {
+    let t = grey(4, 4, |x, y| (x + 4 * y) as f32 / 16.0);
+    let q = rot([0.6, 0.3], 1e-12, 1e-12, 0.3);
+    for o in both_modes() {
+        let f = filter_footprint(&q, &t, 0.05, &o).unwrap();
+        assert_eq!(f.kind, Kind::Area);
+        assert!((f.colour[0] - 6.0 / 16.0).abs() < 1e-6, "{}", f.colour[0]);
+    }
+}
+
+#[test]
+fn hard_case_coordinates_near_1e7() {
+    // the same footprint near the origin and 10^7 tiles away agree, and a
+    // footprint straddling a texel edge there still splits correctly
+    let t = small_photo();
+    let q = rot([0.3, 0.4], 0.01, 0.004, 0.5);
+    let far = q.map(|p| [p[0] + 1e7, p[1] - 1e7]);
+    for o in both_modes() {
+        let a = filter_footprint(&q, &t, 0.05, &o).unwrap().colour[0];
+        let b = filter_footprint(&far, &t, 0.05, &o).unwrap().colour[0];
+        assert!((a - b).abs() < 1e-5, "{a} vs {b}");
+    }
+    let t2 = grey(2, 1, |x, _| x as f32);
+    let q = rot([1e7 + 0.5, 0.5], 1e-6, 1e-6, 0.0);
+    let c = filter_footprint(&q, &t2, 0.05, &FilterOptions::default())
+        .unwrap()
+        .colour[0];
+    assert!((c - 0.5).abs() < 1e-3, "{c}");
+}
+
+#[test]
+fn hard_case_non_finite_inputs_are_errors() {
+    let t = small_photo();
+    let good = rot([0.5, 0.5], 0.1, 0.1, 0.0);
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let mut q = good;
+        q[1][0] = bad;
+        assert!(matches!(
+            filter_footprint(&q, &t, 0.05, &FilterOptions::default()),
+            Err(Error::NonFinite(_))
+        ));
+        assert!(filter_footprint(&good, &t, bad, &FilterOptions::default()).is_err());
+    }
+    assert!(filter_footprint(&good, &t, 0.0, &FilterOptions::default()).is_err());
+    assert!(filter_footprint(&good, &t, -1.0, &FilterOptions::default()).is_err());
+    let zero = FilterOptions {
+        budget: 0,
+        ..FilterOptions::default()
+    };
+    assert!(filter_footprint(&good, &t, 0.05, &zero).is_err());
+}
+
+#[test]
+fn hard_case_grazing_sliver_is_bounded_and_flagged() {
+    // a horizon-like sliver: 3 texels wide, 40 tiles long, at a tiny delta;
+    // a 1024^2 texture, so the texel level lies beyond the budget
+    let t = photo(1024, 1024);
+    let q = rot([0.3, 0.3], 40.0, 3.0 / 1024.0, 1.3);
+    let f = filter_footprint(&q, &t, 1e-4, &FilterOptions::default()).unwrap();
+    assert!(f.coarsened, "{f:?}");
+    assert!(f.level_used < f.level);
+    assert!(f.nodes_visited <= 8 * DEFAULT_BUDGET);
+    let e = supersampled(&t, &q, REPEAT, 2000, 3).unwrap()[0];
+    assert!(
+        (f64::from(f.colour[0]) - e).abs() < 0.02,
+        "{} vs {e}",
+        f.colour[0]
+    );
+    let s = filter_footprint(&q, &t, 1e-4, &opts(Mode::Strips)).unwrap();
+    assert!(s.coarsened && s.fragments <= DEFAULT_BUDGET);
+}
+
+#[test]
+fn many_tiles_cost_what_few_tiles_cost() {
+    // a square over 10 tiles and one over 10^6 tiles: the same work
+    let t = small_photo();
+    let few = rot([0.5, 0.5], 10f64.sqrt(), 10f64.sqrt(), 0.2);
+    let many = rot([0.5, 0.5], 1000.0, 1000.0, 0.2);
+    for o in both_modes() {
+        let a = filter_footprint(&few, &t, 0.05, &o).unwrap();
+        let b = filter_footprint(&many, &t, 0.05, &o).unwrap();
+        // the same shape at 10^5 times the area: about the same work (the
+        // grid's alignment with the corners differs, hence the factor 2)
+        assert!(
+            b.nodes_visited <= 2 * a.nodes_visited,
+            "{o:?}: {} vs {}",
+            b.nodes_visited,
+            a.nodes_visited
+        );
+        assert!(b.daughter_fragments >= 999_000, "{}", b.daughter_fragments);
+    }
+}
+
+// ---------------------------------------------------------------- magnification
+
+#[test]
+fn bilinear_magnification_is_smooth_and_exact_at_texel_centres() {
+    let t = grey(4, 1, |x, _| [0.0, 1.0, 0.0, 1.0][x as usize]);
+    let o = FilterOptions {
+        magnification: Magnification::Bilinear,
+        ..FilterOptions::default()
+    };
+    let at = |s: f64| {
+        let q = rot([s, 0.5], 1e-4, 1e-4, 0.0);
+        filter_footprint(&q, &t, 0.05, &o).unwrap().colour[0]
+    };
+    // texel centres: s = 0.125, 0.375 -> exactly the texel values
+    assert!((at(0.125) - 0.0).abs() < 1e-3);
+    assert!((at(0.375) - 1.0).abs() < 1e-3);
+    // halfway between centres: the average
+    assert!((at(0.25) - 0.5).abs() < 1e-3);
+    // repeat wrap: between texel 3 (s = 0.875) and texel 0 (s = 1.125)
+    assert!((at(1.0) - 0.5).abs() < 1e-3);
+    // box mode is a step there
+    let q = rot([0.24, 0.5], 1e-4, 1e-4, 0.0);
+    assert_eq!(
+        filter_footprint(&q, &t, 0.05, &FilterOptions::default())
+            .unwrap()
+            .colour[0],
+        0.0
+    );
+    // continuity as footprints grow through the blend zone (2 to 4 texels)
+    let mut prev = None;
+    for i in 0..=60 {
+        let w = (0.5 + 0.1 * i as f64) / 4.0;
+        let q = rot([0.3, 0.5], w, 1e-3, 0.0);
+        let c = filter_footprint(&q, &t, 0.01, &o).unwrap().colour[0];
+        if let Some(p) = prev {
+            assert!((c - p as f32).abs() < 0.06, "jump at width {w}: {p} -> {c}");
+        }
+        prev = Some(c);
+    }
+}
+
+// ---------------------------------------------------------------- threads
+
+#[test]
+fn trees_are_shared_across_threads_without_locks() {
+    fn assert_send_sync<T: Send + Sync>() {}
+    assert_send_sync::<Tree>();
+    let t = std::sync::Arc::new(small_photo());
+    let quads: Vec<Quad> = (0..200)
+        .map(|i| rot([i as f64 * 0.013, i as f64 * 0.007], 0.02, 0.01, i as f64))
+        .collect();
+    let single: Vec<f32> = quads
+        .iter()
+        .map(|q| {
+            filter_footprint(q, &t, 0.05, &FilterOptions::default())
+                .unwrap()
+                .colour[0]
+        })
+        .collect();
+    let handles: Vec<_> = (0..4)
+        .map(|_| {
+            let t = t.clone();
+            let quads = quads.clone();
+            std::thread::spawn(move || {
+                quads
+                    .iter()
+                    .map(|q| {
+                        filter_footprint(q, &t, 0.05, &FilterOptions::default())
+                            .unwrap()
+                            .colour[0]
+                    })
+                    .collect::<Vec<f32>>()
+            })
+        })
+        .collect();
+    for h in handles {
+        assert_eq!(h.join().unwrap(), single);
+    }
+}
+
+#[test]
+fn strips_family_choice_is_reported() {
+    let t = small_photo();
+    // long in s: strips across s (GX) follow it
+    let q = rot([0.5, 0.5], 0.5, 0.02, 0.02);
+    let f = filter_footprint(&q, &t, 0.1, &opts(Mode::Strips)).unwrap();
+    let fp = Footprint::new(&q).unwrap();
+    let gx = total_area(&strips(&fp, Family::Gx, f.level_used));
+    let gz = total_area(&strips(&fp, Family::Gz, f.level_used));
+    assert_eq!(
+        f.family,
+        Some(if gx <= gz { Family::Gx } else { Family::Gz })
+    );
+    assert!((f.area_ratio - gx.min(gz) / fp.area).abs() < 1e-12);
+}
