@@ -107,7 +107,7 @@ impl Descent<'_> {
     pub fn run(&self, acc: &mut Accum) {
         let b = self.fp.bbox;
         let ext = (b.x1 - b.x0).max(b.y1 - b.y0);
-        if !(ext > 0.0) {
+        if ext.is_nan() || ext <= 0.0 {
             return;
         }
         let j0 = (-ext.log2()).floor().clamp(-60.0, 0.0) as i32;
@@ -182,11 +182,14 @@ impl Descent<'_> {
             mirrored: [odd(0), odd(1)],
         };
         acc.daughters = acc.daughters.saturating_add(1);
-        self.node(self.tree.root(), &place, Some(a), acc);
+        let root = self.tree.root();
+        let rr = place.rect(self.tree.unit_rect(&root.rect));
+        self.node(root, rr, &place, Some(a), acc);
     }
 
-    fn node(&self, node: NodeRef, place: &TilePlace, known: Option<f64>, acc: &mut Accum) {
-        let r = place.rect(self.tree.unit_rect(&node.rect));
+    /// A tree square `node`, at `r` in local coordinates; `known` is its
+    /// covered area when the caller has it already.
+    fn node(&self, node: NodeRef, r: Rect, place: &TilePlace, known: Option<f64>, acc: &mut Accum) {
         let a = match known {
             Some(a) => a,
             None => {
@@ -217,7 +220,7 @@ impl Descent<'_> {
                 if cr.x0 >= b.x1 || cr.x1 <= b.x0 || cr.y0 >= b.y1 || cr.y1 <= b.y0 {
                     continue;
                 }
-                self.node(ch, place, None, acc);
+                self.node(ch, cr, place, None, acc);
             }
         }
     }

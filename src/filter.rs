@@ -62,9 +62,12 @@ pub enum Magnification {
 }
 
 /// Default work budget: level-`k` squares the outline may cross, or strips
-/// in [`Mode::Strips`]. At about 50 ns a square this bounds a lookup near a
-/// millisecond even for extreme anisotropy at a tiny delta.
-pub const DEFAULT_BUDGET: u32 = 16384;
+/// in [`Mode::Strips`]. A descent visits a few times this many squares at
+/// 15-50 ns each, which bounds a lookup near half a millisecond even for
+/// extreme anisotropy at a tiny delta; footprints that would need more (on
+/// the horizon scene at delta 0.05: the slivers nearest the horizon) are
+/// coarsened and flagged.
+pub const DEFAULT_BUDGET: u32 = 4096;
 
 /// In strips mode, tree squares visited per fragment of the budget before
 /// the remaining daughter fragments fall back to tile means.
@@ -228,16 +231,23 @@ fn adaptive(
     let g_wanted = k.min(depth);
     let g = level_within_budget(g_wanted, fp.perimeter, o.budget);
     let mut acc = Accum::default();
-    for piece in wrap::pieces(fp, o.wrap, cells) {
+    let descend = |fp: &Footprint, weight: f64, acc: &mut Accum| {
         Descent {
             tree,
-            fp: &piece.footprint,
+            fp,
             wrap: o.wrap,
             stop: g,
             cap: o.budget.saturating_mul(8),
-            weight: piece.weight,
+            weight,
         }
-        .run(&mut acc);
+        .run(acc)
+    };
+    if o.wrap[0].is_tiled() && o.wrap[1].is_tiled() {
+        descend(fp, 1.0, &mut acc);
+    } else {
+        for piece in wrap::pieces(fp, o.wrap, cells) {
+            descend(&piece.footprint, piece.weight, &mut acc);
+        }
     }
     out.coarsened = g < g_wanted || acc.capped;
     out.level_used = if g < g_wanted { g } else { k };

@@ -103,9 +103,8 @@ pub fn load_tree(
     progress: Option<Progress<'_>>,
 ) -> Result<Tree> {
     if extension(path) == "svg" {
-        // RESTORE-WHEN-VECTOR-LANDS
-        let _ = options.vector_depth;
-        return Err(decode_err(path, "svg pending"));
+        let depth = options.vector_depth.unwrap_or(crate::vector::DEFAULT_DEPTH);
+        return crate::svg::load_svg_tree(path, depth, progress);
     }
     let texels = load_texels(path, options.colour_space)?;
     build_tree(&texels, progress)
@@ -159,6 +158,29 @@ mod tests {
         let t = load_texels(&p, ColourSpace::Srgb).unwrap();
         assert_eq!(t.channels(), 4);
         assert_eq!(t.get(2, 1), [1.0, 1.0, 2.0, 1.0]);
+    }
+
+    #[test]
+    fn svg_files_become_vector_trees() {
+        let p = tmp("half.svg");
+        std::fs::write(
+            &p,
+            r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 2 2"><rect x="0" y="0" width="1" height="2" fill="white"/></svg>"#,
+        )
+        .unwrap();
+        let t = load_tree(
+            &p,
+            &LoadOptions {
+                vector_depth: Some(6),
+                ..LoadOptions::default()
+            },
+            None,
+        )
+        .unwrap();
+        assert_eq!(t.source(), &crate::tree::Source::Vector);
+        assert_eq!(t.depth(), 6);
+        // the left half is opaque white: mean alpha 1/2
+        assert!((t.mean()[3] - 0.5).abs() < 1e-6, "{:?}", t.mean());
     }
 
     #[test]

@@ -162,7 +162,7 @@ impl Footprint {
         if ext == 0.0 {
             return Ok(Self::point(origin));
         }
-        if !(area > DEGENERATE_AREA * ext * ext) {
+        if area.is_nan() || area <= DEGENERATE_AREA * ext * ext {
             return Ok(Self::line(origin, &local));
         }
         let mut fp = Self::from_polys(origin, lobes, per, Kind::Area)

@@ -151,6 +151,9 @@ pub struct Tree {
     channels: u8,
     width: u32,
     height: u32,
+    /// `1/width`, `1/height`: cell edges are `x * inv` everywhere, so
+    /// neighbouring squares share bit-identical edges.
+    inv: [f64; 2],
     depth: u8,
     nodes: Vec<Node>,
     source: Source,
@@ -185,6 +188,7 @@ impl Tree {
             channels,
             width,
             height,
+            inv: [1.0 / f64::from(width), 1.0 / f64::from(height)],
             depth,
             nodes,
             source,
@@ -354,13 +358,12 @@ impl Tree {
     /// The node rectangle in unit-texture coordinates `[s0, s1) x [t0, t1)`.
     #[inline]
     pub fn unit_rect(&self, rect: &CellRect) -> [f64; 4] {
-        let w = f64::from(self.width);
-        let h = f64::from(self.height);
+        let [iw, ih] = self.inv;
         [
-            f64::from(rect.x0) / w,
-            f64::from(rect.y0) / h,
-            f64::from(rect.x1) / w,
-            f64::from(rect.y1) / h,
+            f64::from(rect.x0) * iw,
+            f64::from(rect.y0) * ih,
+            f64::from(rect.x1) * iw,
+            f64::from(rect.y1) * ih,
         ]
     }
 

@@ -101,7 +101,7 @@ fn regions(wrap: Wrap, origin: &Origin, axis: usize) -> Vec<(f64, f64, Option<f6
 pub fn pieces(fp: &Footprint, wrap: [Wrap; 2], cells: [u32; 2]) -> Vec<Piece> {
     if wrap[0].is_tiled() && wrap[1].is_tiled() {
         return vec![Piece {
-            footprint: fp.clone(),
+            footprint: *fp,
             weight: 1.0,
         }];
     }
@@ -155,7 +155,7 @@ fn squash(
     let mut shift = [0.0, 0.0];
     for axis in 0..2 {
         if let Some(edge) = target[axis] {
-            if !(len[axis] > 0.0) {
+            if len[axis].is_nan() || len[axis] <= 0.0 {
                 return None;
             }
             let eps = squash_width(cells[axis]);
