@@ -615,3 +615,55 @@ fn strips_family_choice_is_reported() {
     );
     assert!((f.area_ratio - gx.min(gz) / fp.area).abs() < 1e-12);
 }
+
+// ---------------------------------------------------------------- vector trees
+
+mod vector_textures {
+    use super::*;
+    use fragtex::vector::{VectorTexture, build_vector_tree, exact_integral};
+
+    fn mean_of(tex: &VectorTexture, q: &Quad) -> f64 {
+        let (sum, area) = exact_integral(tex, q);
+        sum[0] / area
+    }
+
+    #[test]
+    fn vector_checker_over_squares_and_quads_matches_analytic_values() {
+        let white = [1.0, 0.0, 0.0, 0.0];
+        let black = [0.0; 4];
+        let tex = VectorTexture::checker(8, white, black, 1);
+        let tree = build_vector_tree(&tex, 10, None).unwrap();
+        // 64 uniform squares: every quad's integral is exact under the tree
+        let cases: [Quad; 3] = [
+            [[0.1, 0.0], [0.2, 0.0], [0.2, 0.1], [0.1, 0.1]],
+            rot([0.31, 0.47], 0.2, 0.13, 0.6),
+            [[0.125, 0.125], [0.375, 0.125], [0.125, 0.375], [0.125, 0.25]],
+        ];
+        let analytic = [0.25, mean_of(&tex, &cases[1]), 0.5];
+        for (q, want) in cases.iter().zip(analytic) {
+            let got = filter_footprint(q, &tree, 0.001, &opts(Mode::Adaptive)).unwrap().colour[0];
+            assert!((f64::from(got) - want).abs() < 1e-6, "{q:?}: {got} vs {want}");
+            // the strips over-cover by up to delta (0.1% here): within the bound
+            let got = filter_footprint(q, &tree, 0.001, &opts(Mode::Strips)).unwrap().colour[0];
+            assert!((f64::from(got) - want).abs() < 3e-3, "strips {q:?}: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn vector_disc_over_squares_and_quads_matches_exact_area() {
+        let tex = VectorTexture::disc([0.5, 0.5], 0.3, 2048, [1.0, 0.0, 0.0, 0.0], [0.0; 4], 1);
+        let tree = build_vector_tree(&tex, 14, None).unwrap();
+        // dyadic squares: the tree's means are exact there
+        for (x, y, l) in [(0.25, 0.25, 0.25), (0.5, 0.5, 0.125), (0.75, 0.5, 0.0625), (0.0, 0.0, 1.0)] {
+            let q = [[x, y], [x + l, y], [x + l, y + l], [x, y + l]];
+            let want = mean_of(&tex, &q);
+            let got = filter_footprint(&q, &tree, 0.001, &FilterOptions::default()).unwrap().colour[0];
+            assert!((f64::from(got) - want).abs() < 1e-6, "square {q:?}: {got} vs {want}");
+        }
+        // a general quad: only full-depth cells cut by both outlines deviate
+        let q = rot([0.62, 0.41], 0.21, 0.17, 0.45);
+        let want = mean_of(&tex, &q);
+        let got = filter_footprint(&q, &tree, 0.001, &FilterOptions::default()).unwrap().colour[0];
+        assert!((f64::from(got) - want).abs() < 1e-5, "{got} vs {want}");
+    }
+}
