@@ -63,11 +63,13 @@ pub enum Magnification {
 
 /// Default work budget: level-`k` squares the outline may cross, or strips
 /// in [`Mode::Strips`]. A descent visits a few times this many squares at
-/// 15-50 ns each, which bounds a lookup near half a millisecond even for
-/// extreme anisotropy at a tiny delta; footprints that would need more (on
-/// the horizon scene at delta 0.05: the slivers nearest the horizon) are
-/// coarsened and flagged.
-pub const DEFAULT_BUDGET: u32 = 4096;
+/// 15-50 ns each, which bounds a lookup near 0.1 ms even for extreme
+/// anisotropy at a tiny delta. Footprints that would need more are coarsened
+/// and flagged: on the horizon scene at delta 0.05 these are the slivers
+/// nearest the horizon, hundreds of tiles long, whose mean has converged
+/// (budgets 16384, 4096 and 1024 give the same frame RMSE to four decimals
+/// there, in 7.7, 2.4 and 1.0 s; `src/render.rs`).
+pub const DEFAULT_BUDGET: u32 = 1024;
 
 /// In strips mode, tree squares visited per fragment of the budget before
 /// the remaining daughter fragments fall back to tile means.

@@ -549,13 +549,13 @@ fn bilinear_magnification_is_smooth_and_exact_at_texel_centres() {
         0.0
     );
     // continuity as footprints grow through the blend zone (2 to 4 texels)
-    let mut prev = None;
+    let mut prev: Option<f32> = None;
     for i in 0..=60 {
         let w = (0.5 + 0.1 * i as f64) / 4.0;
         let q = rot([0.3, 0.5], w, 1e-3, 0.0);
         let c = filter_footprint(&q, &t, 0.01, &o).unwrap().colour[0];
         if let Some(p) = prev {
-            assert!((c - p as f32).abs() < 0.06, "jump at width {w}: {p} -> {c}");
+            assert!((c - p).abs() < 0.06, "jump at width {w}: {p} -> {c}");
         }
         prev = Some(c);
     }
@@ -637,15 +637,30 @@ mod vector_textures {
         let cases: [Quad; 3] = [
             [[0.1, 0.0], [0.2, 0.0], [0.2, 0.1], [0.1, 0.1]],
             rot([0.31, 0.47], 0.2, 0.13, 0.6),
-            [[0.125, 0.125], [0.375, 0.125], [0.125, 0.375], [0.125, 0.25]],
+            [
+                [0.125, 0.125],
+                [0.375, 0.125],
+                [0.125, 0.375],
+                [0.125, 0.25],
+            ],
         ];
         let analytic = [0.25, mean_of(&tex, &cases[1]), 0.5];
         for (q, want) in cases.iter().zip(analytic) {
-            let got = filter_footprint(q, &tree, 0.001, &opts(Mode::Adaptive)).unwrap().colour[0];
-            assert!((f64::from(got) - want).abs() < 1e-6, "{q:?}: {got} vs {want}");
+            let got = filter_footprint(q, &tree, 0.001, &opts(Mode::Adaptive))
+                .unwrap()
+                .colour[0];
+            assert!(
+                (f64::from(got) - want).abs() < 1e-6,
+                "{q:?}: {got} vs {want}"
+            );
             // the strips over-cover by up to delta (0.1% here): within the bound
-            let got = filter_footprint(q, &tree, 0.001, &opts(Mode::Strips)).unwrap().colour[0];
-            assert!((f64::from(got) - want).abs() < 3e-3, "strips {q:?}: {got} vs {want}");
+            let got = filter_footprint(q, &tree, 0.001, &opts(Mode::Strips))
+                .unwrap()
+                .colour[0];
+            assert!(
+                (f64::from(got) - want).abs() < 3e-3,
+                "strips {q:?}: {got} vs {want}"
+            );
         }
     }
 
@@ -654,16 +669,28 @@ mod vector_textures {
         let tex = VectorTexture::disc([0.5, 0.5], 0.3, 2048, [1.0, 0.0, 0.0, 0.0], [0.0; 4], 1);
         let tree = build_vector_tree(&tex, 14, None).unwrap();
         // dyadic squares: the tree's means are exact there
-        for (x, y, l) in [(0.25, 0.25, 0.25), (0.5, 0.5, 0.125), (0.75, 0.5, 0.0625), (0.0, 0.0, 1.0)] {
+        for (x, y, l) in [
+            (0.25, 0.25, 0.25),
+            (0.5, 0.5, 0.125),
+            (0.75, 0.5, 0.0625),
+            (0.0, 0.0, 1.0),
+        ] {
             let q = [[x, y], [x + l, y], [x + l, y + l], [x, y + l]];
             let want = mean_of(&tex, &q);
-            let got = filter_footprint(&q, &tree, 0.001, &FilterOptions::default()).unwrap().colour[0];
-            assert!((f64::from(got) - want).abs() < 1e-6, "square {q:?}: {got} vs {want}");
+            let got = filter_footprint(&q, &tree, 0.001, &FilterOptions::default())
+                .unwrap()
+                .colour[0];
+            assert!(
+                (f64::from(got) - want).abs() < 1e-6,
+                "square {q:?}: {got} vs {want}"
+            );
         }
         // a general quad: only full-depth cells cut by both outlines deviate
         let q = rot([0.62, 0.41], 0.21, 0.17, 0.45);
         let want = mean_of(&tex, &q);
-        let got = filter_footprint(&q, &tree, 0.001, &FilterOptions::default()).unwrap().colour[0];
+        let got = filter_footprint(&q, &tree, 0.001, &FilterOptions::default())
+            .unwrap()
+            .colour[0];
         assert!((f64::from(got) - want).abs() < 1e-5, "{got} vs {want}");
     }
 }

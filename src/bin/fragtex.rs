@@ -1,0 +1,407 @@
+//! `fragtex`: render USD scenes with the fragment texture filter, or show
+//! what the scene loader understood.
+//!
+//! ```text
+//! fragtex render SCENE -o OUT.{png,exr} [--width W --height H --delta D
+//!     --filter fragment|mip|bilinear|point|supersample:N
+//!     --region X0 Y0 X1 Y1 --threads T --stats FILE.json --quiet]
+//! fragtex inspect SCENE --json
+//! ```
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use fragtex::camera::Camera;
+use fragtex::render::{Filter, Image, RenderOptions, render};
+use fragtex::scene::{LightKind, Scene, Shape};
+use serde_json::{Value, json};
+
+#[derive(Parser)]
+#[command(
+    name = "fragtex",
+    version,
+    about = "Anti-aliased texture lookup by the fragment method: a corner-ray renderer for USD scenes"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Render a USD scene (.usda, .usdc, .usdz) to PNG (sRGB) or EXR (linear).
+    Render {
+        scene: PathBuf,
+        /// Output image: .png (sRGB-encoded) or .exr (linear float RGBA).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Image width (default: the scene's RenderSettings, else 512).
+        #[arg(long)]
+        width: Option<u32>,
+        /// Image height (default: the scene's RenderSettings, else from the
+        /// camera aperture aspect).
+        #[arg(long)]
+        height: Option<u32>,
+        /// Relative accuracy of the fragment cover.
+        #[arg(long, default_value_t = 0.05)]
+        delta: f64,
+        /// fragment | mip | bilinear | point | supersample:N
+        #[arg(long, default_value = "fragment")]
+        filter: Filter,
+        /// Crop window X0 Y0 X1 Y1 (pixels, X1/Y1 exclusive); the output is
+        /// the window only.
+        #[arg(long, num_args = 4, value_names = ["X0", "Y0", "X1", "Y1"])]
+        region: Option<Vec<u32>>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Deepest 2x2 subdivision of pixels that are not one quad.
+        #[arg(long, default_value_t = 3)]
+        max_depth: u32,
+        /// filter_footprint work budget per pixel quad (see the library docs).
+        #[arg(long, default_value_t = fragtex::render::DEFAULT_RENDER_BUDGET)]
+        budget: u32,
+        /// PNG bits per channel: 8 or 16.
+        #[arg(long, default_value_t = 8)]
+        png_bits: u8,
+        /// Write render statistics as JSON.
+        #[arg(long)]
+        stats: Option<PathBuf>,
+        /// No progress bar, no warnings, no summary.
+        #[arg(short, long)]
+        quiet: bool,
+    },
+    /// Print what the scene loader understood, in world space.
+    Inspect {
+        scene: PathBuf,
+        /// JSON output (the only format).
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("fragtex: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn image_size(scene: &Scene, w: Option<u32>, h: Option<u32>) -> (u32, u32) {
+    let ap = scene.camera.vertical_aperture / scene.camera.horizontal_aperture;
+    match (w, h, scene.resolution) {
+        (Some(w), Some(h), _) => (w, h),
+        (None, None, Some([w, h])) => (w, h),
+        (Some(w), None, Some([rw, rh])) => (
+            w,
+            ((f64::from(w) * f64::from(rh) / f64::from(rw)).round() as u32).max(1),
+        ),
+        (None, Some(h), Some([rw, rh])) => (
+            ((f64::from(h) * f64::from(rw) / f64::from(rh)).round() as u32).max(1),
+            h,
+        ),
+        (Some(w), None, None) => (w, ((f64::from(w) * ap).round() as u32).max(1)),
+        (None, Some(h), None) => (((f64::from(h) / ap).round() as u32).max(1), h),
+        (None, None, None) => (512, ((512.0 * ap).round() as u32).max(1)),
+    }
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.cmd {
+        Cmd::Inspect { scene, json: _ } => {
+            let s = fragtex::scene::usd::load(&scene)?;
+            let v = inspect(&s)?;
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+            );
+            Ok(())
+        }
+        Cmd::Render {
+            scene,
+            output,
+            width,
+            height,
+            delta,
+            filter,
+            region,
+            threads,
+            max_depth,
+            budget,
+            png_bits,
+            stats,
+            quiet,
+        } => {
+            let ext = output
+                .extension()
+                .and_then(|e| e.to_str())
+                .unwrap_or("")
+                .to_ascii_lowercase();
+            if ext != "png" && ext != "exr" {
+                return Err(format!("{}: output must be .png or .exr", output.display()));
+            }
+            if png_bits != 8 && png_bits != 16 {
+                return Err(format!("--png-bits must be 8 or 16, got {png_bits}"));
+            }
+            let t_load = std::time::Instant::now();
+            let s = fragtex::scene::usd::load(&scene)?;
+            let load_s = t_load.elapsed().as_secs_f64();
+            if !quiet {
+                for w in &s.warnings {
+                    eprintln!("fragtex: warning: {w}");
+                }
+            }
+            let (w, h) = image_size(&s, width, height);
+            let opts = RenderOptions {
+                width: w,
+                height: h,
+                delta,
+                filter,
+                region: region.map(|r| [r[0], r[1], r[2], r[3]]),
+                max_depth: max_depth.min(8),
+                threads,
+                seed: 1,
+                budget,
+            };
+            let rows = opts.region.map_or(h, |r| r[3].saturating_sub(r[1]));
+            let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+                let b = indicatif::ProgressBar::new(u64::from(rows));
+                b.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{bar:40} {pos}/{len} rows {elapsed}/{eta}",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                b
+            });
+            let tick = || {
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
+            };
+            let (img, mut st) = render(&s, &opts, Some(&tick))?;
+            if let Some(b) = bar {
+                b.finish_and_clear();
+            }
+            let t_write = std::time::Instant::now();
+            write_image(&img, &output, png_bits)?;
+            let write_s = t_write.elapsed().as_secs_f64();
+            if let Some(p) = stats {
+                let mut v = serde_json::to_value(&st).map_err(|e| e.to_string())?;
+                v["time_s"]["load_scene"] = json!(load_s);
+                v["time_s"]["write_image"] = json!(write_s);
+                v["scene"] = json!(scene.display().to_string());
+                v["output"] = json!(output.display().to_string());
+                std::fs::write(
+                    &p,
+                    serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?,
+                )
+                .map_err(|e| format!("{}: {e}", p.display()))?;
+            }
+            if !quiet {
+                for w in st.warnings.iter().skip(s.warnings.len()) {
+                    eprintln!("fragtex: warning: {w}");
+                }
+                st.warnings.clear();
+                eprintln!(
+                    "fragtex: {}x{} {} in {:.3} s ({} corner + {} subdivision + {} sample + {} shadow rays, {} lookups, {:.1} fragments/lookup, {} pixels subdivided) -> {}",
+                    img.width,
+                    img.height,
+                    st.filter,
+                    st.time_s.total,
+                    st.rays.corner,
+                    st.rays.subdivision,
+                    st.rays.sample,
+                    st.rays.shadow,
+                    st.lookups,
+                    st.mean_fragments,
+                    st.pixels_subdivided,
+                    output.display()
+                );
+            }
+            Ok(())
+        }
+    }
+}
+
+fn write_image(img: &Image, path: &Path, bits: u8) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
+    let is_exr = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+    let (w, h) = (img.width as usize, img.height as usize);
+    if is_exr {
+        let px = &img.pixels;
+        exr::prelude::write_rgba_file(path, w, h, |x, y| {
+            let p = px[y * w + x];
+            (p[0], p[1], p[2], p[3])
+        })
+        .map_err(|e| err(&e))
+    } else if bits == 16 {
+        let buf: Vec<u16> = img
+            .pixels
+            .iter()
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .map(|v| (fragtex::colour::linear_to_srgb(v) * 65535.0).round() as u16)
+            .collect();
+        let im = image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(img.width, img.height, buf)
+            .ok_or_else(|| err(&"buffer size"))?;
+        im.save(path).map_err(|e| err(&e))
+    } else {
+        let buf: Vec<u8> = img
+            .pixels
+            .iter()
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .map(|v| (fragtex::colour::linear_to_srgb(v) * 255.0).round() as u8)
+            .collect();
+        let im = image::RgbImage::from_raw(img.width, img.height, buf)
+            .ok_or_else(|| err(&"buffer size"))?;
+        im.save(path).map_err(|e| err(&e))
+    }
+}
+
+fn v3(v: glam::DVec3) -> Value {
+    json!([v.x, v.y, v.z])
+}
+
+/// The loader's understanding, world space. Matrices are given in USD's
+/// row-vector layout (`rows[3]` is the translation), like
+/// `Gf.Matrix4d` from `ComputeLocalToWorldTransform`.
+fn inspect(s: &Scene) -> Result<Value, String> {
+    let mut prims = Vec::new();
+    for p in &s.prims {
+        let m = p.to_world;
+        let mut o = json!({
+            "path": p.path,
+            "type": p.shape.type_name(),
+            "world_transform": m.to_cols_array_2d(),
+            "mapping": p.mapping,
+            "material": {
+                "path": p.material.path,
+                "diffuse": p.material.diffuse,
+            },
+        });
+        match &p.shape {
+            Shape::Mesh(mesh) => {
+                o["points_world"] = json!(
+                    mesh.points
+                        .iter()
+                        .map(|q| v3(m.transform_point3(*q)))
+                        .collect::<Vec<_>>()
+                );
+                o["triangles"] = json!(mesh.triangles.len());
+                let mut charts = mesh.charts.clone();
+                charts.sort_unstable();
+                charts.dedup();
+                o["charts"] = json!(charts.len());
+                if let Some((interp, vals)) = &mesh.st_flat {
+                    o["st"] = json!({
+                        "interpolation": interp,
+                        "values": vals.iter().map(|v| [v.x, v.y]).collect::<Vec<_>>(),
+                    });
+                }
+            }
+            Shape::Sphere { radius } => {
+                o["radius"] = json!(radius);
+                o["centre_world"] = v3(m.transform_point3(glam::DVec3::ZERO));
+            }
+            Shape::Cylinder {
+                radius,
+                height,
+                axis,
+            } => {
+                o["radius"] = json!(radius);
+                o["height"] = json!(height);
+                o["axis"] = json!(axis);
+            }
+            Shape::Plane {
+                width,
+                length,
+                axis,
+                infinite,
+            } => {
+                o["width"] = json!(width);
+                o["length"] = json!(length);
+                o["axis"] = json!(axis);
+                o["infinite"] = json!(infinite);
+            }
+        }
+        if let Some(t) = &p.material.texture {
+            o["material"]["texture"] = json!({
+                "shader": t.shader,
+                "file": t.authored,
+                "resolved": t.file.display().to_string(),
+                "exists": t.file.exists(),
+                "wrap": [wrap_name(t.wrap[0]), wrap_name(t.wrap[1])],
+                "fallback": t.fallback,
+                "scale": t.scale,
+                "bias": t.bias,
+                "colour_space": format!("{:?}", t.colour_space),
+                "varname": t.varname,
+                "transform2d": t.transform,
+            });
+        }
+        prims.push(o);
+    }
+    let c = &s.camera;
+    let (w, h) = image_size(s, None, None);
+    let cam = Camera::from_usd(c, w, h)?;
+    let lights: Vec<Value> = s
+        .lights
+        .iter()
+        .map(|l| {
+            let mut o = json!({"path": l.path, "radiance": l.radiance, "shadows": l.shadows});
+            match l.kind {
+                LightKind::Distant { to_light } => {
+                    o["type"] = json!("DistantLight");
+                    o["to_light"] = v3(to_light);
+                }
+                LightKind::Sphere { position, radius } => {
+                    o["type"] = json!("SphereLight");
+                    o["position"] = v3(position);
+                    o["radius"] = json!(radius);
+                }
+            }
+            o
+        })
+        .collect();
+    Ok(json!({
+        "source": s.source.display().to_string(),
+        "prims": prims,
+        "camera": {
+            "path": c.path,
+            "world_transform": c.to_world.to_cols_array_2d(),
+            "focal_length": c.focal_length,
+            "horizontal_aperture": c.horizontal_aperture,
+            "vertical_aperture": c.vertical_aperture,
+            "horizontal_aperture_offset": c.horizontal_aperture_offset,
+            "vertical_aperture_offset": c.vertical_aperture_offset,
+            "clipping_range": c.clipping_range,
+            "resolution": [w, h],
+            "eye": v3(cam.eye),
+            "forward": v3(cam.forward),
+            "right": v3(cam.right),
+            "up": v3(cam.up),
+            "tan_half_fov": [cam.tan_half_w, cam.tan_half_h],
+            "fov_deg": cam.fov_deg(),
+        },
+        "lights": lights,
+        "effects": {"shading": s.is_lit(), "shadows": s.lights.iter().any(|l| l.shadows)},
+        "warnings": s.warnings,
+    }))
+}
+
+fn wrap_name(w: fragtex::Wrap) -> &'static str {
+    match w {
+        fragtex::Wrap::Repeat => "repeat",
+        fragtex::Wrap::Clamp => "clamp",
+        fragtex::Wrap::Mirror => "mirror",
+        fragtex::Wrap::Black => "black",
+    }
+}
