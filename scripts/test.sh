@@ -17,8 +17,9 @@ cargo fmt --all --check
 step "cargo clippy --all-targets -- -D warnings"
 cargo clippy --workspace --all-targets -- -D warnings
 
-step "cargo test (Rust, C via the ffi driver)"
-cargo test --workspace
+step "cargo test (Rust; C, C++ and the OpenImageIO host via the ffi drivers)"
+# the OpenImageIO side-by-side test must run here, not skip
+FRAGTEX_REQUIRE_OIIO=1 cargo test --workspace
 
 if [ -x ffi/check-header.sh ]; then
   step "include/fragtex.h matches cbindgen"

@@ -46,9 +46,14 @@ pub use wrap::Wrap;
 pub mod svg;
 pub mod vector;
 pub use vector::{VectorTexture, build_vector_tree};
+#[cfg(feature = "render")]
 pub mod camera;
+#[cfg(feature = "render")]
 pub mod mapping;
 pub mod mip;
+#[cfg(feature = "render")]
 pub mod render;
+#[cfg(feature = "render")]
 pub mod scene;
+#[cfg(feature = "render")]
 pub mod trace;

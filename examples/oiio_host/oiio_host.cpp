@@ -1,0 +1,412 @@
+// The drop-in proof: a tiny "renderer" of the horizon scene
+// (../shared/docs/horizon.md) whose texture lookup is ONE function pointer,
+// `TextureLookup`. It renders the scene with OpenImageIO's TextureSystem
+// (MIP trilinear and anisotropic, periodic wrap, on a maketx-made .tx) and
+// with fragtex through include/fragtex.h (the exact corner-ray quad, and the
+// derivative adapter), and compares each frame with a supersampled reference.
+//
+// Build (see examples/oiio_host/README.md):
+//   g++ -std=c++17 -O2 oiio_host.cpp -I../../include
+//       $(pkg-config --cflags --libs OpenImageIO) -L<libdir> -lfragtex -pthread
+// Run:
+//   ./oiio_host [--out DIR] [--ref-n N] [--textures checker,zoneplate] [--check]
+//
+// --check exits 1 unless fragtex's RMSE (exact quad, below the horizon) is
+// below OpenImageIO trilinear's on the checker texture.
+
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
+#include <OpenImageIO/imageio.h>
+#include <OpenImageIO/texture.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "fragtex.h"
+
+using namespace OIIO;
+
+namespace {
+
+// ---------------------------------------------------------------- scene
+constexpr int W = 512, H = 384;
+constexpr double A = 4.0 / 3.0;
+const double T = std::tan(30.0 * M_PI / 180.0);
+const double K = 2.0 * A * T / 512.0;  // dD per pixel step
+// camera basis (horizon.md): f, r, u'
+const double FY = -0.25 / std::sqrt(1.0 + 0.0625), FZ = 1.0 / std::sqrt(1.0 + 0.0625);
+const double UY = FZ, UZ = -FY;  // u' = r x f = (0, f.z, -f.y)
+const double Y_HORIZON = 192.0 * (1.0 - 0.25 / T);
+constexpr int FIRST_BELOW = 109;  // rows j >= 109 are below the horizon
+
+struct Ray {
+    double a, dx, dy, dz;  // D = f + a r + b u'
+};
+
+inline Ray ray(double x, double y) {
+    double a = (2.0 * x / 512.0 - 1.0) * A * T;
+    double b = (1.0 - 2.0 * y / 384.0) * T;
+    return Ray{a, -a, FY + b * UY, FZ + b * UZ};
+}
+
+// (u, v) where the ray through (x, y) hits the plane; false if it misses.
+inline bool hit_uv(double x, double y, double &u, double &v) {
+    Ray d = ray(x, y);
+    if (d.dy >= 0.0) return false;
+    double t = -1.0 / d.dy;
+    u = (t * d.dx) / 4.0;        // P.x = E.x + t D.x, E.x = 0
+    v = (t * d.dz) / 4.0;        // P.z = E.z + t D.z, E.z = 0
+    return true;
+}
+
+// ---------------------------------------------------------------- textures
+constexpr int TEX = 1024;
+
+struct Texture {
+    std::string name;
+    std::vector<uint8_t> texels;  // TEX x TEX, row 0 = top row of the file
+    std::string png, tx;
+    TextureSystem::TextureHandle *handle = nullptr;
+    FragtexTree *tree = nullptr;
+    float mean = 0.0f;  // mean over the unit texture (one fragtex lookup)
+
+    float texel(double u, double v) const {  // box reconstruction, repeat
+        long c = (long)std::floor(TEX * u) % TEX, r = (long)std::floor(TEX * v) % TEX;
+        if (c < 0) c += TEX;
+        if (r < 0) r += TEX;
+        return texels[(size_t)r * TEX + (size_t)c] / 255.0f;
+    }
+};
+
+Texture make_checker() {
+    Texture t;
+    t.name = "checker";
+    t.texels.resize((size_t)TEX * TEX);
+    for (int r = 0; r < TEX; r++)
+        for (int c = 0; c < TEX; c++) t.texels[(size_t)r * TEX + c] = (((c >> 7) + (r >> 7)) % 2 == 0) ? 255 : 0;
+    return t;
+}
+
+Texture make_zoneplate() {
+    Texture t;
+    t.name = "zoneplate";
+    t.texels.resize((size_t)TEX * TEX);
+    for (int r = 0; r < TEX; r++)
+        for (int c = 0; c < TEX; c++) {
+            double dx = c + 0.5 - 512.0, dy = r + 0.5 - 512.0;
+            double v = 0.5 + 0.5 * std::cos(M_PI * (dx * dx + dy * dy) / 1024.0);
+            t.texels[(size_t)r * TEX + c] = (uint8_t)std::lround(255.0 * v);
+        }
+    return t;
+}
+
+bool write_grey_png(const std::string &path, int w, int h, const uint8_t *px) {
+    auto out = ImageOutput::create(path);
+    if (!out) return false;
+    ImageSpec spec(w, h, 1, TypeDesc::UINT8);
+    if (!out->open(path, spec)) return false;
+    bool ok = out->write_image(TypeDesc::UINT8, px);
+    return out->close() && ok;
+}
+
+// PNG, MIP-mapped .tx (periodic), OIIO handle and fragtex tree.
+void prepare(Texture &t, const std::string &dir, TextureSystem *ts) {
+    t.png = dir + "/" + t.name + ".png";
+    t.tx = dir + "/" + t.name + ".tx";
+    if (!write_grey_png(t.png, TEX, TEX, t.texels.data())) {
+        std::fprintf(stderr, "cannot write %s: %s\n", t.png.c_str(), OIIO::geterror().c_str());
+        std::exit(2);
+    }
+    ImageBuf src(t.png);
+    ImageSpec config;
+    config.attribute("wrapmodes", "periodic");
+    config.attribute("maketx:filtername", "box");
+    if (!ImageBufAlgo::make_texture(ImageBufAlgo::MakeTxTexture, src, t.tx, config)) {
+        std::fprintf(stderr, "make_texture %s: %s\n", t.tx.c_str(), OIIO::geterror().c_str());
+        std::exit(2);
+    }
+    t.handle = ts->get_texture_handle(ustring(t.tx));
+    FragtexTreeOptions o;
+    fragtex_tree_options_default(&o);
+    o.colour_space = FRAGTEX_COLOUR_SPACE_LINEAR;  // the textures are linear data
+    if (fragtex_tree_from_file(t.png.c_str(), &o, &t.tree) != FRAGTEX_OK) {
+        std::fprintf(stderr, "fragtex: %s\n", fragtex_last_error());
+        std::exit(2);
+    }
+    const double unit[8] = {0, 0, 1, 0, 1, 1, 0, 1};
+    float rgba[4];
+    if (fragtex_filter_footprint(t.tree, unit, 0.05f, nullptr, rgba, nullptr) != FRAGTEX_OK) {
+        std::fprintf(stderr, "fragtex: %s\n", fragtex_last_error());
+        std::exit(2);
+    }
+    t.mean = rgba[0];
+}
+
+// ---------------------------------------------------------------- lookups
+// What the renderer knows at a pixel, computed once per pixel by the ray
+// work: the centre hit with OpenImageIO's arguments (s, t and the analytic
+// screen derivatives), and the pixel's exact footprint from its corner rays.
+struct ShadePoint {
+    bool hit = false;  // the centre ray hits the plane
+    float s = 0, t = 0, dsdx = 0, dtdx = 0, dsdy = 0, dtdy = 0;
+    // The visible part of the pixel as corner-ray quads with screen-area
+    // weights: one quad for a pixel wholly below the horizon, none above it.
+    int nquads = 0;
+    double quad[1][8];
+    double weight[1];
+    // Screen fraction of the pixel below the horizon line whose footprint
+    // reaches the horizon (only in the pixel row the horizon crosses, row
+    // 108: 0.138 px). Its texture footprint is unbounded; under repeat wrap
+    // the mean over it is the tile mean (the limit of ever larger
+    // footprints), which is what the fragtex lookups use for it.
+    double horizon_weight = 0.0;
+};
+
+// THE swap: the renderer calls one function of this type per pixel.
+using TextureLookup = float (*)(const Texture &, const ShadePoint &);
+
+TextureSystem *g_ts = nullptr;
+TextureSystem::Perthread *g_pt = nullptr;
+TextureOpt g_trilinear, g_aniso;
+constexpr float DELTA = 0.05f;
+
+float lookup_oiio(const Texture &tex, const ShadePoint &p, TextureOpt &opt) {
+    if (!p.hit) return 0.0f;
+    float r = 0.0f;
+    g_ts->texture(tex.handle, g_pt, opt, p.s, p.t, p.dsdx, p.dtdx, p.dsdy, p.dtdy, 1, &r);
+    return r;
+}
+
+float oiio_trilinear(const Texture &tex, const ShadePoint &p) { return lookup_oiio(tex, p, g_trilinear); }
+float oiio_aniso(const Texture &tex, const ShadePoint &p) { return lookup_oiio(tex, p, g_aniso); }
+
+void fragtex_fail() {
+    std::fprintf(stderr, "fragtex: %s\n", fragtex_last_error());
+    std::exit(2);
+}
+
+float fragtex_quad(const Texture &tex, const ShadePoint &p) {
+    double sum = p.horizon_weight * tex.mean;
+    for (int q = 0; q < p.nquads; q++) {
+        float rgba[4];
+        if (fragtex_filter_footprint(tex.tree, p.quad[q], DELTA, nullptr, rgba, nullptr) != FRAGTEX_OK)
+            fragtex_fail();
+        sum += p.weight[q] * rgba[0];
+    }
+    return (float)sum;
+}
+
+float fragtex_derivs(const Texture &tex, const ShadePoint &p) {
+    if (!p.hit) return 0.0f;
+    float rgba[4];
+    if (fragtex_filter_derivatives(tex.tree, p.s, p.t, p.dsdx, p.dtdx, p.dsdy, p.dtdy, DELTA, nullptr,
+                                   rgba, nullptr) != FRAGTEX_OK)
+        fragtex_fail();
+    return rgba[0];
+}
+
+double thread_cpu_seconds() {
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+// ---------------------------------------------------------------- ray work
+bool corner_quad(double x0, double y0, double x1, double y1, double q[8]) {
+    return hit_uv(x0, y0, q[0], q[1]) && hit_uv(x1, y0, q[2], q[3]) && hit_uv(x1, y1, q[4], q[5]) &&
+           hit_uv(x0, y1, q[6], q[7]);
+}
+
+void shade_point(int i, int j, ShadePoint &p) {
+    double x = i + 0.5, y = j + 0.5;
+    Ray d = ray(x, y);
+    p.hit = d.dy < 0.0;
+    if (p.hit) {
+        double t = -1.0 / d.dy;
+        p.s = (float)(t * d.dx / 4.0);
+        p.t = (float)(t * d.dz / 4.0);
+        // analytic ray differentials per one-pixel step (horizon.md)
+        p.dsdx = (float)(K / (4.0 * d.dy));
+        p.dtdx = 0.0f;
+        p.dsdy = (float)(K * UY * d.a / (4.0 * d.dy * d.dy));
+        p.dtdy = (float)(-K / (4.0 * d.dy * d.dy));
+    }
+    p.nquads = 0;
+    p.horizon_weight = 0.0;
+    if (j + 1 <= Y_HORIZON) return;  // wholly above the horizon
+    if (j < Y_HORIZON) {             // the horizon crosses this pixel row
+        p.horizon_weight = j + 1 - Y_HORIZON;
+        return;
+    }
+    if (corner_quad(i, j, i + 1, j + 1, p.quad[0])) {
+        p.weight[0] = 1.0;
+        p.nquads = 1;
+    }
+}
+
+// Returns wall seconds; *cpu gets this thread's CPU seconds (the honest
+// figure on a shared machine).
+double render(const Texture &tex, TextureLookup lookup, std::vector<float> &img, double *cpu) {
+    img.assign((size_t)W * H, 0.0f);
+    ShadePoint p;
+    double c0 = thread_cpu_seconds();
+    auto t0 = std::chrono::steady_clock::now();
+    for (int j = 0; j < H; j++)
+        for (int i = 0; i < W; i++) {
+            shade_point(i, j, p);
+            img[(size_t)j * W + i] = lookup(tex, p);
+        }
+    *cpu = thread_cpu_seconds() - c0;
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// ---------------------------------------------------------------- reference
+inline uint64_t splitmix(uint64_t &s) {
+    uint64_t z = (s += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+}
+inline double unit(uint64_t &s) { return (double)(splitmix(s) >> 11) * (1.0 / 9007199254740992.0); }
+
+// Per pixel: mean over n x n jittered strata of the box-reconstructed texel
+// hit by D(x, y) (0 for misses).
+void reference(const Texture &tex, int n, uint64_t seed, std::vector<float> &img, int threads) {
+    img.assign((size_t)W * H, 0.0f);
+    auto rows = [&](int j0, int step) {
+        for (int j = j0; j < H; j += step) {
+            if (j + 1 <= Y_HORIZON) continue;  // every sample misses
+            for (int i = 0; i < W; i++) {
+                uint64_t s = seed ^ ((uint64_t)j * 0x100000001B3ULL + (uint64_t)i) * 0xD1342543DE82EF95ULL;
+                double sum = 0.0;
+                for (int a = 0; a < n; a++)
+                    for (int b = 0; b < n; b++) {
+                        double x = i + (b + unit(s)) / n, y = j + (a + unit(s)) / n, u, v;
+                        if (hit_uv(x, y, u, v)) sum += tex.texel(u, v);
+                    }
+                img[(size_t)j * W + i] = (float)(sum / ((double)n * n));
+            }
+        }
+    };
+    std::vector<std::thread> pool;
+    for (int k = 0; k < threads; k++) pool.emplace_back(rows, k, threads);
+    for (auto &th : pool) th.join();
+}
+
+double rmse(const std::vector<float> &a, const std::vector<float> &b, int first_row) {
+    double s = 0.0;
+    size_t n = 0;
+    for (int j = first_row; j < H; j++)
+        for (int i = 0; i < W; i++, n++) {
+            double d = (double)a[(size_t)j * W + i] - b[(size_t)j * W + i];
+            s += d * d;
+        }
+    return std::sqrt(s / (double)n);
+}
+
+void write_image(const std::string &path, const std::vector<float> &img) {
+    std::vector<uint8_t> px(img.size());
+    for (size_t k = 0; k < img.size(); k++)
+        px[k] = (uint8_t)std::lround(255.0 * std::clamp((double)img[k], 0.0, 1.0));
+    if (!write_grey_png(path, W, H, px.data()))
+        std::fprintf(stderr, "warning: cannot write %s\n", path.c_str());
+}
+
+}  // namespace
+
+int main(int argc, char **argv) {
+    std::string out = "oiio_host_out";
+    int ref_n = 32;
+    bool check = false;
+    std::string textures = "checker,zoneplate";
+    for (int k = 1; k < argc; k++) {
+        std::string a = argv[k];
+        if (a == "--out" && k + 1 < argc) out = argv[++k];
+        else if (a == "--ref-n" && k + 1 < argc) ref_n = std::max(1, std::atoi(argv[++k]));
+        else if (a == "--check") check = true;
+        else if (a == "--textures" && k + 1 < argc) textures = argv[++k];
+        else {
+            std::fprintf(stderr, "usage: %s [--out DIR] [--ref-n N] [--textures checker,zoneplate] [--check]\n",
+                         argv[0]);
+            return 2;
+        }
+    }
+    {
+        std::error_code err;
+        std::filesystem::create_directories(out, err);
+        if (err) {
+            std::fprintf(stderr, "cannot create %s: %s\n", out.c_str(), err.message().c_str());
+            return 2;
+        }
+    }
+    unsigned hw = std::thread::hardware_concurrency();
+    int threads = (int)std::max(1u, std::min(hw, 2u));
+
+    g_ts = TextureSystem::create(false);
+    g_ts->attribute("max_memory_MB", 512.0f);
+    g_pt = g_ts->get_perthread_info();
+    for (TextureOpt *o : {&g_trilinear, &g_aniso}) {
+        o->swrap = o->twrap = TextureOpt::WrapPeriodic;
+        o->interpmode = TextureOpt::InterpBilinear;
+    }
+    g_trilinear.mipmode = TextureOpt::MipModeTrilinear;
+    g_aniso.mipmode = TextureOpt::MipModeAniso;
+    g_aniso.anisotropic = 16;
+
+    std::printf("fragtex %s (ABI %u), OpenImageIO %s; horizon scene %dx%d, delta %.2f\n",
+                fragtex_version(), fragtex_abi_version(), OIIO_VERSION_STRING, W, H, (double)DELTA);
+    struct Mode {
+        const char *name;
+        TextureLookup fn;
+    } modes[] = {{"oiio-trilinear", oiio_trilinear},
+                 {"oiio-aniso16", oiio_aniso},
+                 {"fragtex-quad", fragtex_quad},
+                 {"fragtex-derivs", fragtex_derivs}};
+    double checker_tri = -1, checker_frag = -1;
+    std::printf("%-10s %-16s %9s %9s %12s %10s\n", "texture", "mode", "wall_s", "cpu_s", "rmse_below",
+                "rmse_all");
+    for (int which = 0; which < 2; which++) {
+        const char *tname = which == 0 ? "checker" : "zoneplate";
+        if (textures.find(tname) == std::string::npos) continue;
+        Texture tex = which == 0 ? make_checker() : make_zoneplate();
+        prepare(tex, out, g_ts);
+        std::vector<float> ref, ref2, img;
+        auto t0 = std::chrono::steady_clock::now();
+        reference(tex, ref_n, 1, ref, threads);
+        reference(tex, ref_n, 2, ref2, threads);
+        double rt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::printf("%-10s %-16s %9.3f %9s %12.5f %10.5f   (reference %dx%d strata; self-error = "
+                    "RMS(seed1 - seed2)/sqrt2; time for both seeds, %d threads)\n",
+                    tex.name.c_str(), "reference", rt, "-", rmse(ref, ref2, FIRST_BELOW) / std::sqrt(2.0),
+                    rmse(ref, ref2, 0) / std::sqrt(2.0), ref_n, ref_n, threads);
+        write_image(out + "/" + tex.name + "_reference.png", ref);
+        for (const Mode &m : modes) {
+            double cpu = 0.0;
+            double secs = render(tex, m.fn, img, &cpu);
+            double below = rmse(img, ref, FIRST_BELOW), all = rmse(img, ref, 0);
+            std::printf("%-10s %-16s %9.3f %9.3f %12.5f %10.5f\n", tex.name.c_str(), m.name, secs, cpu, below,
+                        all);
+            std::fflush(stdout);
+            write_image(out + "/" + tex.name + "_" + m.name + ".png", img);
+            if (tex.name == "checker" && m.fn == oiio_trilinear) checker_tri = below;
+            if (tex.name == "checker" && m.fn == fragtex_quad) checker_frag = below;
+        }
+        fragtex_tree_free(tex.tree);
+    }
+    TextureSystem::destroy(g_ts);
+
+    bool ok = checker_frag >= 0 && checker_frag < checker_tri;
+    std::printf("CHECK fragtex-quad RMSE below horizon < oiio-trilinear on checker: %s (%.5f vs %.5f)\n",
+                ok ? "PASS" : "FAIL", checker_frag, checker_tri);
+    return (check && !ok) ? 1 : 0;
+}

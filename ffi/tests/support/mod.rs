@@ -1,0 +1,172 @@
+//! Shared helpers of the integration tests that drive C programs: where the
+//! library artefacts are, compiling, running and counting results.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// What `rustc --print native-static-libs` lists for the staticlib on Linux
+/// (needed when linking `libfragtex.a` into a C program).
+pub const NATIVE_STATIC_LIBS: &[&str] = &[
+    "-lgcc_s",
+    "-lutil",
+    "-lrt",
+    "-lpthread",
+    "-lm",
+    "-ldl",
+    "-lc",
+];
+
+/// The workspace root (the parent of `ffi/`).
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("ffi/ has a parent")
+        .to_path_buf()
+}
+
+/// The C library files cargo built for this test run.
+pub struct Artefacts {
+    /// Directory holding them (`<target>/<profile>`).
+    pub dir: PathBuf,
+    pub staticlib: PathBuf,
+    pub cdylib: PathBuf,
+}
+
+impl Artefacts {
+    /// Build (once per test binary) and locate `libfragtex.{a,so}` for the
+    /// profile this test runs under.
+    ///
+    /// `cargo test` builds only the Rust test harness of an rlib-less
+    /// crate, not its `cdylib`/`staticlib`; so this runs
+    /// `cargo build -p fragtex-ffi --lib` with the same profile and target
+    /// directory (cargo releases its build lock while tests run). The
+    /// dependencies are already built for this profile, so only the ffi
+    /// crate is compiled and linked. The files land in `<target>/<profile
+    /// dir>/`, the parent of this test binary's `deps/`: the default
+    /// `target/` or any `CARGO_TARGET_DIR`.
+    ///
+    /// `FRAGTEX_LIB_DIR` instead names a directory that already holds the
+    /// two files (nothing is built).
+    pub fn locate() -> Artefacts {
+        let dir = match std::env::var_os("FRAGTEX_LIB_DIR") {
+            Some(d) => PathBuf::from(d),
+            None => {
+                let exe = std::env::current_exe().expect("test executable path");
+                let deps = exe.parent().expect("deps dir");
+                let dir = deps.parent().expect("profile dir").to_path_buf();
+                BUILD.call_once(|| build_library(&dir));
+                dir
+            }
+        };
+        let a = Artefacts {
+            staticlib: dir.join("libfragtex.a"),
+            cdylib: dir.join("libfragtex.so"),
+            dir,
+        };
+        for f in [&a.staticlib, &a.cdylib] {
+            assert!(f.exists(), "{} missing", f.display());
+        }
+        a
+    }
+}
+
+static BUILD: std::sync::Once = std::sync::Once::new();
+
+fn build_library(profile_dir: &Path) {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned());
+    // <target>/debug holds the dev and test profiles; `cargo test` uses test
+    let profile = match profile_dir.file_name().and_then(|n| n.to_str()) {
+        Some("release") => "release",
+        Some("debug") | None => "test",
+        Some(other) => other,
+    };
+    let target_dir = profile_dir.parent().expect("target dir");
+    let status = Command::new(&cargo)
+        .current_dir(workspace_root())
+        .args(["build", "-p", "fragtex-ffi", "--lib", "--profile", profile])
+        .arg("--target-dir")
+        .arg(target_dir)
+        .status()
+        .unwrap_or_else(|e| panic!("cannot run {cargo}: {e}"));
+    assert!(
+        status.success(),
+        "cargo build -p fragtex-ffi --lib --profile {profile} failed"
+    );
+}
+
+/// A fresh scratch directory for one test.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("fragtex-ffi-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("create scratch dir");
+    dir
+}
+
+/// `grey4.png` (4 x 4 grey, code 17 (x + 4 y)) and `junk.png` (not a PNG).
+pub fn write_fixtures(dir: &Path) {
+    let img = image::GrayImage::from_fn(4, 4, |x, y| image::Luma([(17 * (x + 4 * y)) as u8]));
+    img.save(dir.join("grey4.png")).expect("write grey4.png");
+    std::fs::write(dir.join("junk.png"), b"not a png").expect("write junk.png");
+}
+
+/// Sanitizer flags, unless `FRAGTEX_C_TESTS_NO_SANITIZE` is set.
+pub fn sanitize_flags() -> Vec<String> {
+    if std::env::var_os("FRAGTEX_C_TESTS_NO_SANITIZE").is_some() {
+        eprintln!("FRAGTEX_C_TESTS_NO_SANITIZE set: C tests run without sanitizers");
+        return Vec::new();
+    }
+    [
+        "-fsanitize=address,undefined",
+        "-fno-sanitize-recover=all",
+        "-fno-omit-frame-pointer",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+/// The C (or C++) compiler: `CC`/`CXX` or `cc`/`c++`.
+pub fn compiler(cpp: bool) -> String {
+    let (var, default) = if cpp { ("CXX", "c++") } else { ("CC", "cc") };
+    std::env::var(var).unwrap_or_else(|_| default.to_owned())
+}
+
+/// Compile; panic with the compiler's output on failure.
+pub fn compile(cpp: bool, args: &[String]) {
+    let cc = compiler(cpp);
+    let out = Command::new(&cc)
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {cc}: {e}"));
+    assert!(
+        out.status.success(),
+        "{cc} {} failed:\n{}{}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// Run a program, echo its output, return (exit success, stdout + stderr).
+pub fn run(cmd: &mut Command, name: &str) -> (bool, String) {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("cannot run {name}: {e}"));
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("--- {name} ({})\n{text}", out.status);
+    (out.status.success(), text)
+}
+
+/// The last `N passed, N failed` line of a C test's output.
+pub fn count_results(text: &str) -> Option<(u32, u32)> {
+    text.lines().rev().find_map(|l| {
+        let (p, rest) = l.trim().split_once(" passed, ")?;
+        let f = rest.strip_suffix(" failed")?;
+        Some((p.parse().ok()?, f.parse().ok()?))
+    })
+}
