@@ -38,7 +38,7 @@
 
 use crate::fragment::grid_offset;
 use crate::level::side;
-use crate::polygon::Rect;
+use crate::polygon::{Poly, Rect};
 use crate::quad::Footprint;
 use crate::tree::{NodeRef, Tree};
 use crate::wrap::Wrap;
@@ -103,6 +103,70 @@ pub struct Descent<'a> {
     pub weight: f64,
 }
 
+/// The footprint's parts inside one square: each square's parts are clipped
+/// from its parent's, so a child is tested against the tight bounding box of
+/// what actually reaches its parent (a slanted sliver's children mostly lie
+/// outside it) and each clip starts from a polygon already inside the parent.
+#[derive(Clone, Copy)]
+struct Parts {
+    polys: [Poly; 2],
+    count: usize,
+    bbox: Rect,
+    area: f64,
+}
+
+impl Parts {
+    fn of(fp: &Footprint) -> Parts {
+        let mut p = Parts {
+            polys: [Poly::new(&[]); 2],
+            count: 0,
+            bbox: fp.bbox,
+            area: fp.area,
+        };
+        for (i, poly) in fp.polys().iter().enumerate() {
+            p.polys[i] = *poly;
+            p.count = i + 1;
+        }
+        p
+    }
+
+    #[inline]
+    fn misses(&self, r: &Rect) -> bool {
+        let b = &self.bbox;
+        b.x0 >= r.x1 || b.x1 <= r.x0 || b.y0 >= r.y1 || b.y1 <= r.y0
+    }
+
+    /// The parts inside `r` (which the caller has checked `misses` for).
+    fn clip(&self, r: &Rect) -> Parts {
+        if r.contains_rect(&self.bbox) {
+            return *self;
+        }
+        let mut out = Parts {
+            polys: [Poly::new(&[]); 2],
+            count: 0,
+            bbox: Rect::bounding(&[]),
+            area: 0.0,
+        };
+        for poly in &self.polys[..self.count] {
+            let c = poly.clip_rect(r);
+            let a = c.signed_area();
+            if c.len >= 3 && a > 0.0 {
+                let b = Rect::bounding(c.points());
+                out.bbox = Rect {
+                    x0: out.bbox.x0.min(b.x0),
+                    y0: out.bbox.y0.min(b.y0),
+                    x1: out.bbox.x1.max(b.x1),
+                    y1: out.bbox.y1.max(b.y1),
+                };
+                out.polys[out.count] = c;
+                out.count += 1;
+                out.area += a;
+            }
+        }
+        out
+    }
+}
+
 impl Descent<'_> {
     pub fn run(&self, acc: &mut Accum) {
         let b = self.fp.bbox;
@@ -121,11 +185,12 @@ impl Descent<'_> {
         let cx1 = ((b.x1 + offs[0]) / l).floor();
         let cy0 = ((b.y0 + offs[1]) / l).floor();
         let cy1 = ((b.y1 + offs[1]) / l).floor();
+        let parts = Parts::of(self.fp);
         let mut cy = cy0;
         while cy <= cy1 {
             let mut cx = cx0;
             while cx <= cx1 {
-                self.square(js, cx * l - offs[0], cy * l - offs[1], l, acc);
+                self.square(js, cx * l - offs[0], cy * l - offs[1], l, &parts, acc);
                 cx += 1.0;
             }
             cy += 1.0;
@@ -139,19 +204,24 @@ impl Descent<'_> {
         acc.fragments = acc.fragments.saturating_add(1);
     }
 
-    /// A square of level `j <= 0` with lower corner `(x0, y0)` (local), side `l`.
-    fn square(&self, j: i32, x0: f64, y0: f64, l: f64, acc: &mut Accum) {
+    /// A square of level `j <= 0` with lower corner `(x0, y0)` (local), side
+    /// `l`; `parent` holds the footprint's parts in the enclosing square.
+    fn square(&self, j: i32, x0: f64, y0: f64, l: f64, parent: &Parts, acc: &mut Accum) {
         let r = Rect {
             x0,
             y0,
             x1: x0 + l,
             y1: y0 + l,
         };
-        let a = self.fp.area_in(&r);
-        if a <= 0.0 {
+        if parent.misses(&r) {
             return;
         }
         acc.visited = acc.visited.saturating_add(1);
+        let parts = parent.clip(&r);
+        let a = parts.area;
+        if a <= 0.0 {
+            return;
+        }
         let full = a >= r.area() * (1.0 - 1e-12);
         let capped = acc.visited >= self.cap;
         acc.capped |= capped && j < self.stop && !full;
@@ -165,7 +235,7 @@ impl Descent<'_> {
         if j < 0 {
             let h = 0.5 * l;
             for (dx, dy) in [(0.0, 0.0), (h, 0.0), (0.0, h), (h, h)] {
-                self.square(j + 1, x0 + dx, y0 + dy, h, acc);
+                self.square(j + 1, x0 + dx, y0 + dy, h, &parts, acc);
             }
             return;
         }
@@ -184,23 +254,13 @@ impl Descent<'_> {
         acc.daughters = acc.daughters.saturating_add(1);
         let root = self.tree.root();
         let rr = place.rect(self.tree.unit_rect(&root.rect));
-        self.node(root, rr, &place, Some(a), acc);
+        self.node(root, rr, &place, &parts, acc);
     }
 
-    /// A tree square `node`, at `r` in local coordinates; `known` is its
-    /// covered area when the caller has it already.
-    fn node(&self, node: NodeRef, r: Rect, place: &TilePlace, known: Option<f64>, acc: &mut Accum) {
-        let a = match known {
-            Some(a) => a,
-            None => {
-                let a = self.fp.area_in(&r);
-                if a <= 0.0 {
-                    return;
-                }
-                acc.visited = acc.visited.saturating_add(1);
-                a
-            }
-        };
+    /// A tree square `node` at `r` (local coordinates) holding `parts` of
+    /// the footprint (already clipped to it, area > 0).
+    fn node(&self, node: NodeRef, r: Rect, place: &TilePlace, parts: &Parts, acc: &mut Accum) {
+        let a = parts.area;
         let nd = self.tree.node(node.index);
         let full = a >= r.area() * (1.0 - 1e-12);
         let at_stop = i32::from(node.level) >= self.stop;
@@ -210,17 +270,21 @@ impl Descent<'_> {
             self.add(acc, nd.mean, a);
             return;
         }
-        let b = self.fp.bbox;
         if let Some(children) = self.tree.children(&node) {
             for ch in children {
                 if ch.rect.is_empty() {
                     continue;
                 }
                 let cr = place.rect(self.tree.unit_rect(&ch.rect));
-                if cr.x0 >= b.x1 || cr.x1 <= b.x0 || cr.y0 >= b.y1 || cr.y1 <= b.y0 {
+                if parts.misses(&cr) {
                     continue;
                 }
-                self.node(ch, cr, place, None, acc);
+                // every clip counts against the cap, empty or not
+                acc.visited = acc.visited.saturating_add(1);
+                let cp = parts.clip(&cr);
+                if cp.area > 0.0 {
+                    self.node(ch, cr, place, &cp, acc);
+                }
             }
         }
     }
