@@ -1,0 +1,152 @@
+//! Textures and footprint classes shared by `benches/lookup.rs` and
+//! `examples/accuracy.rs` (included there by path), so the bench and the
+//! accuracy table measure exactly the same quads on the same textures.
+#![allow(dead_code)]
+
+use fragtex::reference::SplitMix;
+use fragtex::vector::{VectorTexture, regular_polygon};
+use fragtex::{Quad, Texels, Tree, build_tree};
+
+/// One texel of a 1024^2 texture, in tile units.
+pub const TEXEL: f64 = 1.0 / 1024.0;
+/// The deltas every table and bench sweeps.
+pub const DELTAS: [f64; 5] = [0.5, 0.2, 0.1, 0.05, 0.01];
+
+/// Grey tree from a function of texel (column, row), values taken as linear.
+pub fn grey(w: u32, h: u32, f: impl Fn(u32, u32) -> f32) -> Tree {
+    let data = (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .map(|(x, y)| f(x, y))
+        .collect();
+    build_tree(
+        &Texels::from_linear_premultiplied(data, w, h, 1).expect("texels"),
+        None,
+    )
+    .expect("tree")
+}
+
+/// The photo-like texture of `tests/common/mod.rs`: smooth gradients plus
+/// noise-like detail, no flat regions.
+pub fn photo(w: u32, h: u32) -> Tree {
+    grey(w, h, |x, y| {
+        let (u, v) = (x as f32 / w as f32, y as f32 / h as f32);
+        let hash = ((x.wrapping_mul(73856093) ^ y.wrapping_mul(19349663)) % 1000) as f32 / 1000.0;
+        (0.4 + 0.3 * (6.0 * u).sin() * (4.0 * v).cos() + 0.3 * hash).clamp(0.0, 1.0)
+    })
+}
+
+/// The vector texture: the horizon checker's 8 x 8 squares (white at (0, 0)),
+/// a grey 256-gon disc of radius 0.3 at the centre and a dark grey slanted
+/// triangle on top, grey (1 channel).
+pub fn vector_texture() -> VectorTexture {
+    VectorTexture::checker(8, [1.0, 0.0, 0.0, 0.0], [0.0; 4], 1)
+        .with_polygon(&regular_polygon([0.5, 0.5], 0.3, 256), [0.5, 0.0, 0.0, 0.0])
+        .with_polygon(
+            &[[0.05, 0.9], [0.95, 0.6], [0.9, 0.75]],
+            [0.25, 0.0, 0.0, 0.0],
+        )
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Class {
+    SmallIso,
+    LargeIso,
+    Aniso4,
+    Aniso16,
+    Aniso256,
+    Sliver,
+    Tiles1e4,
+}
+
+impl Class {
+    pub const ALL: [Class; 7] = [
+        Class::SmallIso,
+        Class::LargeIso,
+        Class::Aniso4,
+        Class::Aniso16,
+        Class::Aniso256,
+        Class::Sliver,
+        Class::Tiles1e4,
+    ];
+
+    pub fn slug(self) -> &'static str {
+        match self {
+            Class::SmallIso => "small_iso",
+            Class::LargeIso => "large_iso",
+            Class::Aniso4 => "aniso_4",
+            Class::Aniso16 => "aniso_16",
+            Class::Aniso256 => "aniso_256",
+            Class::Sliver => "sliver",
+            Class::Tiles1e4 => "tiles_1e4",
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Class::SmallIso => "small iso",
+            Class::LargeIso => "large iso",
+            Class::Aniso4 => "aniso 4:1",
+            Class::Aniso16 => "aniso 16:1",
+            Class::Aniso256 => "aniso 256:1",
+            Class::Sliver => "sliver",
+            Class::Tiles1e4 => "10^4 tiles",
+        }
+    }
+
+    pub fn describe(self) -> &'static str {
+        match self {
+            Class::SmallIso => "square, 2 x 2 texels",
+            Class::LargeIso => "square, 200 x 200 texels",
+            Class::Aniso4 => "rectangle, 8 x 2 texels",
+            Class::Aniso16 => "rectangle, 32 x 2 texels",
+            Class::Aniso256 => "rectangle, 512 x 2 texels",
+            Class::Sliver => {
+                "trapezoid 400 texels long, 2 texels wide at one end and 6 at the other (horizon-like)"
+            }
+            Class::Tiles1e4 => "square, 100 x 100 tiles (10^4 tiles)",
+        }
+    }
+
+    /// Corners around the origin before rotation (tile units).
+    pub fn shape(self) -> Quad {
+        let rect = |w: f64, h: f64| {
+            [
+                [-w / 2.0, -h / 2.0],
+                [w / 2.0, -h / 2.0],
+                [w / 2.0, h / 2.0],
+                [-w / 2.0, h / 2.0],
+            ]
+        };
+        let t = TEXEL;
+        match self {
+            Class::SmallIso => rect(2.0 * t, 2.0 * t),
+            Class::LargeIso => rect(200.0 * t, 200.0 * t),
+            Class::Aniso4 => rect(8.0 * t, 2.0 * t),
+            Class::Aniso16 => rect(32.0 * t, 2.0 * t),
+            Class::Aniso256 => rect(512.0 * t, 2.0 * t),
+            Class::Sliver => [
+                [-200.0 * t, -t],
+                [200.0 * t, -3.0 * t],
+                [200.0 * t, 3.0 * t],
+                [-200.0 * t, t],
+            ],
+            Class::Tiles1e4 => rect(100.0, 100.0),
+        }
+    }
+
+    /// `n` quads of this class: random rotation, random position in a
+    /// random tile of `[-4, 4)^2`, from a fixed seed.
+    pub fn quads(self, n: usize) -> Vec<Quad> {
+        let mut rng = SplitMix(0xF8A6_7E40 ^ (self as u64).wrapping_mul(0x9E37_79B9));
+        let shape = self.shape();
+        (0..n)
+            .map(|_| {
+                let ang = rng.next_f64() * std::f64::consts::TAU;
+                let (s, c) = ang.sin_cos();
+                let cx = rng.next_f64() + (rng.next_f64() * 8.0).floor() - 4.0;
+                let cy = rng.next_f64() + (rng.next_f64() * 8.0).floor() - 4.0;
+                shape.map(|p| [cx + c * p[0] - s * p[1], cy + s * p[0] + c * p[1]])
+            })
+            .collect()
+    }
+}
