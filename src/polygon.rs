@@ -112,16 +112,13 @@ impl Poly {
         }
     }
 
-    /// Clip against one axis-aligned half-plane: keep `coord(p, axis) >= v`
-    /// when `keep_above`, else `<= v`.
-    fn clip_axis(&self, axis: usize, v: f64, keep_above: bool) -> Poly {
-        let mut out = Poly {
-            len: 0,
-            pts: [[0.0; 2]; MAX_CLIPPED],
-        };
+    /// Clip against one axis-aligned half-plane into `out` (overwritten):
+    /// keep `coord(p, axis) >= v` when `keep_above`, else `<= v`.
+    fn clip_axis_into(&self, out: &mut Poly, axis: usize, v: f64, keep_above: bool) {
+        out.len = 0;
         let n = self.len;
         if n == 0 {
-            return out;
+            return;
         }
         let inside = |p: &Pt| {
             if keep_above {
@@ -132,8 +129,7 @@ impl Poly {
         };
         let mut prev = self.pts[n - 1];
         let mut prev_in = inside(&prev);
-        for i in 0..n {
-            let cur = self.pts[i];
+        for &cur in &self.pts[..n] {
             let cur_in = inside(&cur);
             if cur_in != prev_in {
                 out.push(cross_axis(prev, cur, axis, v));
@@ -144,27 +140,48 @@ impl Poly {
             prev = cur;
             prev_in = cur_in;
         }
+    }
+
+    fn clip_axis(&self, axis: usize, v: f64, keep_above: bool) -> Poly {
+        let mut out = Poly {
+            len: 0,
+            pts: [[0.0; 2]; MAX_CLIPPED],
+        };
+        self.clip_axis_into(&mut out, axis, v, keep_above);
         out
     }
 
     /// The polygon clipped to a rectangle (Sutherland–Hodgman); passes whose
-    /// line the polygon does not cross are skipped.
+    /// line the polygon does not cross are skipped, and the passes alternate
+    /// between two buffers instead of building a polygon each.
     pub fn clip_rect(&self, r: &Rect) -> Poly {
         let b = Rect::bounding(self.points());
-        let mut p = *self;
-        if b.x0 < r.x0 {
-            p = p.clip_axis(0, r.x0, true);
+        let cuts = [
+            (b.x0 < r.x0, 0, r.x0, true),
+            (b.x1 > r.x1, 0, r.x1, false),
+            (b.y0 < r.y0, 1, r.y0, true),
+            (b.y1 > r.y1, 1, r.y1, false),
+        ];
+        let mut bufs = [
+            *self,
+            Poly {
+                len: 0,
+                pts: [[0.0; 2]; MAX_CLIPPED],
+            },
+        ];
+        let mut src = 0;
+        for (needed, axis, v, above) in cuts {
+            if needed {
+                let [a, b] = &mut bufs;
+                if src == 0 {
+                    a.clip_axis_into(b, axis, v, above);
+                } else {
+                    b.clip_axis_into(a, axis, v, above);
+                }
+                src = 1 - src;
+            }
         }
-        if b.x1 > r.x1 {
-            p = p.clip_axis(0, r.x1, false);
-        }
-        if b.y0 < r.y0 {
-            p = p.clip_axis(1, r.y0, true);
-        }
-        if b.y1 > r.y1 {
-            p = p.clip_axis(1, r.y1, false);
-        }
-        p
+        bufs[src]
     }
 
     /// Area of the part of the polygon inside `r`, without building it when
