@@ -1,6 +1,7 @@
-//! Textures and footprint classes shared by `benches/lookup.rs` and
-//! `examples/accuracy.rs` (included there by path), so the bench and the
-//! accuracy table measure exactly the same quads on the same textures.
+//! Textures and footprint classes shared by `benches/lookup.rs`,
+//! `examples/accuracy.rs` and `tests/common` (included there by path), so
+//! the bench, the accuracy table and the tests use the same textures and
+//! quads.
 #![allow(dead_code)]
 
 use fragtex::reference::SplitMix;
