@@ -15,6 +15,7 @@
 //!   tile, under the wrap modes of [`wrap`].
 //! - [`filter`]: `filter_footprint`, the lookup: colour by formulas (3)-(4).
 //! - [`reference`]: the exact and supersampled yardsticks.
+//! - [`packed`]: trees saved to `.ftree` files and opened in place (mmap).
 //!
 //! Pure numeric code ([`polygon`], [`tree`], [`filter`] ...) never touches
 //! files; I/O lives in [`load`] and [`svg`].
@@ -28,6 +29,7 @@ pub mod fragment;
 pub mod level;
 pub mod load;
 pub mod magnify;
+pub mod packed;
 pub mod polygon;
 pub mod quad;
 pub mod raster;

@@ -1,5 +1,5 @@
 //! Reading texture files: PNG/JPEG through `image`, OpenEXR through `exr`,
-//! SVG through [`crate::svg`].
+//! SVG through [`crate::svg`]; packed `.ftree` trees through [`crate::packed`].
 //!
 //! 8- and 16-bit images are sRGB-encoded unless the caller says
 //! [`ColourSpace::Linear`] (data and normal maps); float images (EXR, 32-bit
@@ -96,12 +96,17 @@ fn load_exr(path: &Path, bytes: &[u8]) -> Result<Texels> {
     Texels::from_f32(&px, w32, h32, 4, 4 * w).map_err(|e| decode_err(path, e))
 }
 
-/// Read any supported texture file (PNG, JPEG, EXR, SVG) into a tree.
+/// Read any supported texture file (PNG, JPEG, EXR, SVG) into a tree, or
+/// open a packed tree (`.ftree`, [`crate::packed::open`]: memory-mapped,
+/// validated, `options` unused since the tree is already built).
 pub fn load_tree(
     path: &Path,
     options: &LoadOptions,
     progress: Option<Progress<'_>>,
 ) -> Result<Tree> {
+    if crate::packed::is_packed_path(path) {
+        return crate::packed::open(path);
+    }
     if extension(path) == "svg" {
         let depth = options.vector_depth.unwrap_or(crate::vector::DEFAULT_DEPTH);
         return crate::svg::load_svg_tree(path, depth, progress);

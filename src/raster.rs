@@ -10,7 +10,7 @@
 
 use crate::colour::{ColourSpace, to_linear_premultiplied};
 use crate::error::{Error, Result};
-use crate::tree::{CellRect, MAX_GRID_SIDE, Node, Source, Tree};
+use crate::tree::{CellRect, MAX_GRID_SIDE, Node, NodeArray, Source, Tree};
 
 /// A texel grid in linear light with premultiplied alpha.
 #[derive(Clone, Debug, PartialEq)]
@@ -207,41 +207,56 @@ impl Texels {
 /// dropped again if they turn out to be uniform leaves of one colour. Time is
 /// linear in the texel count; memory is the output tree plus the recursion.
 pub fn build_tree(texels: &Texels, progress: Option<Progress<'_>>) -> Result<Tree> {
+    build_tree_from_fn(
+        texels.width,
+        texels.height,
+        texels.channels,
+        |x, y| texels.get(x, y),
+        progress,
+    )
+}
+
+/// Build the tree of a `width x height` grid whose texel `(x, y)` (column,
+/// row; linear, premultiplied, unused channels 0) is `texel(x, y)`, without
+/// holding the texels in memory: for procedural or streamed textures.
+pub fn build_tree_from_fn(
+    width: u32,
+    height: u32,
+    channels: u8,
+    texel: impl Fn(u32, u32) -> [f32; 4],
+    progress: Option<Progress<'_>>,
+) -> Result<Tree> {
+    check_shape(width, height, u32::from(channels))?;
+    let mut out = NodeArray::new(channels);
+    out.push(Node {
+        mean: [0.0; 4],
+        first_child: Node::LEAF,
+    });
     let mut b = Builder {
-        texels,
-        out: vec![Node {
-            mean: [0.0; 4],
-            first_child: Node::LEAF,
-        }],
+        texel,
+        out,
         done: 0,
-        total: u64::from(texels.width) * u64::from(texels.height),
+        total: u64::from(width) * u64::from(height),
         next_report: 0,
         progress,
     };
     let root = CellRect {
         x0: 0,
         y0: 0,
-        x1: texels.width,
-        y1: texels.height,
+        x1: width,
+        y1: height,
     };
     let node = b.build(root)?;
-    b.out[0] = node;
+    b.out.set(0, node);
     if let Some(p) = b.progress.as_deref_mut() {
         p(1.0);
     }
-    let nodes = std::mem::take(&mut b.out);
-    Tree::from_parts(
-        texels.channels,
-        texels.width,
-        texels.height,
-        nodes,
-        Source::Raster,
-    )
+    Tree::from_array(width, height, b.out, Source::Raster)
 }
 
-struct Builder<'a, 'p> {
-    texels: &'a Texels,
-    out: Vec<Node>,
+struct Builder<'p, F> {
+    texel: F,
+    out: NodeArray,
     done: u64,
     total: u64,
     next_report: u64,
@@ -251,7 +266,7 @@ struct Builder<'a, 'p> {
 /// Report progress about every 2^20 texels.
 const REPORT_EVERY: u64 = 1 << 20;
 
-impl Builder<'_, '_> {
+impl<F: Fn(u32, u32) -> [f32; 4]> Builder<'_, F> {
     fn build(&mut self, rect: CellRect) -> Result<Node> {
         if rect.is_empty() {
             return Ok(Node {
@@ -270,23 +285,28 @@ impl Builder<'_, '_> {
                 }
             }
             return Ok(Node {
-                mean: self.texels.get(rect.x0, rect.y0),
+                mean: (self.texel)(rect.x0, rect.y0),
                 first_child: Node::LEAF,
             });
         }
         let base = self.out.len();
-        self.out.extend(
-            [Node {
+        if base + 4 > u32::MAX as usize {
+            return Err(Error::InvalidTexels(
+                "tree exceeds 2^32 nodes; use a smaller image".into(),
+            ));
+        }
+        for _ in 0..4 {
+            self.out.push(Node {
                 mean: [0.0; 4],
                 first_child: Node::LEAF,
-            }; 4],
-        );
+            });
+        }
         let mut sum = [0.0f64; 4];
         let mut uniform: Option<[f32; 4]> = None;
         let mut all_uniform = true;
         for (i, child) in rect.split().into_iter().enumerate() {
             let n = self.build(child)?;
-            self.out[base + i] = n;
+            self.out.set(base + i, n);
             if child.is_empty() {
                 continue;
             }

@@ -34,6 +34,20 @@
 
 use crate::error::{Error, Result};
 
+fn check_shape(channels: u8, width: u32, height: u32) -> Result<()> {
+    if !(1..=4).contains(&channels) {
+        return Err(Error::InvalidArgument(format!(
+            "channels must be 1 to 4, got {channels}"
+        )));
+    }
+    if width == 0 || height == 0 || width > MAX_GRID_SIDE || height > MAX_GRID_SIDE {
+        return Err(Error::InvalidArgument(format!(
+            "grid {width} x {height} outside 1..={MAX_GRID_SIDE}"
+        )));
+    }
+    Ok(())
+}
+
 /// Largest grid side accepted (2^24 cells), so grid coordinates and node
 /// indices fit comfortably in `u32` and depth in `u8`.
 pub const MAX_GRID_SIDE: u32 = 1 << 24;
@@ -60,7 +74,7 @@ impl Node {
 }
 
 /// Where the tree came from: kept for inspection and for the C ABI queries.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Source {
     /// A raster image of `width x height` texels.
     Raster,
@@ -145,7 +159,108 @@ pub struct NodeRef {
     pub rect: CellRect,
 }
 
+/// Bytes of one stored node record for `channels` channels: the child index
+/// then the mean, each a little-endian 32-bit word (see `docs/format.md`).
+#[inline]
+pub const fn record_size(channels: u8) -> usize {
+    4 * (channels as usize + 1)
+}
+
+/// Compact node records being assembled by a builder, in the exact layout of
+/// a packed file's node array: per node, `first_child` (u32) then
+/// `channels` means (f32), little-endian. Unused channels are not stored.
+#[derive(Clone, Debug)]
+pub struct NodeArray {
+    channels: u8,
+    bytes: Vec<u8>,
+}
+
+impl NodeArray {
+    /// An empty array for `channels` (1 to 4) channels.
+    pub fn new(channels: u8) -> Self {
+        NodeArray {
+            channels: channels.clamp(1, 4),
+            bytes: Vec::new(),
+        }
+    }
+
+    /// Number of nodes stored.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.bytes.len() / record_size(self.channels)
+    }
+
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.bytes.is_empty()
+    }
+
+    /// Append a node (only its first `channels` means are kept).
+    #[inline]
+    pub fn push(&mut self, node: Node) {
+        let at = self.bytes.len();
+        self.bytes.resize(at + record_size(self.channels), 0);
+        self.set(at / record_size(self.channels), node);
+    }
+
+    /// Overwrite node `index` (which must exist).
+    #[inline]
+    pub fn set(&mut self, index: usize, node: Node) {
+        let r = record_size(self.channels);
+        let rec = &mut self.bytes[index * r..(index + 1) * r];
+        let (child, mean) = rec.split_at_mut(4);
+        child.copy_from_slice(&node.first_child.to_le_bytes());
+        for (w, m) in mean.chunks_exact_mut(4).zip(node.mean) {
+            w.copy_from_slice(&m.to_le_bytes());
+        }
+    }
+
+    /// Drop every node from `len` on.
+    #[inline]
+    pub fn truncate(&mut self, len: usize) {
+        self.bytes.truncate(len * record_size(self.channels));
+    }
+}
+
+/// Where a tree's node records live. Both hold the same little-endian
+/// record layout, so lookups read either in place through one code path.
+#[derive(Clone)]
+pub(crate) enum Storage {
+    /// Records in memory (built here, or read from bytes).
+    Owned(Vec<u8>),
+    /// Records read in place from a memory-mapped packed file.
+    Mapped(crate::packed::Mapping),
+}
+
+impl Storage {
+    #[inline]
+    fn bytes(&self) -> &[u8] {
+        match self {
+            Storage::Owned(v) => v,
+            Storage::Mapped(m) => m.nodes(),
+        }
+    }
+}
+
+impl std::fmt::Debug for Storage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Storage::Owned(v) => write!(f, "Owned({} bytes)", v.len()),
+            Storage::Mapped(m) => write!(f, "Mapped({} bytes)", m.nodes().len()),
+        }
+    }
+}
+
+/// How often (in nodes visited) validation reports progress, so a packed
+/// file's loader can drop the pages already checked from the resident set.
+pub(crate) const VALIDATE_CHECKPOINT: u64 = 1 << 22;
+
 /// An immutable texture tree. `Send + Sync`: share one across threads.
+///
+/// The node records are stored compactly (`channels` floats and a child
+/// index per node, [`record_size`] bytes), either in memory or in a
+/// memory-mapped packed file ([`crate::packed`]); [`Tree::node`] reads one
+/// by value from either.
 #[derive(Clone, Debug)]
 pub struct Tree {
     channels: u8,
@@ -155,14 +270,15 @@ pub struct Tree {
     /// neighbouring squares share bit-identical edges.
     inv: [f64; 2],
     depth: u8,
-    nodes: Vec<Node>,
+    count: usize,
+    storage: Storage,
     source: Source,
 }
 
 impl Tree {
     /// Assemble a tree from its node array, checking every invariant the
     /// lookups rely on (so a bad builder or a bad file cannot cause a panic or
-    /// an endless traversal later).
+    /// an endless traversal later). Means beyond `channels` are dropped.
     pub fn from_parts(
         channels: u8,
         width: u32,
@@ -170,18 +286,52 @@ impl Tree {
         nodes: Vec<Node>,
         source: Source,
     ) -> Result<Self> {
-        if !(1..=4).contains(&channels) {
+        check_shape(channels, width, height)?;
+        let mut array = NodeArray::new(channels);
+        array.bytes.reserve_exact(nodes.len() * record_size(channels));
+        for n in nodes {
+            array.push(n);
+        }
+        Self::from_array(width, height, array, source)
+    }
+
+    /// Assemble a tree from compact records built by [`NodeArray`],
+    /// validating as [`Tree::from_parts`] does.
+    pub fn from_array(width: u32, height: u32, nodes: NodeArray, source: Source) -> Result<Self> {
+        Self::from_storage(
+            nodes.channels,
+            width,
+            height,
+            Storage::Owned(nodes.bytes),
+            source,
+            &mut |_| {},
+        )
+    }
+
+    /// Assemble and validate. `checkpoint` is called every
+    /// [`VALIDATE_CHECKPOINT`] nodes visited (the packed loader uses it to
+    /// release checked pages).
+    pub(crate) fn from_storage(
+        channels: u8,
+        width: u32,
+        height: u32,
+        storage: Storage,
+        source: Source,
+        checkpoint: &mut dyn FnMut(u64),
+    ) -> Result<Self> {
+        check_shape(channels, width, height)?;
+        let len = storage.bytes().len();
+        let r = record_size(channels);
+        if !len.is_multiple_of(r) {
             return Err(Error::InvalidArgument(format!(
-                "channels must be 1 to 4, got {channels}"
+                "node bytes {len} not a multiple of the record size {r}"
             )));
         }
-        if width == 0 || height == 0 || width > MAX_GRID_SIDE || height > MAX_GRID_SIDE {
+        let count = len / r;
+        if count == 0 || count > u32::MAX as usize {
             return Err(Error::InvalidArgument(format!(
-                "grid {width} x {height} outside 1..={MAX_GRID_SIDE}"
+                "node count {count} out of range 1..=2^32-1"
             )));
-        }
-        if nodes.is_empty() || nodes.len() > u32::MAX as usize {
-            return Err(Error::InvalidArgument("node count out of range".into()));
         }
         let depth = depth_for(width, height);
         let tree = Tree {
@@ -190,26 +340,33 @@ impl Tree {
             height,
             inv: [1.0 / f64::from(width), 1.0 / f64::from(height)],
             depth,
-            nodes,
+            count,
+            storage,
             source,
         };
-        tree.validate()?;
+        tree.validate(checkpoint)?;
         Ok(tree)
     }
 
-    fn validate(&self) -> Result<()> {
-        // Walk from the root; every child block must lie after its parent and
-        // inside the array, leaves with more than one cell are fine (uniform),
-        // and nodes deeper than `depth` cannot exist (a one-cell node is a leaf).
-        let n = self.nodes.len() as u64;
+    fn validate(&self, checkpoint: &mut dyn FnMut(u64)) -> Result<()> {
+        // Walk depth-first in storage order (children pushed in reverse so
+        // child 0 is visited first), which is the order the builders allocate
+        // child blocks in: every mixed node's block must be the next one
+        // allocated. That one rule gives children after parents (no cycles),
+        // every offset in bounds, every node reached exactly once and the
+        // count consistent. Also: means finite, a one-cell or empty node is a
+        // leaf (so no level exceeds `depth`). The stack holds at most
+        // 3 * depth + 4 entries, whatever the file claims.
+        let n = self.count as u64;
+        let mut next: u64 = 1;
         let mut stack = vec![self.root()];
         let mut visited: u64 = 0;
         while let Some(node) = stack.pop() {
             visited += 1;
-            if visited > n {
-                return Err(Error::InvalidArgument("node graph is not a tree".into()));
+            if visited.is_multiple_of(VALIDATE_CHECKPOINT) {
+                checkpoint(visited);
             }
-            let nd = self.nodes[node.index as usize];
+            let nd = self.node(node.index);
             if nd.mean.iter().any(|v| !v.is_finite()) {
                 return Err(Error::InvalidArgument(format!(
                     "node {} has a non-finite mean",
@@ -226,19 +383,26 @@ impl Tree {
                 )));
             }
             let first = u64::from(nd.first_child);
-            if first <= u64::from(node.index) || first + 4 > n {
+            if first != next || first + 4 > n {
                 return Err(Error::InvalidArgument(format!(
-                    "node {} has children out of range",
+                    "node {} has children at {first}, expected {next} of {n} \
+                     (blocks follow their parents depth-first, inside the array)",
                     node.index
                 )));
             }
-            for (i, rect) in node.rect.split().into_iter().enumerate() {
+            next += 4;
+            for (i, rect) in node.rect.split().into_iter().enumerate().rev() {
                 stack.push(NodeRef {
                     index: nd.first_child + i as u32,
                     level: node.level + 1,
                     rect,
                 });
             }
+        }
+        if next != n {
+            return Err(Error::InvalidArgument(format!(
+                "{n} nodes stored but the tree uses {next}"
+            )));
         }
         Ok(())
     }
@@ -282,29 +446,62 @@ impl Tree {
     /// Number of stored nodes.
     #[inline]
     pub fn node_count(&self) -> usize {
-        self.nodes.len()
+        self.count
     }
 
-    /// Bytes this tree occupies in memory (node array plus the struct).
+    /// Bytes of the node records plus the struct (for a mapped tree the
+    /// records are the mapped file's, resident only where touched).
     pub fn bytes(&self) -> usize {
-        std::mem::size_of::<Self>() + self.nodes.len() * std::mem::size_of::<Node>()
+        std::mem::size_of::<Self>() + self.storage.bytes().len()
     }
 
-    /// The node array (depth-first, children in blocks of four).
-    #[inline]
-    pub fn nodes(&self) -> &[Node] {
-        &self.nodes
+    /// Whether the records are read in place from a memory-mapped file.
+    pub fn is_mapped(&self) -> bool {
+        matches!(self.storage, Storage::Mapped(_))
     }
 
+    /// The node records in packed-file layout ([`record_size`] bytes each,
+    /// little-endian), depth-first with children in blocks of four.
     #[inline]
-    pub fn node(&self, index: u32) -> &Node {
-        &self.nodes[index as usize]
+    pub fn node_bytes(&self) -> &[u8] {
+        self.storage.bytes()
+    }
+
+    /// Every node in storage order, by value.
+    pub fn nodes(&self) -> impl ExactSizeIterator<Item = Node> + '_ {
+        (0..self.count as u32).map(|i| self.node(i))
+    }
+
+    /// Node `index` by value (means beyond `channels` are 0). Panics if
+    /// `index >= node_count()`: indices come from this tree's own links.
+    #[inline]
+    pub fn node(&self, index: u32) -> Node {
+        let r = record_size(self.channels);
+        let at = index as usize * r;
+        let rec = &self.storage.bytes()[at..at + r];
+        let (child, means) = rec.split_at(4);
+        let mut mean = [0.0f32; 4];
+        for (m, w) in mean.iter_mut().zip(means.chunks_exact(4)) {
+            *m = f32::from_le_bytes([w[0], w[1], w[2], w[3]]);
+        }
+        Node {
+            mean,
+            first_child: u32::from_le_bytes([child[0], child[1], child[2], child[3]]),
+        }
+    }
+
+    /// Index of node `index`'s first child ([`Node::LEAF`] for a leaf).
+    #[inline]
+    fn first_child(&self, index: u32) -> u32 {
+        let at = index as usize * record_size(self.channels);
+        let w = &self.storage.bytes()[at..at + 4];
+        u32::from_le_bytes([w[0], w[1], w[2], w[3]])
     }
 
     /// Mean colour of the whole unit texture.
     #[inline]
     pub fn mean(&self) -> [f32; 4] {
-        self.nodes[0].mean
+        self.node(0).mean
     }
 
     #[inline]
@@ -324,13 +521,12 @@ impl Tree {
     /// The four children of a mixed node, or `None` for a leaf.
     #[inline]
     pub fn children(&self, node: &NodeRef) -> Option<[NodeRef; 4]> {
-        let nd = self.nodes[node.index as usize];
-        if nd.is_leaf() {
+        let f = self.first_child(node.index);
+        if f == Node::LEAF {
             return None;
         }
         let r = node.rect.split();
         let l = node.level + 1;
-        let f = nd.first_child;
         Some([
             NodeRef {
                 index: f,
@@ -383,7 +579,7 @@ impl Tree {
     /// Colour of grid cell `(x, y)` under box reconstruction.
     #[inline]
     pub fn cell(&self, x: u32, y: u32) -> [f32; 4] {
-        self.nodes[self.leaf_at(x, y).index as usize].mean
+        self.node(self.leaf_at(x, y).index).mean
     }
 
     /// Colour at unit-texture point `(s, t)` in `[0,1)^2` (nearest cell).

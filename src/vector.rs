@@ -63,7 +63,7 @@
 use crate::error::{Error, Result};
 use crate::polygon::Rect;
 use crate::raster::Progress;
-use crate::tree::{Node, Source, Tree};
+use crate::tree::{Node, NodeArray, Source, Tree};
 
 /// Default tree depth for vector textures: a `4096 x 4096` grid.
 ///
@@ -627,7 +627,7 @@ struct Builder<'a, 'p> {
     segs: Vec<Seg>,
     spans: Vec<Span>,
     layers: Vec<Layer>,
-    out: Vec<Node>,
+    out: NodeArray,
     // scratch, reused
     proj: Vec<Span>,
     events: Vec<(f64, i32)>,
@@ -665,10 +665,14 @@ pub fn build_vector_tree(
         segs: Vec::new(),
         spans: Vec::new(),
         layers: Vec::new(),
-        out: vec![Node {
-            mean: [0.0; 4],
-            first_child: Node::LEAF,
-        }],
+        out: {
+            let mut out = NodeArray::new(prep.channels);
+            out.push(Node {
+                mean: [0.0; 4],
+                first_child: Node::LEAF,
+            });
+            out
+        },
         proj: Vec::new(),
         events: Vec::new(),
         wind: Vec::new(),
@@ -687,15 +691,14 @@ pub fn build_vector_tree(
     };
     let ctx = b.root_ctx(&unit);
     let root = b.build(0, unit, ctx)?;
-    b.out[0] = root.node;
+    b.out.set(0, root.node);
     if let Some(p) = b.progress.as_deref_mut()
         && !p(1.0)
     {
         return Err(Error::Cancelled);
     }
-    let nodes = std::mem::take(&mut b.out);
     let side = 1u32 << depth;
-    Tree::from_parts(prep.channels, side, side, nodes, Source::Vector)
+    Tree::from_array(side, side, b.out, Source::Vector)
 }
 
 impl Builder<'_, '_> {
@@ -940,12 +943,12 @@ impl Builder<'_, '_> {
                 "vector tree exceeds 2^32 nodes; use a smaller depth".into(),
             ));
         }
-        self.out.extend(
-            [Node {
+        for _ in 0..4 {
+            self.out.push(Node {
                 mean: [0.0; 4],
                 first_child: Node::LEAF,
-            }; 4],
-        );
+            });
+        }
         let marks = (self.segs.len(), self.spans.len(), self.layers.len());
         let (mx, my) = (0.5 * (r.x0 + r.x1), 0.5 * (r.y0 + r.y1));
         let mut sum = [0.0f64; 4];
@@ -962,7 +965,7 @@ impl Builder<'_, '_> {
             self.segs.truncate(marks.0);
             self.spans.truncate(marks.1);
             self.layers.truncate(marks.2);
-            self.out[base + k] = child.node;
+            self.out.set(base + k, child.node);
             for (s, m) in sum.iter_mut().zip(child.mean) {
                 *s += 0.25 * m;
             }
@@ -1581,7 +1584,7 @@ mod tests {
             segs: Vec::new(),
             spans: Vec::new(),
             layers: Vec::new(),
-            out: vec![],
+            out: NodeArray::new(1),
             proj: Vec::new(),
             events: Vec::new(),
             wind: Vec::new(),

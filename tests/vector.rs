@@ -428,7 +428,7 @@ fn self_overlapping_star_nonzero_and_even_odd() {
         e.node_count(),
         a.node_count()
     );
-    for (x, y) in a.nodes().iter().zip(b.nodes()) {
+    for (x, y) in a.nodes().zip(b.nodes()) {
         assert_eq!(x.first_child, y.first_child);
         assert!((x.mean[0] - y.mean[0]).abs() < 1e-6);
     }
@@ -449,7 +449,7 @@ fn edges_between_equal_colours_are_invisible() {
         build_vector_tree(&one, 9, None).unwrap(),
     );
     assert_eq!(a.node_count(), b.node_count());
-    assert_eq!(a.nodes(), b.nodes());
+    assert!(a.nodes().eq(b.nodes()));
 }
 
 #[test]
