@@ -539,7 +539,8 @@ FragtexStatus fragtex_tree_from_u16(const uint16_t *pixels,
 
 /**
  * Build a tree from a texture file: PNG, JPEG, OpenEXR or SVG (chosen by
- * content and extension). 8- and 16-bit images are decoded from
+ * content and extension), or open a packed `.ftree` file in place (as
+ * `fragtex_tree_open_packed` does; the options then do not apply). 8- and 16-bit images are decoded from
  * `options->colour_space` (default sRGB); EXR is linear. `path` is a
  * NUL-terminated file name (bytes as the OS takes them). A missing or
  * unreadable file gives `FRAGTEX_ERR_IO`, undecodable content
@@ -708,6 +709,42 @@ FragtexStatus fragtex_filter_batch(const FragtexTree *tree,
                                    const FragtexFilterOptions *options,
                                    float *out_rgba,
                                    FragtexFilterStats *out_stats);
+
+/**
+ * Open a packed tree file (`.ftree`, written by `fragtex pack` or
+ * `fragtex_tree_save_packed`) in place: the file is memory-mapped read-only
+ * and validated (header and node checksums, every child offset, counts)
+ * before use, then lookups read its nodes where they lie, so only the
+ * pages a lookup touches become resident and processes opening one file
+ * share its page cache. The file must not be modified or truncated while
+ * the tree is alive. A missing file gives `FRAGTEX_ERR_IO`; a truncated,
+ * corrupt or crafted one `FRAGTEX_ERR_DECODE` with the reason in
+ * `fragtex_last_error()`. (`fragtex_tree_from_file` also opens `.ftree`
+ * files this way.) On failure `*out_tree` is set to NULL.
+ *
+ * # Safety
+ * `path` NULL or a NUL-terminated string; `out_tree` NULL or writable.
+ */
+FragtexStatus fragtex_tree_open_packed(const char *path, FragtexTree **out_tree);
+
+/**
+ * Write a tree to `path` in the packed format (created or replaced), for
+ * `fragtex_tree_open_packed` to open later. A file that cannot be written
+ * gives `FRAGTEX_ERR_IO`.
+ *
+ * # Safety
+ * `tree` NULL or a live tree; `path` NULL or a NUL-terminated string.
+ */
+FragtexStatus fragtex_tree_save_packed(const FragtexTree *tree, const char *path);
+
+/**
+ * Whether the tree's nodes are read in place from a memory-mapped packed
+ * file (1) or held in memory (0).
+ *
+ * # Safety
+ * `tree` NULL or a live tree; `out` NULL or writable.
+ */
+FragtexStatus fragtex_tree_is_mapped(const FragtexTree *tree, uint32_t *out);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -22,6 +22,7 @@ use fragtex_core::{
 
 mod convert;
 use convert::{Fail, read_versioned, sample_slice};
+mod packed;
 
 #[cfg(test)]
 mod tests;
@@ -575,7 +576,8 @@ pub unsafe extern "C" fn fragtex_tree_from_u16(
 }
 
 /// Build a tree from a texture file: PNG, JPEG, OpenEXR or SVG (chosen by
-/// content and extension). 8- and 16-bit images are decoded from
+/// content and extension), or open a packed `.ftree` file in place (as
+/// `fragtex_tree_open_packed` does; the options then do not apply). 8- and 16-bit images are decoded from
 /// `options->colour_space` (default sRGB); EXR is linear. `path` is a
 /// NUL-terminated file name (bytes as the OS takes them). A missing or
 /// unreadable file gives `FRAGTEX_ERR_IO`, undecodable content

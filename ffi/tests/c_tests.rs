@@ -27,6 +27,7 @@ fn c_tests_under_sanitizers() {
     for (src, cpp) in [
         ("test_fragtex.c", false),
         ("test_threads.c", false),
+        ("test_packed.c", false),
         ("test_cpp.cpp", true),
     ] {
         let exe = dir.join(src.split('.').next().unwrap_or(src));

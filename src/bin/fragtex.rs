@@ -6,6 +6,8 @@
 //!     --filter fragment|mip|bilinear|point|supersample:N
 //!     --region X0 Y0 X1 Y1 --threads T --stats FILE.json --quiet]
 //! fragtex inspect SCENE --json
+//! fragtex pack INPUT -o OUT.ftree [--depth N --raw|--srgb]
+//! fragtex inspect FILE.ftree
 //! ```
 
 use std::io::IsTerminal;
@@ -73,7 +75,25 @@ enum Cmd {
         #[arg(short, long)]
         quiet: bool,
     },
-    /// Print what the scene loader understood, in world space.
+    /// Build a texture's tree (PNG, JPEG, EXR, SVG) and write it as a packed
+    /// .ftree file, which renders and the C ABI open in place (memory-mapped).
+    Pack {
+        input: PathBuf,
+        /// Output packed tree (.ftree).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Sampling depth of an SVG texture (raster trees reach every texel).
+        #[arg(long)]
+        depth: Option<u8>,
+        /// Integer samples are linear data, not sRGB.
+        #[arg(long, conflicts_with = "srgb")]
+        raw: bool,
+        /// Integer samples are sRGB-encoded (the default).
+        #[arg(long)]
+        srgb: bool,
+    },
+    /// Print what the scene loader understood, in world space; for a .ftree
+    /// file, its header, counts and validation result (non-zero exit if bad).
     Inspect {
         scene: PathBuf,
         /// JSON output (the only format).
@@ -114,6 +134,16 @@ fn image_size(scene: &Scene, w: Option<u32>, h: Option<u32>) -> (u32, u32) {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.cmd {
+        Cmd::Pack {
+            input,
+            output,
+            depth,
+            raw,
+            srgb: _,
+        } => pack(&input, &output, depth, raw),
+        Cmd::Inspect { scene, json: _ } if fragtex::packed::is_packed_path(&scene) => {
+            inspect_packed(&scene)
+        }
         Cmd::Inspect { scene, json: _ } => {
             let s = fragtex::scene::usd::load(&scene)?;
             let v = inspect(&s)?;
@@ -198,6 +228,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 v["time_s"]["write_image"] = json!(write_s);
                 v["scene"] = json!(scene.display().to_string());
                 v["output"] = json!(output.display().to_string());
+                v["peak_rss_bytes"] = json!(peak_rss_bytes());
                 std::fs::write(
                     &p,
                     serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?,
@@ -263,6 +294,122 @@ fn write_image(img: &Image, path: &Path, bits: u8) -> Result<(), String> {
         let im = image::RgbImage::from_raw(img.width, img.height, buf)
             .ok_or_else(|| err(&"buffer size"))?;
         im.save(path).map_err(|e| err(&e))
+    }
+}
+
+/// Peak resident set of this process (`VmHWM` in /proc/self/status), bytes;
+/// `None` where the kernel does not report it.
+fn peak_rss_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+fn pack(input: &Path, output: &Path, depth: Option<u8>, raw: bool) -> Result<(), String> {
+    use fragtex::packed::{self, Encoding};
+    let ext = input
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if !packed::is_packed_path(output) {
+        return Err(format!("{}: output must be .ftree", output.display()));
+    }
+    if depth.is_some() && ext != "svg" {
+        return Err("--depth applies to SVG input only (raster trees reach every texel)".into());
+    }
+    let space = if raw {
+        fragtex::ColourSpace::Linear
+    } else {
+        fragtex::ColourSpace::Srgb
+    };
+    let encoding = match ext.as_str() {
+        "exr" => Encoding::Float,
+        _ if raw => Encoding::Linear,
+        _ => Encoding::Srgb,
+    };
+    let t0 = std::time::Instant::now();
+    let opts = fragtex::load::LoadOptions {
+        colour_space: space,
+        vector_depth: depth,
+    };
+    let tree = fragtex::load::load_tree(input, &opts, None).map_err(|e| e.to_string())?;
+    packed::save(&tree, encoding, output).map_err(|e| e.to_string())?;
+    eprintln!(
+        "fragtex: {} x {}, {} channels, {} nodes, {} bytes in {:.2} s -> {}",
+        tree.width(),
+        tree.height(),
+        tree.channels(),
+        tree.node_count(),
+        packed::HEADER_SIZE + tree.node_bytes().len(),
+        t0.elapsed().as_secs_f64(),
+        output.display()
+    );
+    Ok(())
+}
+
+/// Header, counts and validation of a packed tree, as JSON on stdout; a bad
+/// file still prints what its header says, then fails with the reason.
+fn inspect_packed(path: &Path) -> Result<(), String> {
+    use fragtex::packed::{self, HEADER_SIZE, Header};
+    let mut head = Vec::with_capacity(HEADER_SIZE);
+    let file_len = {
+        use std::io::Read;
+        let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let len = f
+            .metadata()
+            .map_err(|e| format!("{}: {e}", path.display()))?
+            .len();
+        f.take(HEADER_SIZE as u64)
+            .read_to_end(&mut head)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        len
+    };
+    let header = Header::parse(&head, file_len).map_err(|r| format!("{}: {r}", path.display()))?;
+    let mut v = json!({
+        "file": path.display().to_string(),
+        "file_bytes": file_len,
+        "version": format!("{}.{}", header.version_major, header.version_minor),
+        "channels": header.channels,
+        "width": header.width,
+        "height": header.height,
+        "depth": header.depth,
+        "source": format!("{:?}", header.source).to_lowercase(),
+        "encoding": header.encoding.name(),
+        "flags": header.flags,
+        "record_bytes": header.record_size,
+        "node_count": header.node_count,
+        "node_bytes": header.node_count * u64::from(header.record_size),
+        "node_crc32": format!("{:08x}", header.node_crc),
+    });
+    let t0 = std::time::Instant::now();
+    let result = packed::open(path);
+    v["validate_s"] = json!(t0.elapsed().as_secs_f64());
+    match result {
+        Ok(tree) => {
+            let leaves = tree.leaf_count();
+            let mixed = (tree.node_count() - 1) / 4;
+            v["valid"] = json!(true);
+            v["mixed_nodes"] = json!(mixed);
+            v["leaves"] = json!(leaves);
+            v["empty_nodes"] = json!(tree.node_count() - mixed - leaves);
+            v["mean"] = json!(&tree.mean()[..usize::from(tree.channels())]);
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+            );
+            Ok(())
+        }
+        Err(e) => {
+            v["valid"] = json!(false);
+            v["error"] = json!(e.to_string());
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+            );
+            Err(e.to_string())
+        }
     }
 }
 
