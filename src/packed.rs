@@ -305,7 +305,11 @@ pub fn save(tree: &Tree, encoding: Encoding, path: &Path) -> Result<()> {
 
 /// Check the node-array checksum over `nodes`, calling `release(offset, len)`
 /// after each chunk (relative to `nodes`).
-fn check_crc(h: &Header, nodes: &[u8], release: &mut dyn FnMut(usize, usize)) -> Result<(), String> {
+fn check_crc(
+    h: &Header,
+    nodes: &[u8],
+    release: &mut dyn FnMut(usize, usize),
+) -> Result<(), String> {
     const CHUNK: usize = 16 << 20;
     let mut crc = crc32fast::Hasher::new();
     for (i, c) in nodes.chunks(CHUNK).enumerate() {

@@ -288,7 +288,9 @@ impl Tree {
     ) -> Result<Self> {
         check_shape(channels, width, height)?;
         let mut array = NodeArray::new(channels);
-        array.bytes.reserve_exact(nodes.len() * record_size(channels));
+        array
+            .bytes
+            .reserve_exact(nodes.len() * record_size(channels));
         for n in nodes {
             array.push(n);
         }
