@@ -41,10 +41,16 @@ pub fn load_texels(path: &Path, space: ColourSpace) -> Result<Texels> {
         path: path.to_owned(),
         source,
     })?;
+    texels_from_bytes(&bytes, path, space)
+}
+
+/// Decode an image file's content (PNG, JPEG, EXR: by content, or `.exr`
+/// in `path`, which also labels errors) into texels.
+pub fn texels_from_bytes(bytes: &[u8], path: &Path, space: ColourSpace) -> Result<Texels> {
     if extension(path) == "exr" || bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
-        return load_exr(path, &bytes);
+        return load_exr(path, bytes);
     }
-    let img = image::load_from_memory(&bytes).map_err(|e| decode_err(path, e))?;
+    let img = image::load_from_memory(bytes).map_err(|e| decode_err(path, e))?;
     let (w, h) = (img.width(), img.height());
     use image::DynamicImage as D;
     match img {
@@ -64,6 +70,15 @@ pub fn load_texels(path: &Path, space: ColourSpace) -> Result<Texels> {
         }
     }
     .map_err(|e| decode_err(path, e))
+}
+
+/// Size `(width, height)` of the first layer of an OpenEXR file's content,
+/// from its header alone: lets a caller refuse huge images before decoding
+/// allocates for them. `None` if the header does not parse.
+pub fn exr_dimensions(bytes: &[u8]) -> Option<(usize, usize)> {
+    let meta = exr::meta::MetaData::read_from_buffered(std::io::Cursor::new(bytes), false).ok()?;
+    let size = meta.headers.first()?.layer_size;
+    Some((size.width(), size.height()))
 }
 
 fn load_exr(path: &Path, bytes: &[u8]) -> Result<Texels> {

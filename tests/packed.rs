@@ -73,12 +73,12 @@ fn options(i: usize) -> FilterOptions {
     let wraps = [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror, Wrap::Black];
     FilterOptions {
         wrap: [wraps[i % 4], wraps[(i / 4) % 4]],
-        mode: if i % 5 == 0 {
+        mode: if i.is_multiple_of(5) {
             Mode::Strips
         } else {
             Mode::Adaptive
         },
-        magnification: if i % 3 == 0 {
+        magnification: if i.is_multiple_of(3) {
             Magnification::Bilinear
         } else {
             Magnification::Box

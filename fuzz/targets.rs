@@ -1,0 +1,196 @@
+//! The bodies of the fuzz targets, shared by `fuzz/fuzz_targets/*.rs`
+//! (libFuzzer) and by `tests/fuzz_corpus.rs`, which replays every corpus
+//! and regression file through them on each test run.
+//!
+//! Each target panics only when the library misbehaves: a panic inside the
+//! library, or a result that breaks a documented invariant (checked by the
+//! `assert!`s below). Errors for bad input are expected and ignored.
+#![allow(dead_code)]
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use fragtex::packed;
+use fragtex::{
+    Error, FilterOptions, Magnification, Mode, Texels, Tree, Wrap, build_tree, filter_footprint,
+};
+
+/// Whole-tile and small lookups on a tree that was accepted: they must
+/// succeed and give finite colours.
+fn probe(tree: &Tree) {
+    let quads = [
+        [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+        [[0.3, 0.2], [0.31, 0.21], [0.29, 0.26], [0.27, 0.22]],
+        [[-3.7, 0.5], [9.1, 0.6], [9.2, 0.61], [-3.6, 0.51]],
+    ];
+    for q in &quads {
+        let f = filter_footprint(q, tree, 0.05, &FilterOptions::default()).expect("lookup");
+        assert!(f.colour.iter().all(|c| c.is_finite()), "{f:?}");
+    }
+    let _ = tree.cell(tree.width() - 1, tree.height() / 2);
+}
+
+/// Packed-file loader: accepted files are valid trees and write back to
+/// exactly the same bytes.
+pub fn packed(data: &[u8]) {
+    let Ok((tree, header)) = packed::from_bytes(data, Path::new("fuzz.ftree")) else {
+        return;
+    };
+    let mut again = Vec::with_capacity(data.len());
+    packed::write(&tree, header.encoding, &mut again).expect("write to memory");
+    assert_eq!(again, data, "accepted file does not round-trip");
+    assert_eq!(tree.nodes().len(), tree.node_count());
+    probe(&tree);
+}
+
+/// Small trees of each kind for the filter target, built once. Values lie
+/// in [0, 1] and colour never exceeds alpha, so every mean (a convex
+/// combination) lies in [0, 1] too.
+fn trees() -> &'static [Tree; 3] {
+    static T: OnceLock<[Tree; 3]> = OnceLock::new();
+    T.get_or_init(|| {
+        let grey: Vec<f32> = (0..13 * 9).map(|i| ((i * 7) % 11) as f32 / 10.0).collect();
+        let rgba: Vec<f32> = (0..4 * 5 * 4).map(|i| ((i * 5) % 9) as f32 / 8.0).collect();
+        // grey + alpha, premultiplied: opaque white, clear, half-grey at half alpha
+        let vector = fragtex::VectorTexture::checker(3, [1.0, 1.0, 0.0, 0.0], [0.0; 4], 2)
+            .with_polygon(&[[0.1, 0.1], [0.8, 0.3], [0.4, 0.9]], [0.25, 0.5, 0.0, 0.0]);
+        [
+            build_tree(&Texels::from_f32(&grey, 13, 9, 1, 13).unwrap(), None).unwrap(),
+            build_tree(&Texels::from_f32(&rgba, 4, 5, 4, 16).unwrap(), None).unwrap(),
+            fragtex::build_vector_tree(&vector, 6, None).unwrap(),
+        ]
+    })
+}
+
+/// Little-endian reader that yields zeros past the end of the input.
+struct Bytes<'a>(&'a [u8]);
+
+impl Bytes<'_> {
+    fn take<const N: usize>(&mut self) -> [u8; N] {
+        let mut b = [0u8; N];
+        let n = N.min(self.0.len());
+        b[..n].copy_from_slice(&self.0[..n]);
+        self.0 = &self.0[n..];
+        b
+    }
+    fn u8(&mut self) -> u8 {
+        self.take::<1>()[0]
+    }
+    fn f64(&mut self) -> f64 {
+        f64::from_le_bytes(self.take())
+    }
+    /// A coordinate: raw bits (any float, NaN and huge included) or, when
+    /// `small`, a fixed-point value within +-32768 in steps of 2^-16.
+    fn coord(&mut self, small: bool) -> f64 {
+        if small {
+            f64::from(i32::from_le_bytes(self.take())) / 65536.0
+        } else {
+            self.f64()
+        }
+    }
+}
+
+/// `filter_footprint` with arbitrary quads, delta and options.
+pub fn filter(data: &[u8]) {
+    let mut b = Bytes(data);
+    let sel = b.u8();
+    let small = sel & 0x80 != 0;
+    let tree = &trees()[usize::from(sel & 0x7f) % 3];
+    let mut quad = [[0.0; 2]; 4];
+    for p in &mut quad {
+        *p = [b.coord(small), b.coord(small)];
+    }
+    let delta = if small {
+        f64::from(b.u8()) / 64.0 + f64::from(b.u8()) / 16384.0
+    } else {
+        b.f64()
+    };
+    let wraps = [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror, Wrap::Black];
+    let w = b.u8();
+    let m = b.u8();
+    // Budgets above 2^16 squares are the caller asking for long lookups.
+    let budget = u32::from(u16::from_le_bytes(b.take()));
+    let opts = FilterOptions {
+        wrap: [wraps[usize::from(w & 3)], wraps[usize::from((w >> 2) & 3)]],
+        mode: if m & 1 == 0 {
+            Mode::Adaptive
+        } else {
+            Mode::Strips
+        },
+        magnification: if m & 2 == 0 {
+            Magnification::Box
+        } else {
+            Magnification::Bilinear
+        },
+        budget,
+    };
+    match filter_footprint(&quad, tree, delta, &opts) {
+        Ok(f) => {
+            for c in f.colour {
+                assert!(
+                    c.is_finite() && (-1e-3..=1.0 + 1e-3).contains(&c),
+                    "colour {:?} outside [0, 1] for {quad:?} delta {delta} {opts:?}: {f:?}",
+                    f.colour
+                );
+            }
+        }
+        Err(Error::NonFinite(_) | Error::InvalidArgument(_)) => {}
+        Err(e) => panic!("unexpected error kind: {e}"),
+    }
+}
+
+/// SVG parser and vector tree builder (depth 6, so each input is quick).
+pub fn svg(data: &[u8]) {
+    let Ok((tex, _warnings)) = fragtex::svg::parse_svg_for_depth(data, 6) else {
+        return;
+    };
+    if let Ok(tree) = fragtex::build_vector_tree(&tex, 6, None) {
+        assert!(tree.mean().iter().all(|c| c.is_finite()));
+        probe(&tree);
+    }
+}
+
+/// Image decoders (PNG, JPEG, EXR) and the raster tree builder. Inputs whose
+/// header claims more than 2^20 pixels are skipped: decoding them is slow,
+/// not wrong, and libFuzzer would report it as a timeout.
+pub fn image(data: &[u8]) {
+    const MAX_PIXELS: u64 = 1 << 20;
+    if data.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+        if let Some((w, h)) = fragtex::load::exr_dimensions(data)
+            && w as u64 * h as u64 > MAX_PIXELS
+        {
+            return;
+        }
+    } else if let Ok(r) = image::ImageReader::new(std::io::Cursor::new(data)).with_guessed_format()
+        && let Ok((w, h)) = r.into_dimensions()
+        && u64::from(w) * u64::from(h) > MAX_PIXELS
+    {
+        return;
+    }
+    for space in [fragtex::ColourSpace::Srgb, fragtex::ColourSpace::Linear] {
+        let Ok(texels) = fragtex::load::texels_from_bytes(data, Path::new("fuzz"), space) else {
+            return;
+        };
+        if let Ok(tree) = build_tree(&texels, None) {
+            probe(&tree);
+        }
+    }
+}
+
+/// USD scene loader (.usda text, or .usdc / .usdz by their magic bytes),
+/// through a scratch file since the loader opens paths.
+pub fn usd(data: &[u8]) {
+    let ext = if data.starts_with(b"PXR-USDC") {
+        "usdc"
+    } else if data.starts_with(b"PK\x03\x04") {
+        "usdz"
+    } else {
+        "usda"
+    };
+    let path = std::env::temp_dir().join(format!("fragtex-fuzz-{}.{ext}", std::process::id()));
+    if std::fs::write(&path, data).is_err() {
+        return;
+    }
+    let _ = fragtex::scene::usd::load(&path);
+    let _ = std::fs::remove_file(&path);
+}

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Short fuzzing campaign: runs every fuzz target (fuzz/fuzz_targets) for
+# SECONDS each (default 60) with cargo-fuzz on the stable toolchain
+# (`-s none`: libFuzzer with coverage, no sanitizer; optimised, with debug
+# assertions and overflow checks). Starts from the seed
+# corpus fuzz/corpus/TARGET plus fuzz/regressions/TARGET; new inputs go to a
+# scratch corpus, not the repository. Prints executions per target; exits
+# non-zero if any target crashes (the input is saved under
+# fuzz/artifacts/TARGET/: fix the bug, then move it to fuzz/regressions/TARGET
+# so tests/fuzz_corpus.rs replays it on every test run).
+# Usage: scripts/fuzz.sh [SECONDS] [TARGET...]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+secs=${1:-60}
+shift || true
+targets=("$@")
+[ ${#targets[@]} -gt 0 ] || targets=(packed filter svg image usd)
+
+command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked --quiet
+export CARGO_TARGET_DIR=${FUZZ_TARGET_DIR:-${CARGO_TARGET_DIR:-target}/fuzz}
+(cd fuzz && cargo fuzz build -s none)
+
+scratch=$(mktemp -d "${TMPDIR:-/tmp}/fragtex-fuzz.XXXXXX")
+trap 'rm -rf "$scratch"' EXIT
+status=0
+for t in "${targets[@]}"; do
+  mkdir -p "$scratch/$t" "fuzz/artifacts/$t"
+  log="$scratch/$t.log"
+  set +e
+  (cd fuzz && cargo fuzz run -s none "$t" "$scratch/$t" "corpus/$t" "regressions/$t" -- \
+      -max_total_time="$secs" -timeout=10 -rss_limit_mb=3072 -max_len=65536 \
+      -artifact_prefix="artifacts/$t/" -print_final_stats=1) >"$log" 2>&1
+  rc=$?
+  set -e
+  execs=$(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}' | tail -1)
+  cov=$(grep -E '#[0-9]+ +(DONE|pulse|NEW|REDUCE)' "$log" | tail -1 | grep -oE 'cov: [0-9]+' || true)
+  if [ $rc -eq 0 ]; then
+    echo "fuzz $t: ${execs:-?} executions in ${secs} s, ${cov:-cov: ?}, no crash"
+  else
+    echo "fuzz $t: FAILED after ${execs:-?} executions (exit $rc); last lines:"
+    tail -n 30 "$log"
+    status=1
+  fi
+done
+exit $status
