@@ -35,8 +35,26 @@ fn extension(path: &Path) -> String {
         .to_ascii_lowercase()
 }
 
+/// Refuse anything but a regular file: a scene naming `/dev/zero` or a FIFO
+/// as a texture must not make the reader block or read without end.
+fn check_regular(path: &Path) -> Result<()> {
+    let io = |source| Error::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        )));
+    }
+    Ok(())
+}
+
 /// Read a raster image file into texels (not for SVG).
 pub fn load_texels(path: &Path, space: ColourSpace) -> Result<Texels> {
+    check_regular(path)?;
     let bytes = std::fs::read(path).map_err(|source| Error::Io {
         path: path.to_owned(),
         source,
@@ -119,6 +137,7 @@ pub fn load_tree(
     options: &LoadOptions,
     progress: Option<Progress<'_>>,
 ) -> Result<Tree> {
+    check_regular(path)?;
     if crate::packed::is_packed_path(path) {
         return crate::packed::open(path);
     }
@@ -201,6 +220,16 @@ mod tests {
         assert_eq!(t.depth(), 6);
         // the left half is opaque white: mean alpha 1/2
         assert!((t.mean()[3] - 0.5).abs() < 1e-6, "{:?}", t.mean());
+    }
+
+    #[test]
+    fn devices_and_directories_are_refused() {
+        for p in ["/dev/zero", "/tmp"] {
+            let e = load_tree(Path::new(p), &LoadOptions::default(), None).unwrap_err();
+            assert!(e.to_string().contains("not a regular file"), "{e}");
+        }
+        let e = load_texels(Path::new("/dev/zero"), ColourSpace::Srgb).unwrap_err();
+        assert!(matches!(e, Error::Io { .. }), "{e}");
     }
 
     #[test]

@@ -439,10 +439,18 @@ pub fn open_with_header(path: &Path) -> Result<(Tree, Header)> {
 /// Read a packed file whole into memory (no map) and validate it: for
 /// hosts that cannot promise the file stays unchanged while in use.
 pub fn read(path: &Path) -> Result<(Tree, Header)> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+    let io = |source| Error::Io {
         path: PathBuf::from(path),
         source,
-    })?;
+    };
+    // a device or FIFO would read without end: regular files only
+    if !std::fs::metadata(path).map_err(io)?.is_file() {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        )));
+    }
+    let bytes = std::fs::read(path).map_err(io)?;
     from_bytes(&bytes, path)
 }
 
