@@ -24,6 +24,12 @@ if ! command -v cbindgen >/dev/null || ! cbindgen --version | grep -q '0.29.4'; 
   cargo install cbindgen --version 0.29.4 --locked --quiet
 fi
 
+# only for the opt-in fuzzing campaign (FRAGTEX_FUZZ_SECONDS, scripts/fuzz.sh)
+if [ -n "${FRAGTEX_FUZZ_SECONDS:-}" ] && ! command -v cargo-fuzz >/dev/null; then
+  echo "cargo install cargo-fuzz"
+  cargo install cargo-fuzz --locked --quiet
+fi
+
 if ! python3 -c 'import pxr, pytest' 2>/dev/null; then
   echo "pip install usd-core pytest"
   python3 -m pip install --quiet usd-core pytest

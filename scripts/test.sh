@@ -31,4 +31,11 @@ if [ -x tests/usd/run.sh ]; then
   tests/usd/run.sh
 fi
 
+if [ -n "${FRAGTEX_FUZZ_SECONDS:-}" ]; then
+  # Opt-in: the instrumented build of every dependency takes ~10 min cold
+  # on 2 cores; the corpora are replayed by tests/fuzz_corpus.rs anyway.
+  step "fuzzing campaign (${FRAGTEX_FUZZ_SECONDS} s per target)"
+  scripts/fuzz.sh "$FRAGTEX_FUZZ_SECONDS"
+fi
+
 step "all tests passed"
