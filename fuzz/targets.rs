@@ -30,15 +30,20 @@ fn probe(tree: &Tree) {
     let _ = tree.cell(tree.width() - 1, tree.height() / 2);
 }
 
-/// Packed-file loader: accepted files are valid trees and write back to
-/// exactly the same bytes.
+/// Packed-file loader: accepted files are valid trees and write back to the
+/// same bytes (but for the minor version, which readers ignore and the
+/// writer sets to its own, and so the header checksum).
 pub fn packed(data: &[u8]) {
     let Ok((tree, header)) = packed::from_bytes(data, Path::new("fuzz.ftree")) else {
         return;
     };
     let mut again = Vec::with_capacity(data.len());
     packed::write(&tree, header.encoding, &mut again).expect("write to memory");
-    assert_eq!(again, data, "accepted file does not round-trip");
+    let mut want = data.to_vec();
+    want[10..12].copy_from_slice(&packed::VERSION_MINOR.to_le_bytes());
+    let crc = crc32fast::hash(&want[..60]);
+    want[60..64].copy_from_slice(&crc.to_le_bytes());
+    assert_eq!(again, want, "accepted file does not round-trip");
     assert_eq!(tree.nodes().len(), tree.node_count());
     probe(&tree);
 }
@@ -178,7 +183,11 @@ pub fn image(data: &[u8]) {
 }
 
 /// USD scene loader (.usda text, or .usdc / .usdz by their magic bytes),
-/// through a scratch file since the loader opens paths.
+/// through a scratch file since the loader opens paths. The loader catches
+/// panics inside openusd and returns them as errors; libFuzzer's panic hook
+/// would abort on those caught panics too, so the fuzz binary installs a
+/// quiet hook first (`fuzz_targets/usd.rs`): a panic that escapes the
+/// loader still fails the run.
 pub fn usd(data: &[u8]) {
     let ext = if data.starts_with(b"PXR-USDC") {
         "usdc"

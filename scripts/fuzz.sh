@@ -32,8 +32,8 @@ for t in "${targets[@]}"; do
       -artifact_prefix="artifacts/$t/" -print_final_stats=1) >"$log" 2>&1
   rc=$?
   set -e
-  execs=$(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}' | tail -1)
-  cov=$(grep -E '#[0-9]+ +(DONE|pulse|NEW|REDUCE)' "$log" | tail -1 | grep -oE 'cov: [0-9]+' || true)
+  execs=$(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}' | tail -1 || true)
+  cov=$(grep -E '#[0-9]+[[:space:]]+(DONE|pulse|NEW|REDUCE)' "$log" | tail -1 | grep -oE 'cov: [0-9]+' || true)
   if [ $rc -eq 0 ]; then
     echo "fuzz $t: ${execs:-?} executions in ${secs} s, ${cov:-cov: ?}, no crash"
   else

@@ -63,6 +63,12 @@ pub enum Kind {
 /// few digits anyway.
 pub const DEGENERATE_AREA: f64 = 1e-10;
 
+/// Extent (tiles) below which a quad is a point sample. Far below any
+/// texel, and large enough that a line sample's area (`~ 2e-7 ext^2`) stays
+/// a normal float: a 1e-299-long quad used to give an area of 0 and a NaN
+/// colour (found by fuzzing, `fuzz/regressions/filter/`).
+pub const MIN_EXTENT: f64 = 1e-100;
+
 /// Half-width, relative to its length, of the thin rectangle a line sample
 /// is integrated over.
 pub const LINE_HALF_WIDTH: f64 = 1e-7;
@@ -134,11 +140,24 @@ fn convex_parts(q: &[Pt; 4]) -> Vec<Poly> {
     }
 }
 
+/// Largest `|s|`, `|t|` of a quad corner accepted, in tiles: 2^53. Beyond
+/// it an `f64` holds no position inside a tile, so no footprint there can
+/// be placed on the texture; accepting such corners let the descent over
+/// super-tile squares run without end (found by fuzzing,
+/// `fuzz/regressions/filter/`).
+pub const MAX_COORD: f64 = 9_007_199_254_740_992.0;
+
 impl Footprint {
-    /// Check a quad and normalise it. Non-finite corners are an error.
+    /// Check a quad and normalise it. Non-finite corners are an error;
+    /// corners beyond [`MAX_COORD`] are an invalid argument.
     pub fn new(quad: &Quad) -> Result<Footprint> {
         if quad.iter().flatten().any(|v| !v.is_finite()) {
             return Err(Error::NonFinite("quad corner"));
+        }
+        if quad.iter().flatten().any(|v| v.abs() > MAX_COORD) {
+            return Err(Error::InvalidArgument(
+                "quad corner beyond 2^53 tiles from the origin".into(),
+            ));
         }
         let origin = Origin::at(quad[0]);
         let a = quad[0];
@@ -159,7 +178,7 @@ impl Footprint {
             convex_parts(&local)
         };
         let area: f64 = lobes.iter().map(|p| p.signed_area().abs()).sum();
-        if ext == 0.0 {
+        if ext < MIN_EXTENT {
             return Ok(Self::point(origin));
         }
         if area.is_nan() || area <= DEGENERATE_AREA * ext * ext {
@@ -357,6 +376,24 @@ mod tests {
         assert!(Footprint::new(&q).is_err());
         let far: Quad = [[-1e308, 0.0], [1e308, 0.0], [1e308, 1.0], [-1e308, 1.0]];
         assert!(Footprint::new(&far).is_err());
+        // subnormal extents: a point sample, not a zero-area line
+        let tiny: Quad = [
+            [5e-312, 1e-311],
+            [1e-315, 4.8e-299],
+            [8.7e-311, 5e-312],
+            [7e-304, 2e-312],
+        ];
+        let f = Footprint::new(&tiny).unwrap();
+        assert_eq!(f.kind, Kind::Point);
+        assert!(f.area > 0.0 && f.area.is_normal());
+        let m = MAX_COORD;
+        let edge: Quad = [[-m, 0.0], [m, 0.0], [m, 1.0], [-m, 1.0]];
+        assert!(Footprint::new(&edge).is_ok());
+        let beyond: Quad = [[0.0, 0.0], [1.0, 0.0], [2.0 * m, 1.0], [0.0, 1.0]];
+        assert!(matches!(
+            Footprint::new(&beyond),
+            Err(Error::InvalidArgument(_))
+        ));
     }
 
     #[test]

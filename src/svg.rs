@@ -82,8 +82,16 @@ pub fn parse_svg_for_depth(data: &[u8], depth: u8) -> Result<(VectorTexture, Vec
         warnings: Vec::new(),
         clips: Vec::new(),
         texts_seen: 0,
+        curve_points: std::cell::Cell::new(0),
+        curves_coarsened: std::cell::Cell::new(false),
     };
     walker.group(tree.root(), 1.0);
+    if walker.curves_coarsened.get() {
+        walker.warnings.push(format!(
+            "curves need more than {MAX_CURVE_POINTS} points at depth {depth}; \
+             the rest are drawn as chords"
+        ));
+    }
     // usvg drops text it cannot lay out (no fonts are loaded): find it in the
     // XML so it is never skipped silently.
     let texts = text_elements(data);
@@ -176,7 +184,17 @@ struct Walker {
     clips: Vec<Shapes>,
     /// Text nodes usvg kept (drawn from outlines or warned about).
     texts_seen: usize,
+    /// Points curve flattening has added so far (see [`MAX_CURVE_POINTS`]).
+    curve_points: std::cell::Cell<u64>,
+    /// Whether some curve became one chord because the budget ran out.
+    curves_coarsened: std::cell::Cell<bool>,
 }
+
+/// Points curve flattening may add over a whole document. Past it each
+/// further curve becomes one chord (and a warning says so), so a crafted
+/// file (a circle of radius 10^25 flattened to a fraction of a finest
+/// square; `fuzz/regressions/svg/`) cannot exhaust memory.
+const MAX_CURVE_POINTS: u64 = 1 << 20;
 
 /// Names of the `<text>` elements in the document, outside `<defs>`.
 fn text_elements(data: &[u8]) -> Vec<String> {
@@ -483,6 +501,19 @@ impl Walker {
         src.stroke(&ts_stroke, res)
     }
 
+    /// Steps for one curve that wants `n`, within the document's budget.
+    fn budget(&self, n: u32) -> u32 {
+        let used = self.curve_points.get();
+        let n = if used + u64::from(n) > MAX_CURVE_POINTS {
+            self.curves_coarsened.set(true);
+            1
+        } else {
+            n
+        };
+        self.curve_points.set(used + u64::from(n));
+        n
+    }
+
     /// Flatten a path (in its own coordinates) mapped by `ts` into closed
     /// polylines in unit coordinates.
     fn flatten(&self, data: &tiny_skia_path::Path, ts: &Affine) -> Contours {
@@ -508,7 +539,7 @@ impl Walker {
                     let (p1, p2) = (ts.apply(p1), ts.apply(p2));
                     // uniform steps: chord error <= |P0 - 2P1 + P2| / (4 n^2)
                     let dd = (p0[0] - 2.0 * p1[0] + p2[0]).hypot(p0[1] - 2.0 * p1[1] + p2[1]);
-                    let n = steps((dd / (4.0 * tol)).sqrt());
+                    let n = self.budget(steps((dd / (4.0 * tol)).sqrt()));
                     for i in 1..=n {
                         let t = f64::from(i) / f64::from(n);
                         let u = 1.0 - t;
@@ -524,7 +555,7 @@ impl Walker {
                     // chord error <= 6 max|second differences| / (8 n^2)
                     let d1 = (p0[0] - 2.0 * p1[0] + p2[0]).hypot(p0[1] - 2.0 * p1[1] + p2[1]);
                     let d2 = (p1[0] - 2.0 * p2[0] + p3[0]).hypot(p1[1] - 2.0 * p2[1] + p3[1]);
-                    let n = steps((0.75 * d1.max(d2) / tol).sqrt());
+                    let n = self.budget(steps((0.75 * d1.max(d2) / tol).sqrt()));
                     for i in 1..=n {
                         let t = f64::from(i) / f64::from(n);
                         let u = 1.0 - t;

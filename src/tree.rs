@@ -30,7 +30,16 @@
 //!   box reconstruction, constant over the cell.
 //! - A node with children (**mixed**) has its four children stored
 //!   consecutively at `first_child .. first_child + 4`, always after it, so the
-//!   node array has no cycles.
+//!   node array has no cycles. Blocks are allocated in canonical depth-first
+//!   order (the root's block is at 1; walking depth-first, child 0 first,
+//!   each mixed node takes the next free block), so every subtree is one
+//!   contiguous range and every node is reached exactly once.
+//!
+//! # Storage
+//! Nodes are stored as compact little-endian records ([`record_size`]
+//! bytes: `first_child`, then `channels` means), in memory or in place in a
+//! memory-mapped packed file (`docs/format.md`); [`Tree::node`] returns a
+//! [`Node`] by value from either.
 
 use crate::error::{Error, Result};
 

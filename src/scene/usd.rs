@@ -40,7 +40,28 @@ type R<T> = std::result::Result<T, String>;
 
 /// Load a USD file into a [`Scene`]. Errors are messages naming the file or
 /// prim.
+///
+/// openusd 0.6 can panic on crafted files (an index out of bounds in its
+/// usdc reader: `fuzz/regressions/usd/`); such a panic is caught here and
+/// becomes an error, so a bad scene file never takes the host down.
 pub fn load(path: &Path) -> R<Scene> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_unguarded(path))) {
+        Ok(r) => r,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| (*s).to_owned())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".to_owned());
+            Err(format!(
+                "{}: the USD reader failed on this file ({what})",
+                path.display()
+            ))
+        }
+    }
+}
+
+fn load_unguarded(path: &Path) -> R<Scene> {
     let ps = path
         .to_str()
         .ok_or_else(|| format!("{}: path is not UTF-8", path.display()))?;
