@@ -58,3 +58,17 @@ fn image_corpus() {
 fn usd_corpus() {
     replay("usd", targets::usd);
 }
+
+/// Binary usdc inputs are skipped by the `usd` target (see
+/// `fuzz/known-issues/README.md`); the one that made openusd panic is
+/// replayed here directly: the loader must turn the panic into an error.
+#[test]
+fn usdc_reader_panic_is_an_error() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
+    let bad = root.join("regressions/usd/usdc-reader-index-panic.usdc");
+    let e = fragtex::scene::usd::load(&bad).expect_err("crafted usdc");
+    assert!(e.contains("USD reader failed"), "{e}");
+    let good = root.join("corpus/usd/tiny.usdc");
+    let s = fragtex::scene::usd::load(&good).expect("seed usdc loads");
+    assert!(!s.prims.is_empty());
+}
