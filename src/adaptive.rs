@@ -175,7 +175,13 @@ impl Descent<'_> {
             return;
         }
         let j0 = (-ext.log2()).floor().clamp(-60.0, 0.0) as i32;
-        let js = j0.min(self.stop).max(-60);
+        // Start at the footprint's own size even when the stop level is
+        // coarser: every square of level <= 0 contributes the tree's mean,
+        // so the result is the same, but squares far larger than the
+        // footprint cannot hold its tile fraction (x0 + l rounds it away),
+        // which made neighbouring squares overlap and count it twice
+        // (fuzz/regressions/filter/coarse-stop-overlap).
+        let js = j0;
         let l = side(js);
         let offs = [
             grid_offset(&self.fp.origin, 0, js),
