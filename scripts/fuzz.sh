@@ -17,7 +17,8 @@ targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=(packed filter svg image usd)
 
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked --quiet
-export CARGO_TARGET_DIR=${FUZZ_TARGET_DIR:-${CARGO_TARGET_DIR:-target}/fuzz}
+# instrumented builds in their own target dir (FUZZ_TARGET_DIR overrides)
+export CARGO_TARGET_DIR=${FUZZ_TARGET_DIR:-${CARGO_TARGET_DIR:-$PWD/target}/fuzz}
 (cd fuzz && cargo fuzz build -s none)
 
 scratch=$(mktemp -d "${TMPDIR:-/tmp}/fragtex-fuzz.XXXXXX")
