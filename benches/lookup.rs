@@ -24,7 +24,11 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use fragtex::vector::build_vector_tree;
 use fragtex::{FilterOptions, Mode, Tree, filter_footprint};
 
-const MODES: [(Mode, &str); 2] = [(Mode::Adaptive, "adaptive"), (Mode::Strips, "strips")];
+const MODES: [(Mode, &str); 3] = [
+    (Mode::Adaptive, "adaptive"),
+    (Mode::Descent, "descent"),
+    (Mode::Strips, "strips"),
+];
 /// Quads per class, cycled through.
 const QUADS: usize = 64;
 

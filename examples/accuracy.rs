@@ -44,7 +44,7 @@ use fragtex::{
     FilterOptions, Filtered, Mode, Quad, Texels, Tree, Wrap, build_tree, filter_footprint,
 };
 
-const MODES: [Mode; 2] = [Mode::Adaptive, Mode::Strips];
+const MODES: [Mode; 3] = [Mode::Adaptive, Mode::Descent, Mode::Strips];
 const REPEAT: [Wrap; 2] = [Wrap::Repeat; 2];
 /// Footprints whose bounding box has more cells than this are integrated by
 /// [`green_exact`] instead of `reference::exact` (which costs one clip per
@@ -368,6 +368,7 @@ fn sorted(mut v: Vec<f64>) -> Vec<f64> {
 fn mode_name(m: Mode) -> &'static str {
     match m {
         Mode::Adaptive => "adaptive",
+        Mode::Descent => "descent",
         Mode::Strips => "strips",
     }
 }
@@ -702,35 +703,56 @@ fn timer_overhead_ns() -> f64 {
     percentile(&sorted(v), 0.5)
 }
 
-/// `--time-green`: single-thread time of [`green_exact`] (an exact
-/// O(outline) integrator using row prefix sums) against adaptive
-/// `filter_footprint` at delta 0.05, on every 16th horizon row, zoneplate.
+/// `--time-green`: single-thread time per lookup of [`green_exact`] (an
+/// independent exact O(outline) integrator, the yardstick) against
+/// `filter_footprint` at delta 0.05 in adaptive and descent mode, on every
+/// 4th horizon row, checker and zoneplate. No references, no file: a quick
+/// timing of the horizon target.
 fn time_green() {
-    let tree = horizon_zoneplate();
-    let p = Prefix::new(&tree);
-    let (quads, _) = horizon_quads(16);
-    let o = FilterOptions::default();
-    let (mut tg, mut tf) = (Vec::new(), Vec::new());
-    for q in &quads {
-        let t0 = Instant::now();
-        black_box(green_exact(&p, black_box(q)));
-        tg.push(t0.elapsed().as_nanos() as f64);
-        let t0 = Instant::now();
-        black_box(filter_footprint(black_box(q), &tree, 0.05, &o).expect("lookup"));
-        tf.push(t0.elapsed().as_nanos() as f64);
-    }
-    for (name, v) in [("green_exact", tg), ("adaptive 0.05", tf)] {
-        let total: f64 = v.iter().sum();
-        let v = sorted(v);
-        println!(
-            "{name:14} {} px: median {:.3} us p90 {:.3} p99 {:.1} max {:.0} total {:.2} s",
-            v.len(),
-            percentile(&v, 0.5) / 1e3,
-            percentile(&v, 0.9) / 1e3,
-            percentile(&v, 0.99) / 1e3,
-            v.last().copied().unwrap_or(0.0) / 1e3,
-            total / 1e9
-        );
+    let (quads, _) = horizon_quads(4);
+    for (tex, tree) in [
+        ("checker", horizon_checker()),
+        ("zoneplate", horizon_zoneplate()),
+    ] {
+        let p = Prefix::new(&tree);
+        let mut runs: Vec<(&str, Vec<f64>)> = Vec::new();
+        let t: Vec<f64> = quads
+            .iter()
+            .map(|q| {
+                let t0 = Instant::now();
+                black_box(green_exact(&p, black_box(q)));
+                t0.elapsed().as_nanos() as f64
+            })
+            .collect();
+        runs.push(("green_exact", t));
+        for mode in [Mode::Adaptive, Mode::Descent] {
+            let o = FilterOptions {
+                mode,
+                ..FilterOptions::default()
+            };
+            let t: Vec<f64> = quads
+                .iter()
+                .map(|q| {
+                    let t0 = Instant::now();
+                    black_box(filter_footprint(black_box(q), &tree, 0.05, &o).expect("lookup"));
+                    t0.elapsed().as_nanos() as f64
+                })
+                .collect();
+            runs.push((mode_name(mode), t));
+        }
+        for (name, v) in runs {
+            let total: f64 = v.iter().sum();
+            let v = sorted(v);
+            println!(
+                "{tex:9} {name:11} {} px: median {:.3} us p90 {:.3} p99 {:.1} max {:.0} total {:.3} s",
+                v.len(),
+                percentile(&v, 0.5) / 1e3,
+                percentile(&v, 0.9) / 1e3,
+                percentile(&v, 0.99) / 1e3,
+                v.last().copied().unwrap_or(0.0) / 1e3,
+                total / 1e9
+            );
+        }
     }
 }
 

@@ -144,14 +144,19 @@ enum FragtexMode
 #endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
  {
   /**
-   * The footprint cut by the tree's own squares: exact coverage, fewest
-   * fragments (the default).
+   * The default: exact row strips integrated along the outline where the
+   * tree has prefix tables for the level, the descent elsewhere.
    */
   FRAGTEX_MODE_ADAPTIVE = 0,
   /**
    * The paper's literal GX/GZ strips and daughter fragments (reference).
    */
   FRAGTEX_MODE_STRIPS = 1,
+  /**
+   * The footprint cut by the tree's own squares (no prefix tables):
+   * exact coverage, same integral as adaptive.
+   */
+  FRAGTEX_MODE_DESCENT = 2,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -252,7 +257,7 @@ enum FragtexFamily
 #endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
  {
   /**
-   * Not applicable (adaptive mode).
+   * Not applicable (the descent: squares, not strips).
    */
   FRAGTEX_FAMILY_NONE = 0,
   /**
@@ -392,7 +397,9 @@ typedef struct {
    */
   uint32_t fragments;
   /**
-   * A `FragtexFamily` (strips mode), else `FRAGTEX_FAMILY_NONE`.
+   * A `FragtexFamily`: the strips kept in strips mode, or the exact
+   * strips of adaptive mode's outline path (rows GZ, columns GX); else
+   * `FRAGTEX_FAMILY_NONE` (the descent).
    */
   uint32_t family;
   /**
@@ -417,9 +424,10 @@ typedef struct {
    */
   uint32_t nodes_visited;
   /**
-   * Reserved, set to 0.
+   * Edge pieces integrated along the outline (adaptive mode with prefix
+   * tables), else 0.
    */
-  uint32_t reserved;
+  uint32_t outline_steps;
 } FragtexFilterStats;
 
 #ifdef __cplusplus

@@ -8,8 +8,12 @@
 //!    if needed so the work fits [`FilterOptions::budget`];
 //! 3. [`wrap::pieces`] reduces clamp and black to a tiled plane;
 //! 4. the fragments are integrated against the tree, either
-//!    - [`Mode::Adaptive`] (default): the footprint cut by the tree's own
-//!      squares ([`crate::adaptive`]), exact coverage, or
+//!    - [`Mode::Adaptive`] (default): exact row strips at level `g`, each
+//!      integrated in O(1) from row prefix tables along the outline
+//!      ([`crate::prefix`]) when the tree carries tables for `g`, otherwise
+//!      as [`Mode::Descent`];
+//!    - [`Mode::Descent`]: the footprint cut by the tree's own squares
+//!      ([`crate::adaptive`]); exact coverage, the same integral; or
 //!    - [`Mode::Strips`]: the paper's literal GX/GZ construction
 //!      ([`crate::fragment`]) and daughter fragments
 //!      ([`crate::daughter`]);
@@ -25,6 +29,7 @@ use crate::fragment::{Family, fragments, strip_count, total_area};
 use crate::level::{self, estimated_error, level_within_budget, split_level};
 use crate::magnify::{bilinear_integral, bilinear_weight};
 use crate::polygon::Rect;
+use crate::prefix::{self, Outline};
 use crate::quad::{Footprint, Kind, Quad};
 use crate::tree::Tree;
 use crate::wrap::{self, Wrap};
@@ -33,15 +38,20 @@ use crate::wrap::{self, Wrap};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Hash)]
 #[repr(u8)]
 pub enum Mode {
-    /// Fragments are the footprint cut by the tree's squares: exact
-    /// coverage (area ratio 1), whole squares inside the footprint, work
-    /// proportional to the outline. Same guarantees as the strips, far
-    /// fewer fragments.
+    /// The default. Where the tree carries prefix tables for the level
+    /// (see [`Tree::with_prefix_tables`]), exact row strips integrated along
+    /// the outline ([`crate::prefix`]): cost O(rows the outline crosses);
+    /// elsewhere as [`Mode::Descent`]. Both give the same integral (the
+    /// texture's level-`g` means over the footprint, exact coverage).
     #[default]
     Adaptive = 0,
     /// The paper's construction, literally: GX/GZ strips at level `k`,
     /// daughter fragments at tile borders. The reference mode.
     Strips = 1,
+    /// Fragments are the footprint cut by the tree's squares: exact
+    /// coverage (area ratio 1), whole squares inside the footprint, work
+    /// proportional to the outline in squares ([`crate::adaptive`]).
+    Descent = 2,
 }
 
 /// Reconstruction for footprints about a texel or smaller.
@@ -120,7 +130,8 @@ pub struct Filtered {
     /// Daughter fragments (tile pieces); whole tiles taken at once are
     /// counted by their number.
     pub daughter_fragments: u64,
-    /// The strip family kept (strips mode only).
+    /// The strip family kept: strips mode, and adaptive mode's exact strips
+    /// along the outline (rows are GZ, columns GX); `None` for the descent.
     pub family: Option<Family>,
     /// Total fragment area / footprint area, formula (5) plus one; exactly 1
     /// in adaptive mode, whose fragments are the footprint's own pieces.
@@ -129,8 +140,11 @@ pub struct Filtered {
     pub area: f64,
     /// Estimate (8) of the relative area error at `level_used`.
     pub estimated_error: f64,
-    /// Tree squares whose overlap was computed.
+    /// Tree squares whose overlap was computed (descent and strips).
     pub nodes_visited: u32,
+    /// Edge pieces integrated along the outline (adaptive mode with prefix
+    /// tables); its fragments are then row strips, counted in `fragments`.
+    pub outline_steps: u32,
 }
 
 /// Integrate the tree's texture over the footprint quad.
@@ -186,6 +200,7 @@ pub fn filter_normalised(
         area: fp.area,
         estimated_error: estimated_error(k, fp.area, fp.perimeter),
         nodes_visited: 0,
+        outline_steps: 0,
     };
     let cells = [tree.width(), tree.height()];
     let ext_texels = ((fp.bbox.x1 - fp.bbox.x0) * f64::from(cells[0]))
@@ -199,7 +214,8 @@ pub fn filter_normalised(
     let mut sum = [0.0f64; 4];
     if wb < 1.0 {
         let (s, denom) = match options.mode {
-            Mode::Adaptive => adaptive(fp, tree, k, options, cells, &mut out),
+            Mode::Adaptive => adaptive(fp, tree, k, options, cells, true, &mut out),
+            Mode::Descent => adaptive(fp, tree, k, options, cells, false, &mut out),
             Mode::Strips => strips(fp, tree, k, options, cells, &mut out),
         };
         for (a, v) in sum.iter_mut().zip(s) {
@@ -219,13 +235,16 @@ pub fn filter_normalised(
     out
 }
 
-/// Adaptive mode; returns `(Σ colour x area, footprint area)`.
+/// Adaptive and descent modes (`outline`: use prefix tables where they
+/// apply); returns `(Σ colour x area, footprint area)`.
+#[allow(clippy::too_many_arguments)]
 fn adaptive(
     fp: &Footprint,
     tree: &Tree,
     k: i32,
     o: &FilterOptions,
     cells: [u32; 2],
+    outline: bool,
     out: &mut Filtered,
 ) -> ([f64; 4], f64) {
     let depth = i32::from(tree.depth());
@@ -233,7 +252,29 @@ fn adaptive(
     let g_wanted = k.min(depth);
     let g = level_within_budget(g_wanted, fp.perimeter, o.budget);
     let mut acc = Accum::default();
-    let descend = |fp: &Footprint, weight: f64, acc: &mut Accum| {
+    if g <= 0 && o.wrap[0].is_tiled() && o.wrap[1].is_tiled() {
+        // Squares of level <= 0 are whole tiles or blocks of them: under
+        // repeat and mirror every one has the tile mean, so the descent's
+        // sum is the mean times the area, whatever the footprint's shape.
+        let m = tree.mean();
+        out.level_used = if g < g_wanted { g } else { k };
+        out.coarsened = g < g_wanted;
+        out.traversal_level = g;
+        out.estimated_error = estimated_error(out.level_used, fp.area, fp.perimeter);
+        out.fragments = 1;
+        out.daughter_fragments = fp.area.ceil().min(u64::MAX as f64) as u64;
+        return (m.map(|v| f64::from(v) * fp.area), fp.area);
+    }
+    let mut line = Outline::default();
+    let tables = tree.prefix_tables().filter(|_| outline);
+    let descend = |fp: &Footprint, weight: f64, acc: &mut Accum, line: &mut Outline| {
+        if let Some(t) = tables
+            && let Some(fam) = prefix::family(fp, t, g)
+        {
+            prefix::integrate(t, g as usize, fam, fp, o.wrap, weight, line);
+            line.family = Some(fam);
+            return;
+        }
         Descent {
             tree,
             fp,
@@ -245,19 +286,24 @@ fn adaptive(
         .run(acc)
     };
     if o.wrap[0].is_tiled() && o.wrap[1].is_tiled() {
-        descend(fp, 1.0, &mut acc);
+        descend(fp, 1.0, &mut acc, &mut line);
     } else {
         for piece in wrap::pieces(fp, o.wrap, cells) {
-            descend(&piece.footprint, piece.weight, &mut acc);
+            descend(&piece.footprint, piece.weight, &mut acc, &mut line);
         }
+    }
+    for (a, v) in acc.sum.iter_mut().zip(line.sum) {
+        *a += v;
     }
     out.coarsened = g < g_wanted || acc.capped;
     out.level_used = if g < g_wanted { g } else { k };
     out.traversal_level = g;
     out.estimated_error = estimated_error(out.level_used, fp.area, fp.perimeter);
-    out.fragments = acc.fragments;
-    out.daughter_fragments = acc.daughters;
+    out.fragments = acc.fragments.saturating_add(line.strips);
+    out.daughter_fragments = acc.daughters.saturating_add(line.daughters);
     out.nodes_visited = acc.visited;
+    out.outline_steps = line.steps;
+    out.family = line.family;
     (acc.sum, fp.area)
 }
 

@@ -29,6 +29,7 @@ pub mod level;
 pub mod load;
 pub mod magnify;
 pub mod polygon;
+pub mod prefix;
 pub mod quad;
 pub mod raster;
 pub mod reference;

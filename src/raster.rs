@@ -201,7 +201,10 @@ impl Texels {
     }
 }
 
-/// Build the classification-square tree of a texel grid.
+/// Build the classification-square tree of a texel grid, with row prefix
+/// tables ([`crate::prefix`]) for the levels that fit
+/// [`crate::prefix::DEFAULT_PREFIX_BYTES`] (detach or resize them with
+/// [`Tree::with_prefix_tables`]).
 ///
 /// Depth-first: a node's four children are allocated as a block, built, and
 /// dropped again if they turn out to be uniform leaves of one colour. Time is
@@ -230,13 +233,14 @@ pub fn build_tree(texels: &Texels, progress: Option<Progress<'_>>) -> Result<Tre
         p(1.0);
     }
     let nodes = std::mem::take(&mut b.out);
-    Tree::from_parts(
+    let tree = Tree::from_parts(
         texels.channels,
         texels.width,
         texels.height,
         nodes,
         Source::Raster,
-    )
+    )?;
+    Ok(tree.with_prefix_tables(crate::prefix::DEFAULT_PREFIX_BYTES))
 }
 
 struct Builder<'a, 'p> {

@@ -32,7 +32,10 @@
 //!   consecutively at `first_child .. first_child + 4`, always after it, so the
 //!   node array has no cycles.
 
+use std::sync::Arc;
+
 use crate::error::{Error, Result};
+use crate::prefix::PrefixTables;
 
 /// Largest grid side accepted (2^24 cells), so grid coordinates and node
 /// indices fit comfortably in `u32` and depth in `u8`.
@@ -157,6 +160,8 @@ pub struct Tree {
     depth: u8,
     nodes: Vec<Node>,
     source: Source,
+    /// Optional row prefix tables for the outline path of lookups.
+    prefix: Option<Arc<PrefixTables>>,
 }
 
 impl Tree {
@@ -192,6 +197,7 @@ impl Tree {
             depth,
             nodes,
             source,
+            prefix: None,
         };
         tree.validate()?;
         Ok(tree)
@@ -285,9 +291,26 @@ impl Tree {
         self.nodes.len()
     }
 
-    /// Bytes this tree occupies in memory (node array plus the struct).
+    /// Bytes this tree occupies in memory (node array, prefix tables and
+    /// the struct).
     pub fn bytes(&self) -> usize {
-        std::mem::size_of::<Self>() + self.nodes.len() * std::mem::size_of::<Node>()
+        std::mem::size_of::<Self>()
+            + self.nodes.len() * std::mem::size_of::<Node>()
+            + self.prefix.as_ref().map_or(0, |p| p.bytes())
+    }
+
+    /// Attach row prefix tables ([`crate::prefix`]) for as many levels as
+    /// fit in `max_bytes` (none if not even level 0 fits; `0` removes them).
+    /// Lookups whose level has tables integrate along the outline.
+    pub fn with_prefix_tables(mut self, max_bytes: usize) -> Tree {
+        self.prefix = PrefixTables::build(&self, max_bytes).map(Arc::new);
+        self
+    }
+
+    /// The attached prefix tables, if any.
+    #[inline]
+    pub fn prefix_tables(&self) -> Option<&PrefixTables> {
+        self.prefix.as_deref()
     }
 
     /// The node array (depth-first, children in blocks of four).

@@ -695,6 +695,9 @@ pub fn build_vector_tree(
     }
     let nodes = std::mem::take(&mut b.out);
     let side = 1u32 << depth;
+    // No prefix tables by default: they would grow with the grid, not with
+    // the outlines, and uniform leaves make the descent the faster path on
+    // vector trees anyway (`Tree::with_prefix_tables` adds them).
     Tree::from_parts(prep.channels, side, side, nodes, Source::Vector)
 }
 

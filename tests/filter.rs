@@ -21,8 +21,12 @@ fn opts(mode: Mode) -> FilterOptions {
     }
 }
 
-fn both_modes() -> [FilterOptions; 2] {
-    [opts(Mode::Adaptive), opts(Mode::Strips)]
+fn all_modes() -> [FilterOptions; 3] {
+    [
+        opts(Mode::Adaptive),
+        opts(Mode::Descent),
+        opts(Mode::Strips),
+    ]
 }
 
 fn rot(c: [f64; 2], w: f64, h: f64, angle: f64) -> Quad {
@@ -55,7 +59,7 @@ fn constant_texture_returns_the_constant_for_every_quad() {
         [[0.25, 0.25]; 4],
     ];
     for q in &quads {
-        for o in both_modes() {
+        for o in all_modes() {
             for wrap in [REPEAT, [Wrap::Clamp; 2], [Wrap::Mirror; 2]] {
                 for magnification in [Magnification::Box, Magnification::Bilinear] {
                     let o = FilterOptions {
@@ -116,12 +120,12 @@ fn checker_over_known_quads_matches_analytic_values() {
     let t = checker_1024();
     // one white square: s, t in [0, 1/8)
     let q = [[0.01, 0.01], [0.1, 0.01], [0.1, 0.1], [0.01, 0.1]];
-    for o in both_modes() {
+    for o in all_modes() {
         assert_eq!(filter_footprint(&q, &t, 0.05, &o).unwrap().colour[0], 1.0);
     }
     // a square straddling the corner of four checker squares symmetrically: 1/2
     let q = rot([0.125, 0.125], 0.05, 0.05, 0.0);
-    for o in both_modes() {
+    for o in all_modes() {
         let c = filter_footprint(&q, &t, 0.05, &o).unwrap().colour[0];
         assert!((c - 0.5).abs() < 1e-6, "{c}");
     }
@@ -239,7 +243,7 @@ proptest! {
     fn whole_tile_translation_is_invariant(q in quad_strategy(), dx in -1000i32..1000, dy in -1000i32..1000) {
         let t = small_photo();
         let moved = q.map(|p| [p[0] + f64::from(dx), p[1] + f64::from(dy)]);
-        for o in both_modes() {
+        for o in all_modes() {
             let a = filter_footprint(&q, &t, 0.05, &o).unwrap().colour[0];
             let b = filter_footprint(&moved, &t, 0.05, &o).unwrap().colour[0];
             prop_assert!((a - b).abs() < 1e-5, "{a} vs {b}");
@@ -258,11 +262,16 @@ proptest! {
         let q: Quad = [base, [base[0] + c[2] * scale * 1e-9, base[1] + c[3] * scale * 1e-9],
             [base[0] + c[4] * scale * 1e-9, base[1] + c[5] * scale * 1e-9],
             [base[0] + c[6] * scale * 1e-9, base[1] + c[7] * scale * 1e-9]];
-        for o in both_modes() {
+        for o in all_modes() {
             let f = filter_footprint(&q, &t, d, &o).unwrap();
             prop_assert!(f.colour[0].is_finite() && (-1e-4..=1.0001).contains(&f.colour[0]), "{q:?}: {f:?}");
             match o.mode {
-                Mode::Adaptive => prop_assert!(f.nodes_visited <= 8 * DEFAULT_BUDGET + 256),
+                // the outline crosses at most `budget` level-g rows, plus one
+                // piece per edge and wrap piece
+                Mode::Adaptive => prop_assert!(f.nodes_visited <= 8 * DEFAULT_BUDGET + 256
+                    && f.outline_steps <= DEFAULT_BUDGET + 128),
+                Mode::Descent => prop_assert!(f.nodes_visited <= 8 * DEFAULT_BUDGET + 256
+                    && f.outline_steps == 0),
                 // past the visit cap each of the <= 9 daughter classes of a
                 // fragment costs one square
                 Mode::Strips => prop_assert!(f.fragments <= DEFAULT_BUDGET
@@ -323,7 +332,7 @@ fn black_outside_counts_area_but_no_colour() {
         wrap: [Wrap::Black, Wrap::Repeat],
         ..FilterOptions::default()
     };
-    for mode in [Mode::Adaptive, Mode::Strips] {
+    for mode in [Mode::Adaptive, Mode::Descent, Mode::Strips] {
         let c = filter_footprint(&q, &t, 0.05, &FilterOptions { mode, ..o })
             .unwrap()
             .colour[0];
@@ -336,7 +345,7 @@ fn clamp_extends_edge_texels() {
     // left column 1, rest 0: far left of the tile, clamp gives 1
     let t = grey(8, 8, |x, _| if x == 0 { 1.0 } else { 0.0 });
     let q = rot([-50.0, 0.5], 3.0, 0.2, 0.1);
-    for mode in [Mode::Adaptive, Mode::Strips] {
+    for mode in [Mode::Adaptive, Mode::Descent, Mode::Strips] {
         let o = FilterOptions {
             wrap: [Wrap::Clamp, Wrap::Clamp],
             mode,
@@ -354,7 +363,7 @@ fn hard_case_zero_area_point_sample() {
     let t = grey(4, 4, |x, y| (x + 4 * y) as f32 / 16.0);
     // texel (2, 1) covers s in [0.5, 0.75), t in [0.25, 0.5)
     let q = [[0.6, 0.3]; 4];
-    for o in both_modes() {
+    for o in all_modes() {
         let f = filter_footprint(&q, &t, 0.05, &o).unwrap();
         assert_eq!(f.kind, Kind::Point);
         assert!((f.colour[0] - 6.0 / 16.0).abs() < 1e-6, "{}", f.colour[0]);
@@ -366,7 +375,7 @@ fn hard_case_collinear_corners_line_sample() {
     let t = grey(4, 4, |x, _| x as f32 / 4.0);
     // a horizontal segment through row 0 from s = 0 to s = 1: mean of columns
     let q = [[0.0, 0.1], [0.5, 0.1], [1.0, 0.1], [0.25, 0.1]];
-    for o in both_modes() {
+    for o in all_modes() {
         let f = filter_footprint(&q, &t, 0.05, &o).unwrap();
         assert_eq!(f.kind, Kind::Line);
         assert!((f.colour[0] - 0.375).abs() < 1e-4, "{}", f.colour[0]);
@@ -379,7 +388,7 @@ fn hard_case_bow_tie() {
     let t = grey(2, 1, |x, _| x as f32);
     // lobes: x in [0, 0.5] (left, black) and [0.5, 1] (right, white), equal areas
     let q = [[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]];
-    for o in both_modes() {
+    for o in all_modes() {
         let f = filter_footprint(&q, &t, 0.05, &o).unwrap();
         assert!((f.area - 0.5).abs() < 1e-12);
         assert!((f.colour[0] - 0.5).abs() < 0.05, "{o:?}: {}", f.colour[0]);
@@ -393,7 +402,7 @@ fn hard_case_non_convex_quad() {
     let t = small_photo();
     let q = [[0.1, 0.1], [0.5, 0.3], [0.1, 0.5], [0.2, 0.3]];
     let e = exact(&t, &q, REPEAT).unwrap()[0];
-    for o in both_modes() {
+    for o in all_modes() {
         let c = filter_footprint(&q, &t, 0.02, &o).unwrap().colour[0];
         assert!((f64::from(c) - e).abs() < 0.04, "{o:?}: {c} vs {e}");
     }
@@ -404,7 +413,7 @@ fn hard_case_clockwise_equals_counter_clockwise() {
     let t = small_photo();
     let q = rot([0.3, 0.7], 0.2, 0.05, 0.8);
     let r = [q[0], q[3], q[2], q[1]];
-    for o in both_modes() {
+    for o in all_modes() {
         let a = filter_footprint(&q, &t, 0.05, &o).unwrap().colour[0];
         let b = filter_footprint(&r, &t, 0.05, &o).unwrap().colour[0];
         assert!((a - b).abs() < 1e-6);
@@ -415,7 +424,7 @@ fn hard_case_clockwise_equals_counter_clockwise() {
 fn hard_case_corners_1e9_apart() {
     let t = small_photo();
     let q = [[0.0, 0.0], [1e9, 0.0], [1e9, 1e9], [0.0, 1e9]];
-    for o in both_modes() {
+    for o in all_modes() {
         let f = filter_footprint(&q, &t, 0.05, &o).unwrap();
         // the mean over ~10^18 whole tiles is the tile mean
         assert!((f.colour[0] - t.mean()[0]).abs() < 1e-6, "{f:?}");
@@ -430,7 +439,7 @@ fn hard_case_corners_1e9_apart() {
 fn hard_case_quad_1e12_wide() {
     let t = grey(4, 4, |x, y| (x + 4 * y) as f32 / 16.0);
     let q = rot([0.6, 0.3], 1e-12, 1e-12, 0.3);
-    for o in both_modes() {
+    for o in all_modes() {
         let f = filter_footprint(&q, &t, 0.05, &o).unwrap();
         assert_eq!(f.kind, Kind::Area);
         assert!((f.colour[0] - 6.0 / 16.0).abs() < 1e-6, "{}", f.colour[0]);
@@ -444,7 +453,7 @@ fn hard_case_coordinates_near_1e7() {
     let t = small_photo();
     let q = rot([0.3, 0.4], 0.01, 0.004, 0.5);
     let far = q.map(|p| [p[0] + 1e7, p[1] - 1e7]);
-    for o in both_modes() {
+    for o in all_modes() {
         let a = filter_footprint(&q, &t, 0.05, &o).unwrap().colour[0];
         let b = filter_footprint(&far, &t, 0.05, &o).unwrap().colour[0];
         assert!((a - b).abs() < 1e-5, "{a} vs {b}");
@@ -505,16 +514,26 @@ fn many_tiles_cost_what_few_tiles_cost() {
     let t = small_photo();
     let few = rot([0.5, 0.5], 10f64.sqrt(), 10f64.sqrt(), 0.2);
     let many = rot([0.5, 0.5], 1000.0, 1000.0, 0.2);
-    for o in both_modes() {
-        let a = filter_footprint(&few, &t, 0.05, &o).unwrap();
+    for o in all_modes() {
+        // at level < 0 adaptive mode descends (whole tiles at once), so the
+        // few-tile quad is measured on the same path; the outline path it
+        // would take is cheaper still
+        let path = if o.mode == Mode::Adaptive {
+            opts(Mode::Descent)
+        } else {
+            o
+        };
+        let a = filter_footprint(&few, &t, 0.05, &path).unwrap();
         let b = filter_footprint(&many, &t, 0.05, &o).unwrap();
+        assert_eq!(b.outline_steps, 0);
         // the same shape at 10^5 times the area: about the same work (the
         // grid's alignment with the corners differs, hence the factor 2)
+        let work = |f: &fragtex::Filtered| f.nodes_visited;
         assert!(
-            b.nodes_visited <= 2 * a.nodes_visited,
+            work(&b) <= 2 * work(&a),
             "{o:?}: {} vs {}",
-            b.nodes_visited,
-            a.nodes_visited
+            work(&b),
+            work(&a)
         );
         assert!(b.daughter_fragments >= 999_000, "{}", b.daughter_fragments);
     }

@@ -310,7 +310,12 @@ pub(crate) fn filter_options(o: &FragtexFilterOptions) -> Result<FilterOptions, 
         mode: match o.mode {
             0 => Mode::Adaptive,
             1 => Mode::Strips,
-            v => return Err(Fail::invalid(format!("mode {v} (0 adaptive, 1 strips)"))),
+            2 => Mode::Descent,
+            v => {
+                return Err(Fail::invalid(format!(
+                    "mode {v} (0 adaptive, 1 strips, 2 descent)"
+                )));
+            }
         },
         magnification: match o.magnification {
             0 => Magnification::Box,

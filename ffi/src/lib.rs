@@ -86,11 +86,14 @@ pub enum FragtexWrap {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[allow(clippy::enum_variant_names)]
 pub enum FragtexMode {
-    /// The footprint cut by the tree's own squares: exact coverage, fewest
-    /// fragments (the default).
+    /// The default: exact row strips integrated along the outline where the
+    /// tree has prefix tables for the level, the descent elsewhere.
     FragtexModeAdaptive = 0,
     /// The paper's literal GX/GZ strips and daughter fragments (reference).
     FragtexModeStrips = 1,
+    /// The footprint cut by the tree's own squares (no prefix tables):
+    /// exact coverage, same integral as adaptive.
+    FragtexModeDescent = 2,
 }
 
 /// Reconstruction used for footprints about a texel across or smaller.
@@ -136,7 +139,7 @@ pub enum FragtexKind {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[allow(clippy::enum_variant_names)]
 pub enum FragtexFamily {
-    /// Not applicable (adaptive mode).
+    /// Not applicable (the descent: squares, not strips).
     FragtexFamilyNone = 0,
     /// Strips between lines of constant s (the paper's GX).
     FragtexFamilyGx = 1,
@@ -224,7 +227,9 @@ pub struct FragtexFilterStats {
     pub coarsened: u32,
     /// Fragments integrated.
     pub fragments: u32,
-    /// A `FragtexFamily` (strips mode), else `FRAGTEX_FAMILY_NONE`.
+    /// A `FragtexFamily`: the strips kept in strips mode, or the exact
+    /// strips of adaptive mode's outline path (rows GZ, columns GX); else
+    /// `FRAGTEX_FAMILY_NONE` (the descent).
     pub family: u32,
     /// Daughter fragments (pieces of fragments in each unit tile).
     pub daughter_fragments: u64,
@@ -237,8 +242,9 @@ pub struct FragtexFilterStats {
     pub estimated_error: f64,
     /// Tree squares whose overlap was computed.
     pub nodes_visited: u32,
-    /// Reserved, set to 0.
-    pub reserved: u32,
+    /// Edge pieces integrated along the outline (adaptive mode with prefix
+    /// tables), else 0.
+    pub outline_steps: u32,
 }
 
 // ---------------------------------------------------------------------------
@@ -818,7 +824,7 @@ fn stats_of(f: &Filtered, struct_size: u32) -> FragtexFilterStats {
         area: f.area,
         estimated_error: f.estimated_error,
         nodes_visited: f.nodes_visited,
-        reserved: 0,
+        outline_steps: f.outline_steps,
     }
 }
 

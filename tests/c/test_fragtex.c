@@ -208,7 +208,8 @@ static void test_checker(void) {
     CHECK_NEAR(st.area, 0.125, 1e-12);
     CHECK(st.area_ratio == 1.0);
     CHECK(st.fragments > 0);
-    CHECK(st.family == FRAGTEX_FAMILY_NONE);
+    /* exact strips along the outline: rows (GZ), as the quad is wider than tall */
+    CHECK(st.family == FRAGTEX_FAMILY_GZ);
     CHECK(st.coarsened == 0);
     {
         FragtexFilterOptions o;
@@ -220,6 +221,22 @@ static void test_checker(void) {
         CHECK(st.area_ratio >= 1.0 && st.area_ratio < 1.2);
         CHECK_NEAR(rgba[0], 0.8, 0.05);
         CHECK(st.level >= 0);
+    }
+    {
+        /* adaptive integrates along the outline (prefix tables come with the
+           tree); descent cuts squares: the same integral */
+        FragtexFilterOptions o;
+        float a[4], d[4];
+        CHECK_STATUS(fragtex_filter_options_default(&o), FRAGTEX_OK);
+        CHECK_STATUS(fragtex_filter_footprint(tree, q, 0.05f, &o, a, &st), FRAGTEX_OK);
+        CHECK(st.outline_steps > 0);
+        o.mode = FRAGTEX_MODE_DESCENT;
+        CHECK_STATUS(fragtex_filter_footprint(tree, q, 0.05f, &o, d, &st), FRAGTEX_OK);
+        CHECK(st.outline_steps == 0 && st.nodes_visited > 0);
+        CHECK(st.family == FRAGTEX_FAMILY_NONE);
+        CHECK_NEAR(a[0], d[0], 1e-6);
+        o.mode = 3;
+        CHECK_STATUS(fragtex_filter_footprint(tree, q, 0.05f, &o, d, &st), FRAGTEX_ERR_INVALID_ARGUMENT);
     }
     fragtex_tree_free(tree);
 
