@@ -48,6 +48,7 @@ pub mod vector;
 pub use vector::{VectorTexture, build_vector_tree};
 #[cfg(feature = "render")]
 pub mod camera;
+pub mod ewa;
 #[cfg(feature = "render")]
 pub mod mapping;
 pub mod mip;
@@ -55,5 +56,7 @@ pub mod mip;
 pub mod render;
 #[cfg(feature = "render")]
 pub mod scene;
+#[cfg(feature = "render")]
+pub mod study;
 #[cfg(feature = "render")]
 pub mod trace;

@@ -83,6 +83,25 @@ impl Mip {
         out
     }
 
+    /// Number of levels (level 0 the finest, the last `1 x 1`).
+    pub fn level_count(&self) -> usize {
+        self.levels.len()
+    }
+
+    /// Level `i`: `(width, height, texels)` row-major, top row first, linear
+    /// premultiplied RGBA (`None` past the coarsest level).
+    pub fn level(&self, i: usize) -> Option<(u32, u32, &[[f32; 4]])> {
+        self.levels.get(i).map(|l| (l.w, l.h, l.px.as_slice()))
+    }
+
+    /// Bytes of texel data over all levels.
+    pub fn bytes(&self) -> usize {
+        self.levels
+            .iter()
+            .map(|l| l.px.len() * std::mem::size_of::<[f32; 4]>())
+            .sum()
+    }
+
     /// Bilinear lookup on the finest level at `p`.
     pub fn bilinear_point(&self, p: [f64; 2], wrap: [Wrap; 2]) -> [f64; 4] {
         self.bilinear(0, p, wrap)

@@ -47,6 +47,9 @@ pub enum Filter {
     Fragment,
     /// Trilinear MIP baseline over each pixel's quad ([`crate::mip`]).
     Mip,
+    /// Heckbert's EWA over the MIP pyramid, the ellipse from each pixel's
+    /// quad ([`crate::ewa`]).
+    Ewa,
     /// One bilinear lookup at the pixel centre.
     Bilinear,
     /// One point sample at the pixel centre.
@@ -54,6 +57,8 @@ pub enum Filter {
     /// `N x N` stratified jittered point samples per pixel, box filter (the
     /// horizon reference).
     Supersample(u32),
+    /// `N x N` stratified jittered bilinear lookups per pixel, box filter.
+    SupersampleBilinear(u32),
 }
 
 impl std::str::FromStr for Filter {
@@ -62,16 +67,24 @@ impl std::str::FromStr for Filter {
         Ok(match s {
             "fragment" => Filter::Fragment,
             "mip" => Filter::Mip,
+            "ewa" => Filter::Ewa,
             "bilinear" => Filter::Bilinear,
             "point" => Filter::Point,
-            _ => match s.strip_prefix("supersample:").map(str::parse::<u32>) {
-                Some(Ok(n)) if (1..=1024).contains(&n) => Filter::Supersample(n),
-                _ => {
-                    return Err(format!(
-                        "unknown filter {s:?}: fragment, mip, bilinear, point or supersample:N (N in 1..1024)"
-                    ));
+            _ => {
+                let (bil, n) = match s.strip_prefix("supersample-bilinear:") {
+                    Some(n) => (true, Some(n)),
+                    None => (false, s.strip_prefix("supersample:")),
+                };
+                match n.map(str::parse::<u32>) {
+                    Some(Ok(n)) if (1..=1024).contains(&n) && bil => Filter::SupersampleBilinear(n),
+                    Some(Ok(n)) if (1..=1024).contains(&n) => Filter::Supersample(n),
+                    _ => {
+                        return Err(format!(
+                            "unknown filter {s:?}: fragment, mip, ewa, bilinear, point, supersample:N or supersample-bilinear:N (N in 1..1024)"
+                        ));
+                    }
                 }
-            },
+            }
         })
     }
 }
@@ -81,9 +94,11 @@ impl std::fmt::Display for Filter {
         match self {
             Filter::Fragment => write!(f, "fragment"),
             Filter::Mip => write!(f, "mip"),
+            Filter::Ewa => write!(f, "ewa"),
             Filter::Bilinear => write!(f, "bilinear"),
             Filter::Point => write!(f, "point"),
             Filter::Supersample(n) => write!(f, "supersample:{n}"),
+            Filter::SupersampleBilinear(n) => write!(f, "supersample-bilinear:{n}"),
         }
     }
 }
@@ -290,7 +305,11 @@ pub fn render(
         warnings: scene.warnings.clone(),
         ..Stats::default()
     };
-    let tex = load_textures(scene, opts.filter == Filter::Mip, &mut stats.warnings);
+    let tex = load_textures(
+        scene,
+        matches!(opts.filter, Filter::Mip | Filter::Ewa),
+        &mut stats.warnings,
+    );
     stats.time_s.load_textures = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let tracer = Tracer::new(scene)?;
@@ -322,7 +341,7 @@ pub fn render(
     let (pixels, counts, corner_rays, tc, tp) = pool.install(|| {
         let tc0 = Instant::now();
         let (corners, ccounts, corner_rays) =
-            if matches!(opts.filter, Filter::Fragment | Filter::Mip) {
+            if matches!(opts.filter, Filter::Fragment | Filter::Mip | Filter::Ewa) {
                 let rows: Vec<(Vec<Sample>, Counts)> = (0..=h)
                     .into_par_iter()
                     .map(|j| {
@@ -360,7 +379,7 @@ pub fn render(
                     .map(|i| {
                         let (px, py) = (x0 + i, y0 + j);
                         let v = match opts.filter {
-                            Filter::Fragment | Filter::Mip => {
+                            Filter::Fragment | Filter::Mip | Filter::Ewa => {
                                 let k = |di: u32, dj: u32| {
                                     &corners[((j + dj) * (w + 1) + i + di) as usize]
                                 };
@@ -590,6 +609,7 @@ impl Ctx<'_> {
         let q = st.map(|s| to_filter(t.transform.apply(s)));
         let raw = match (self.opts.filter, mip) {
             (Filter::Mip, Some(m)) => m.lookup(&q, t.wrap),
+            (Filter::Ewa, Some(m)) => crate::ewa::lookup(m, &q, t.wrap),
             _ => {
                 let o = FilterOptions {
                     wrap: t.wrap,
@@ -644,7 +664,7 @@ impl Ctx<'_> {
         [col[0] * shade[0], col[1] * shade[1], col[2] * shade[2], 1.0]
     }
 
-    /// Area-based pixel (fragment and MIP filters).
+    /// Area-based pixel (fragment, MIP and EWA filters).
     fn area_pixel(
         &self,
         s: [Sample; 4],
@@ -714,10 +734,13 @@ impl Ctx<'_> {
     /// Point, bilinear and supersampled pixels.
     fn sampled_pixel(&self, px: u32, py: u32, c: &mut Counts) -> [f64; 4] {
         let (n, jitter) = match self.opts.filter {
-            Filter::Supersample(n) => (n, true),
+            Filter::Supersample(n) | Filter::SupersampleBilinear(n) => (n, true),
             _ => (1, false),
         };
-        let bil = self.opts.filter == Filter::Bilinear;
+        let bil = matches!(
+            self.opts.filter,
+            Filter::Bilinear | Filter::SupersampleBilinear(_)
+        );
         let mut rng = SplitMix(
             self.opts.seed
                 ^ (u64::from(py) << 32 | u64::from(px)).wrapping_mul(0x9E37_79B9_7F4A_7C15),

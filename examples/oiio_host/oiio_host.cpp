@@ -39,23 +39,34 @@ using namespace OIIO;
 namespace {
 
 // ---------------------------------------------------------------- scene
-constexpr int W = 512, H = 384;
-constexpr double A = 4.0 / 3.0;
+// image size (--width/--height; default 512 x 384); the vertical FOV stays
+// 60 degrees, so the aspect A and the per-pixel step K follow the size
+int W = 512, H = 384;
+double A = 4.0 / 3.0;
 const double T = std::tan(30.0 * M_PI / 180.0);
-const double K = 2.0 * A * T / 512.0;  // dD per pixel step
+double K = 2.0 * A * T / 512.0;  // dD per pixel step
 // camera basis (horizon.md): f, r, u'
 const double FY = -0.25 / std::sqrt(1.0 + 0.0625), FZ = 1.0 / std::sqrt(1.0 + 0.0625);
 const double UY = FZ, UZ = -FY;  // u' = r x f = (0, f.z, -f.y)
-const double Y_HORIZON = 192.0 * (1.0 - 0.25 / T);
-constexpr int FIRST_BELOW = 109;  // rows j >= 109 are below the horizon
+double Y_HORIZON = 192.0 * (1.0 - 0.25 / T);
+int FIRST_BELOW = 109;  // rows j >= 109 are below the horizon (at 384 rows)
+
+void set_size(int w, int h) {
+    W = w;
+    H = h;
+    A = (double)w / (double)h;
+    K = 2.0 * A * T / (double)w;
+    Y_HORIZON = 0.5 * h * (1.0 - 0.25 / T);
+    FIRST_BELOW = (int)std::ceil(Y_HORIZON);
+}
 
 struct Ray {
     double a, dx, dy, dz;  // D = f + a r + b u'
 };
 
 inline Ray ray(double x, double y) {
-    double a = (2.0 * x / 512.0 - 1.0) * A * T;
-    double b = (1.0 - 2.0 * y / 384.0) * T;
+    double a = (2.0 * x / W - 1.0) * A * T;
+    double b = (1.0 - 2.0 * y / H) * T;
     return Ray{a, -a, FY + b * UY, FZ + b * UZ};
 }
 
@@ -74,17 +85,18 @@ constexpr int TEX = 1024;
 
 struct Texture {
     std::string name;
-    std::vector<uint8_t> texels;  // TEX x TEX, row 0 = top row of the file
+    int size = TEX;               // size x size texels
+    std::vector<uint8_t> texels;  // row 0 = top row of the file
     std::string png, tx;
     TextureSystem::TextureHandle *handle = nullptr;
     FragtexTree *tree = nullptr;
     float mean = 0.0f;  // mean over the unit texture (one fragtex lookup)
 
     float texel(double u, double v) const {  // box reconstruction, repeat
-        long c = (long)std::floor(TEX * u) % TEX, r = (long)std::floor(TEX * v) % TEX;
-        if (c < 0) c += TEX;
-        if (r < 0) r += TEX;
-        return texels[(size_t)r * TEX + (size_t)c] / 255.0f;
+        long c = (long)std::floor(size * u) % size, r = (long)std::floor(size * v) % size;
+        if (c < 0) c += size;
+        if (r < 0) r += size;
+        return texels[(size_t)r * size + (size_t)c] / 255.0f;
     }
 };
 
@@ -110,6 +122,32 @@ Texture make_zoneplate() {
     return t;
 }
 
+// A square 8-bit grey texture from a file (--texture NAME=PATH), values
+// taken as data (code / 255). Exits on anything else.
+Texture load_grey(const std::string &name, const std::string &path) {
+    Texture t;
+    t.name = name;
+    auto in = ImageInput::open(path);
+    if (!in) {
+        std::fprintf(stderr, "cannot read %s: %s\n", path.c_str(), OIIO::geterror().c_str());
+        std::exit(2);
+    }
+    const ImageSpec &spec = in->spec();
+    if (spec.width != spec.height || spec.width < 1) {
+        std::fprintf(stderr, "%s: texture must be square, got %dx%d\n", path.c_str(), spec.width, spec.height);
+        std::exit(2);
+    }
+    t.size = spec.width;
+    std::vector<uint8_t> px((size_t)spec.width * spec.height * spec.nchannels);
+    if (!in->read_image(0, 0, 0, spec.nchannels, TypeDesc::UINT8, px.data())) {
+        std::fprintf(stderr, "cannot read %s: %s\n", path.c_str(), in->geterror().c_str());
+        std::exit(2);
+    }
+    t.texels.resize((size_t)t.size * t.size);
+    for (size_t k = 0; k < t.texels.size(); k++) t.texels[k] = px[k * spec.nchannels];
+    return t;
+}
+
 bool write_grey_png(const std::string &path, int w, int h, const uint8_t *px) {
     auto out = ImageOutput::create(path);
     if (!out) return false;
@@ -123,7 +161,7 @@ bool write_grey_png(const std::string &path, int w, int h, const uint8_t *px) {
 void prepare(Texture &t, const std::string &dir, TextureSystem *ts) {
     t.png = dir + "/" + t.name + ".png";
     t.tx = dir + "/" + t.name + ".tx";
-    if (!write_grey_png(t.png, TEX, TEX, t.texels.data())) {
+    if (!write_grey_png(t.png, t.size, t.size, t.texels.data())) {
         std::fprintf(stderr, "cannot write %s: %s\n", t.png.c_str(), OIIO::geterror().c_str());
         std::exit(2);
     }
@@ -314,6 +352,14 @@ double rmse(const std::vector<float> &a, const std::vector<float> &b, int first_
     return std::sqrt(s / (double)n);
 }
 
+// Raw little-endian float32, W x H, row-major, top row first (--float).
+void write_float(const std::string &path, const std::vector<float> &img) {
+    FILE *f = std::fopen(path.c_str(), "wb");
+    if (!f || std::fwrite(img.data(), sizeof(float), img.size(), f) != img.size())
+        std::fprintf(stderr, "warning: cannot write %s\n", path.c_str());
+    if (f) std::fclose(f);
+}
+
 void write_image(const std::string &path, const std::vector<float> &img) {
     std::vector<uint8_t> px(img.size());
     for (size_t k = 0; k < img.size(); k++)
@@ -327,20 +373,39 @@ void write_image(const std::string &path, const std::vector<float> &img) {
 int main(int argc, char **argv) {
     std::string out = "oiio_host_out";
     int ref_n = 32;
-    bool check = false;
-    std::string textures = "checker,zoneplate";
+    bool check = false, floats = false;
+    int repeat = 1, width = 512, height = 384;
+    std::string textures = "checker,zoneplate", only_modes;
+    std::vector<std::pair<std::string, std::string>> files;  // --texture NAME=PATH
     for (int k = 1; k < argc; k++) {
         std::string a = argv[k];
         if (a == "--out" && k + 1 < argc) out = argv[++k];
-        else if (a == "--ref-n" && k + 1 < argc) ref_n = std::max(1, std::atoi(argv[++k]));
+        else if (a == "--ref-n" && k + 1 < argc) ref_n = std::max(0, std::atoi(argv[++k]));
         else if (a == "--check") check = true;
+        else if (a == "--float") floats = true;
         else if (a == "--textures" && k + 1 < argc) textures = argv[++k];
-        else {
-            std::fprintf(stderr, "usage: %s [--out DIR] [--ref-n N] [--textures checker,zoneplate] [--check]\n",
+        else if (a == "--modes" && k + 1 < argc) only_modes = argv[++k];
+        else if (a == "--repeat" && k + 1 < argc) repeat = std::max(1, std::atoi(argv[++k]));
+        else if (a == "--width" && k + 1 < argc) width = std::max(1, std::atoi(argv[++k]));
+        else if (a == "--height" && k + 1 < argc) height = std::max(1, std::atoi(argv[++k]));
+        else if (a == "--texture" && k + 1 < argc) {
+            std::string v = argv[++k];
+            size_t eq = v.find('=');
+            if (eq == std::string::npos || eq == 0) {
+                std::fprintf(stderr, "--texture wants NAME=PATH, got %s\n", v.c_str());
+                return 2;
+            }
+            files.emplace_back(v.substr(0, eq), v.substr(eq + 1));
+        } else {
+            std::fprintf(stderr,
+                         "usage: %s [--out DIR] [--ref-n N (0: no reference)] [--textures checker,zoneplate]\n"
+                         "          [--texture NAME=PATH.png ...] [--modes m1,m2] [--width W --height H]\n"
+                         "          [--repeat N] [--float] [--check]\n",
                          argv[0]);
             return 2;
         }
     }
+    set_size(width, height);
     {
         std::error_code err;
         std::filesystem::create_directories(out, err);
@@ -375,29 +440,46 @@ int main(int argc, char **argv) {
     double checker_tri = -1, checker_frag = -1;
     std::printf("%-10s %-16s %9s %9s %12s %10s\n", "texture", "mode", "wall_s", "cpu_s", "rmse_below",
                 "rmse_all");
+    std::vector<Texture> list;
     for (int which = 0; which < 2; which++) {
         const char *tname = which == 0 ? "checker" : "zoneplate";
         if (textures.find(tname) == std::string::npos) continue;
-        Texture tex = which == 0 ? make_checker() : make_zoneplate();
+        list.push_back(which == 0 ? make_checker() : make_zoneplate());
+    }
+    for (auto &f : files) list.push_back(load_grey(f.first, f.second));
+    for (Texture &tex : list) {
         prepare(tex, out, g_ts);
         std::vector<float> ref, ref2, img;
-        auto t0 = std::chrono::steady_clock::now();
-        reference(tex, ref_n, 1, ref, threads);
-        reference(tex, ref_n, 2, ref2, threads);
-        double rt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::printf("%-10s %-16s %9.3f %9s %12.5f %10.5f   (reference %dx%d strata; self-error = "
-                    "RMS(seed1 - seed2)/sqrt2; time for both seeds, %d threads)\n",
-                    tex.name.c_str(), "reference", rt, "-", rmse(ref, ref2, FIRST_BELOW) / std::sqrt(2.0),
-                    rmse(ref, ref2, 0) / std::sqrt(2.0), ref_n, ref_n, threads);
-        write_image(out + "/" + tex.name + "_reference.png", ref);
+        if (ref_n > 0) {
+            auto t0 = std::chrono::steady_clock::now();
+            reference(tex, ref_n, 1, ref, threads);
+            reference(tex, ref_n, 2, ref2, threads);
+            double rt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            std::printf("%-10s %-16s %9.3f %9s %12.5f %10.5f   (reference %dx%d strata; self-error = "
+                        "RMS(seed1 - seed2)/sqrt2; time for both seeds, %d threads)\n",
+                        tex.name.c_str(), "reference", rt, "-", rmse(ref, ref2, FIRST_BELOW) / std::sqrt(2.0),
+                        rmse(ref, ref2, 0) / std::sqrt(2.0), ref_n, ref_n, threads);
+            write_image(out + "/" + tex.name + "_reference.png", ref);
+        }
         for (const Mode &m : modes) {
-            double cpu = 0.0;
-            double secs = render(tex, m.fn, img, &cpu);
-            double below = rmse(img, ref, FIRST_BELOW), all = rmse(img, ref, 0);
-            std::printf("%-10s %-16s %9.3f %9.3f %12.5f %10.5f\n", tex.name.c_str(), m.name, secs, cpu, below,
+            if (!only_modes.empty() && only_modes.find(m.name) == std::string::npos) continue;
+            // the fastest of --repeat runs (wall and CPU of that run)
+            double cpu = 0.0, secs = 1e300;
+            for (int r = 0; r < repeat; r++) {
+                double c = 0.0;
+                double w = render(tex, m.fn, img, &c);
+                if (w < secs) {
+                    secs = w;
+                    cpu = c;
+                }
+            }
+            double below = ref_n > 0 ? rmse(img, ref, FIRST_BELOW) : NAN;
+            double all = ref_n > 0 ? rmse(img, ref, 0) : NAN;
+            std::printf("%-10s %-16s %9.4f %9.4f %12.5f %10.5f\n", tex.name.c_str(), m.name, secs, cpu, below,
                         all);
             std::fflush(stdout);
             write_image(out + "/" + tex.name + "_" + m.name + ".png", img);
+            if (floats) write_float(out + "/" + tex.name + "_" + m.name + ".f32", img);
             if (tex.name == "checker" && m.fn == oiio_trilinear) checker_tri = below;
             if (tex.name == "checker" && m.fn == fragtex_quad) checker_frag = below;
         }

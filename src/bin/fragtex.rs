@@ -6,6 +6,7 @@
 //!     --filter fragment|mip|bilinear|point|supersample:N
 //!     --region X0 Y0 X1 Y1 --threads T --stats FILE.json --quiet]
 //! fragtex inspect SCENE --json
+//! fragtex study [--quick] [--out docs/study] [--doc docs/study.md] ...
 //! ```
 
 use std::io::IsTerminal;
@@ -73,6 +74,10 @@ enum Cmd {
         #[arg(short, long)]
         quiet: bool,
     },
+    /// What accuracy costs in time: render references and every method of
+    /// the comparison, write docs/study/results.csv, tables and plots
+    /// (see `fragtex::study`; `scripts/study.sh` builds the external hosts).
+    Study(StudyArgs),
     /// Print what the scene loader understood, in world space.
     Inspect {
         scene: PathBuf,
@@ -80,6 +85,96 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+}
+
+#[derive(clap::Args)]
+struct StudyArgs {
+    /// Reduced settings (128x96 horizon, 2 textures, fewer sweeps).
+    #[arg(long)]
+    quick: bool,
+    /// Output directory.
+    #[arg(long, default_value = "docs/study")]
+    out: PathBuf,
+    /// Markdown file whose generated section is replaced.
+    #[arg(long, default_value = "docs/study.md")]
+    doc: PathBuf,
+    /// Don't touch the Markdown file.
+    #[arg(long)]
+    no_doc: bool,
+    /// Directory of horizon.usda and objects.usda.
+    #[arg(long, default_value = "examples/scenes")]
+    scenes: PathBuf,
+    /// Threads of every timed method.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Reference strata per side.
+    #[arg(long, default_value_t = 64)]
+    ref_n: u32,
+    /// Horizon image width and height (default 512x384, quick 128x96).
+    #[arg(long, num_args = 2, value_names = ["W", "H"])]
+    size: Option<Vec<u32>>,
+    /// Textures: checker, checker_svg, zoneplate, photo (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    textures: Option<Vec<String>>,
+    /// The examples/oiio_host executable (skipped if not given).
+    #[arg(long)]
+    oiio_host: Option<PathBuf>,
+    /// The povray executable (default: `povray` if on PATH).
+    #[arg(long)]
+    povray: Option<PathBuf>,
+    /// Skip POV-Ray.
+    #[arg(long)]
+    no_povray: bool,
+    #[arg(long)]
+    no_objects: bool,
+    #[arg(long)]
+    no_memory: bool,
+    #[arg(long)]
+    no_scaling: bool,
+}
+
+fn study(a: StudyArgs) -> Result<(), String> {
+    use fragtex::study::{StudyOptions, textures::StudyTexture};
+    let mut o = if a.quick {
+        StudyOptions::quick(a.out)
+    } else {
+        StudyOptions::full(a.out)
+    };
+    o.command = std::env::args().collect::<Vec<_>>().join(" ");
+    o.doc = (!a.no_doc).then_some(a.doc);
+    o.scenes = a.scenes;
+    o.threads = a.threads.max(1);
+    o.ref_n = a.ref_n.max(1);
+    if let Some(s) = a.size {
+        (o.width, o.height) = (s[0].max(8), s[1].max(8));
+    }
+    if let Some(t) = a.textures {
+        o.textures = t
+            .iter()
+            .map(|s| StudyTexture::from_slug(s).ok_or_else(|| format!("unknown texture {s:?}")))
+            .collect::<Result<_, _>>()?;
+    }
+    o.oiio_host = a.oiio_host;
+    o.povray = match a.povray {
+        _ if a.no_povray => None,
+        Some(p) => Some(p),
+        None => std::env::var_os("PATH").and_then(|path| {
+            std::env::split_paths(&path)
+                .map(|d| d.join("povray"))
+                .find(|p| p.is_file())
+        }),
+    };
+    o.objects = !a.no_objects;
+    o.memory = !a.no_memory;
+    o.scaling = !a.no_scaling;
+    let s = fragtex::study::run(&o)?;
+    eprintln!(
+        "study: {} frames judged in {:.0} s; wrote {}/results.csv",
+        s.rows.len(),
+        s.seconds,
+        o.out.display()
+    );
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -114,6 +209,7 @@ fn image_size(scene: &Scene, w: Option<u32>, h: Option<u32>) -> (u32, u32) {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.cmd {
+        Cmd::Study(a) => study(a),
         Cmd::Inspect { scene, json: _ } => {
             let s = fragtex::scene::usd::load(&scene)?;
             let v = inspect(&s)?;
