@@ -107,6 +107,26 @@ impl Mip {
         self.bilinear(0, p, wrap)
     }
 
+    /// Nearest texel of level 0 at plane point `p` (tile units): the box
+    /// reconstruction's point sample, from a flat array (what a
+    /// supersampling renderer does; the tree's own `point` walks from the
+    /// root). Black outside under black wrap; non-finite points are black.
+    pub fn point(&self, p: [f64; 2], wrap: [Wrap; 2]) -> [f64; 4] {
+        let l = &self.levels[0];
+        let x = (p[0] * f64::from(l.w)).floor();
+        let y = (p[1] * f64::from(l.h)).floor();
+        if !x.is_finite() || !y.is_finite() {
+            return [0.0; 4];
+        }
+        match (
+            wrap[0].cell_index(x as i64, l.w),
+            wrap[1].cell_index(y as i64, l.h),
+        ) {
+            (Some(ix), Some(iy)) => l.px[(iy * l.w + ix) as usize].map(f64::from),
+            _ => [0.0; 4],
+        }
+    }
+
     /// Trilinear lookup over the quad `q` (corners in order, tile units).
     pub fn lookup(&self, q: &[[f64; 2]; 4], wrap: [Wrap; 2]) -> [f64; 4] {
         let l0 = &self.levels[0];
@@ -143,5 +163,32 @@ impl Mip {
             out[i] = a[i] * (1.0 - f) + b[i] * f;
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raster::{Texels, build_tree};
+    use crate::reference::{SplitMix, point};
+
+    #[test]
+    fn flat_point_matches_the_trees_point_under_every_wrap() {
+        let v: Vec<f32> = (0..7 * 5).map(|i| ((i * 37) % 17) as f32 / 16.0).collect();
+        let tree = build_tree(
+            &Texels::from_linear_premultiplied(v, 7, 5, 1).unwrap(),
+            None,
+        )
+        .unwrap();
+        let mip = Mip::from_tree(&tree);
+        let mut rng = SplitMix(3);
+        let all = [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror, Wrap::Black];
+        for n in 0..4000 {
+            let p = [8.0 * rng.next_f64() - 4.0, 8.0 * rng.next_f64() - 4.0];
+            let wrap = [all[n % 4], all[(n / 4) % 4]];
+            let want = point(&tree, p, wrap).map(f64::from);
+            assert_eq!(mip.point(p, wrap), want, "{p:?} {wrap:?}");
+        }
+        assert_eq!(mip.point([f64::NAN, 0.0], [Wrap::Repeat; 2]), [0.0; 4]);
     }
 }

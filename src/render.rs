@@ -305,9 +305,11 @@ pub fn render(
         warnings: scene.warnings.clone(),
         ..Stats::default()
     };
+    // MIP and EWA filter the pyramid; point sampling reads its level 0, a
+    // flat texel array, as a supersampling renderer would
     let tex = load_textures(
         scene,
-        matches!(opts.filter, Filter::Mip | Filter::Ewa),
+        !matches!(opts.filter, Filter::Fragment),
         &mut stats.warnings,
     );
     stats.time_s.load_textures = t0.elapsed().as_secs_f64();
@@ -645,17 +647,18 @@ impl Ctx<'_> {
         let Some(t) = &p.material.texture else {
             return p.material.diffuse;
         };
-        let tree = match &self.tex[prim as usize] {
-            Some(Tex::Tree(tree, _)) => tree,
+        let (tree, mip) = match &self.tex[prim as usize] {
+            Some(Tex::Tree(tree, mip)) => (tree, mip),
             Some(Tex::Fallback(f)) => return *f,
             None => return p.material.diffuse,
         };
         c.lookups += 1;
         let q = to_filter(t.transform.apply(st));
-        let raw = if bilinear {
-            bilinear_tree(tree, q, t.wrap)
-        } else {
-            reference::point(tree, q, t.wrap).map(f64::from)
+        let raw = match (mip, bilinear) {
+            (Some(m), true) => m.bilinear_point(q, t.wrap),
+            (Some(m), false) => m.point(q, t.wrap),
+            (None, true) => bilinear_tree(tree, q, t.wrap),
+            (None, false) => reference::point(tree, q, t.wrap).map(f64::from),
         };
         finish(t, tree_rgb(raw, tree.channels()))
     }
