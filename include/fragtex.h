@@ -30,6 +30,13 @@
  * filter against one tree at the same time, with no locks. Building and
  * freeing are per tree (do not free a tree another thread still uses). The
  * last-error message is thread-local.
+ *
+ * Renderer: fragtex_scene_* (load a USD scene), fragtex_render* and
+ * fragtex_image_write render the corner-ray renderer's images. They exist in
+ * a libfragtex built with the ffi crate's default `render` feature
+ * (fragtex_has_render() says so at run time); against a library built
+ * without it, define FRAGTEX_NO_RENDER before including this header to hide
+ * their declarations.
  */
 
 
@@ -40,6 +47,9 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#if !defined(FRAGTEX_NO_RENDER)
+#define FRAGTEX_RENDER 1
+#endif
 
 /**
  * Version of this ABI: bumped only on incompatible changes. Compare it with
@@ -87,7 +97,8 @@ typedef enum {
    */
   FRAGTEX_ERR_IO = 6,
   /**
-   * A file was read but is not a texture fragtex can decode.
+   * A file was read but is not a texture (or, for `fragtex_scene_from_file`,
+   * a scene) fragtex can decode.
    */
   FRAGTEX_ERR_DECODE = 7,
   /**
@@ -272,6 +283,65 @@ typedef uint32_t FragtexFamily;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+#if defined(FRAGTEX_RENDER)
+/**
+ * Texture filter of a render (`FragtexRenderOptions.filter`).
+ */
+enum FragtexRenderFilter
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+#if defined(FRAGTEX_RENDER)
+  /**
+   * The fragment method over each pixel's corner-ray quad (the default).
+   */
+  FRAGTEX_RENDER_FILTER_FRAGMENT = 0,
+#endif
+#if defined(FRAGTEX_RENDER)
+  /**
+   * Trilinear MIP-map lookup over each pixel's quad (baseline).
+   */
+  FRAGTEX_RENDER_FILTER_MIP = 1,
+#endif
+#if defined(FRAGTEX_RENDER)
+  /**
+   * One bilinear lookup at each pixel centre.
+   */
+  FRAGTEX_RENDER_FILTER_BILINEAR = 2,
+#endif
+#if defined(FRAGTEX_RENDER)
+  /**
+   * One point sample at each pixel centre.
+   */
+  FRAGTEX_RENDER_FILTER_POINT = 3,
+#endif
+#if defined(FRAGTEX_RENDER)
+  /**
+   * `supersample x supersample` stratified jittered point samples per
+   * pixel, box filter (the reference).
+   */
+  FRAGTEX_RENDER_FILTER_SUPERSAMPLE = 4,
+#endif
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum FragtexRenderFilter FragtexRenderFilter;
+#else
+typedef uint32_t FragtexRenderFilter;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * A loaded scene: created by `fragtex_scene_from_file`, released with
+ * `fragtex_scene_free`. Immutable: any number of threads may render one
+ * scene at the same time.
+ */
+typedef struct FragtexScene FragtexScene;
+#endif
+
 /**
  * A texture tree: created by a `fragtex_tree_from_*` function, released
  * with `fragtex_tree_free`. Immutable once built: any number of threads may
@@ -422,6 +492,176 @@ typedef struct {
   uint32_t reserved;
 } FragtexFilterStats;
 
+#if defined(FRAGTEX_RENDER)
+/**
+ * Options of a render. Initialise with `fragtex_render_options_default`,
+ * or zero it and set `struct_size = sizeof(FragtexRenderOptions)` (all-zero
+ * fields are the defaults). NULL means all defaults: the scene's image
+ * size, delta 0.05, the fragment filter, the whole image, all cores.
+ */
+typedef struct {
+  /**
+   * `sizeof(FragtexRenderOptions)` as the caller compiled it.
+   */
+  uint32_t struct_size;
+  /**
+   * Full image width in pixels, 1..=65536; 0 = from the scene (see
+   * `fragtex_scene_image_size`; with only `height` set, the scene's
+   * aspect).
+   */
+  uint32_t width;
+  /**
+   * Full image height in pixels, 1..=65536; 0 = from the scene.
+   */
+  uint32_t height;
+  /**
+   * A `FragtexRenderFilter`.
+   */
+  uint32_t filter;
+  /**
+   * Samples per pixel side of `FRAGTEX_RENDER_FILTER_SUPERSAMPLE`,
+   * 1..=1024; 0 = 4. Must be 0 for the other filters.
+   */
+  uint32_t supersample;
+  /**
+   * Crop window `[region_x0, region_x1) x [region_y0, region_y1)` in
+   * pixels of the full image; the output is the window only. All four 0
+   * = the whole image.
+   */
+  uint32_t region_x0;
+  uint32_t region_y0;
+  uint32_t region_x1;
+  uint32_t region_y1;
+  /**
+   * Worker threads; 0 = one per core.
+   */
+  uint32_t threads;
+  /**
+   * Deepest 2 x 2 subdivision of a pixel that is not one quad, 1..=8;
+   * 0 = 3.
+   */
+  uint32_t max_depth;
+  /**
+   * Lookup work budget per whole-pixel quad (see `FragtexFilterOptions`);
+   * 0 = the renderer's default.
+   */
+  uint32_t budget;
+  /**
+   * Relative accuracy of the fragment cover (> 0); 0 = 0.05.
+   */
+  float delta;
+  /**
+   * Reserved, must be 0.
+   */
+  uint32_t reserved;
+} FragtexRenderOptions;
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * What a render did. The caller sets `struct_size =
+ * sizeof(FragtexRenderStats)` before the call; the library fills the rest
+ * (and leaves `struct_size`). Times are wall-clock seconds.
+ */
+typedef struct {
+  /**
+   * `sizeof(FragtexRenderStats)` as the caller compiled it.
+   */
+  uint32_t struct_size;
+  /**
+   * Size of the image written (the region), pixels.
+   */
+  uint32_t width;
+  uint32_t height;
+  /**
+   * Worker threads used.
+   */
+  uint32_t threads;
+  /**
+   * Lights in the scene.
+   */
+  uint32_t lights;
+  /**
+   * 1 when Lambert shading ran (the scene has lights), else 0.
+   */
+  uint32_t shading;
+  /**
+   * 1 when some light casts shadows (shadow rays may be traced), else 0.
+   */
+  uint32_t shadows;
+  /**
+   * Warnings: the scene loader's (`fragtex_scene_warning`) plus textures
+   * that could not be read (their fallback colour was used).
+   */
+  uint32_t warnings;
+  /**
+   * Reading texture files into trees.
+   */
+  double time_load_textures;
+  /**
+   * Building the mesh BVH.
+   */
+  double time_build_bvh;
+  /**
+   * Tracing the shared corner-ray grid.
+   */
+  double time_corner_rays;
+  /**
+   * Pixels: lookups, subdivision, shading.
+   */
+  double time_pixels;
+  /**
+   * The whole render call.
+   */
+  double time_total;
+  /**
+   * Rays of the shared `(w+1) x (h+1)` corner grid.
+   */
+  uint64_t rays_corner;
+  /**
+   * Extra corner and centre rays of subdivided pixels.
+   */
+  uint64_t rays_subdivision;
+  /**
+   * Centre / jittered rays of the point, bilinear and supersample filters.
+   */
+  uint64_t rays_sample;
+  /**
+   * Shadow rays (0 for a scene without lights or shadows).
+   */
+  uint64_t rays_shadow;
+  /**
+   * Texture lookups (one per quad or per sample).
+   */
+  uint64_t lookups;
+  /**
+   * Fragments integrated by fragment-filter lookups.
+   */
+  uint64_t fragments;
+  /**
+   * `fragments / lookups` (0 without lookups).
+   */
+  double mean_fragments;
+  /**
+   * Pixels rendered.
+   */
+  uint64_t pixels;
+  /**
+   * Pixels that were not one quad and were subdivided.
+   */
+  uint64_t pixels_subdivided;
+  /**
+   * Lookups the filter refused (non-finite quads), answered by a point
+   * sample instead.
+   */
+  uint64_t lookup_fallbacks;
+  /**
+   * Triangles in the BVH.
+   */
+  uint64_t triangles;
+} FragtexRenderStats;
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
@@ -437,6 +677,13 @@ const char *fragtex_version(void);
  * header). A host may refuse to run when it differs from the header's.
  */
 uint32_t fragtex_abi_version(void);
+
+/**
+ * 1 when this library was built with the renderer's entry points
+ * (`fragtex_scene_*`, `fragtex_render*`, `fragtex_image_write`: the ffi
+ * crate's default `render` feature), 0 when it was built without them.
+ */
+int fragtex_has_render(void);
 
 /**
  * The message of the last failed call on this thread ("" if none yet).
@@ -708,6 +955,171 @@ FragtexStatus fragtex_filter_batch(const FragtexTree *tree,
                                    const FragtexFilterOptions *options,
                                    float *out_rgba,
                                    FragtexFilterStats *out_stats);
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * Load a USD scene (`.usda`, `.usdc`, `.usdz`): geometry, camera,
+ * materials and lights as `fragtex render` understands them (textures are
+ * read at render time). Unsupported prims are skipped with a warning
+ * (`fragtex_scene_warning`). `path` is a NUL-terminated UTF-8 file name.
+ * A missing or unreadable file gives `FRAGTEX_ERR_IO`; a file that is not a
+ * usable scene (not USD, malformed data, no camera) `FRAGTEX_ERR_DECODE`.
+ *
+ * On success `*out_scene` is a new scene (free it with
+ * `fragtex_scene_free`); on failure it is set to NULL.
+ *
+ * # Safety
+ * `path` NULL or a NUL-terminated string; `out_scene` NULL or writable.
+ */
+FragtexStatus fragtex_scene_from_file(const char *path, FragtexScene **out_scene);
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * Release a scene. NULL is a no-op. It must not be in use by another
+ * thread, nor used after this call.
+ *
+ * # Safety
+ * `scene` is NULL or a scene from `fragtex_scene_from_file` not freed yet.
+ */
+void fragtex_scene_free(FragtexScene *scene);
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * The image size a render with `width = height = 0` uses: the scene's
+ * `RenderSettings.resolution`, else 512 wide at the camera aperture's
+ * aspect.
+ *
+ * # Safety
+ * `scene` NULL or live; `out_width`, `out_height` NULL or writable.
+ */
+FragtexStatus fragtex_scene_image_size(const FragtexScene *scene,
+                                       uint32_t *out_width,
+                                       uint32_t *out_height);
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * Number of warnings the loader gave for this scene (things it skipped or
+ * approximated, each naming its prim).
+ *
+ * # Safety
+ * `scene` NULL or live; `out_count` NULL or writable.
+ */
+FragtexStatus fragtex_scene_warning_count(const FragtexScene *scene, uint32_t *out_count);
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * Warning `index` (0-based, below `fragtex_scene_warning_count`) of the
+ * scene loader. `*out_message` is a NUL-terminated string owned by the
+ * scene, valid until `fragtex_scene_free`; never free it. An index out of
+ * range gives `FRAGTEX_ERR_INVALID_ARGUMENT` and sets it to NULL.
+ *
+ * # Safety
+ * `scene` NULL or live; `out_message` NULL or writable.
+ */
+FragtexStatus fragtex_scene_warning(const FragtexScene *scene,
+                                    uint32_t index,
+                                    const char **out_message);
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * The default render options (scene image size, fragment filter, delta
+ * 0.05, whole image, all cores), with `struct_size` set.
+ *
+ * # Safety
+ * `out` NULL (then `FRAGTEX_ERR_NULL_POINTER`) or writable for one
+ * `FragtexRenderOptions`.
+ */
+FragtexStatus fragtex_render_options_default(FragtexRenderOptions *out);
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * Width and height of the image a render with these options produces (the
+ * region if one is set, else the full image), after checking the options:
+ * `fragtex_render` needs `4 * width * height` floats.
+ *
+ * # Safety
+ * `scene` NULL or live; `options` NULL or valid; `out_width`, `out_height`
+ * NULL or writable.
+ */
+FragtexStatus fragtex_render_output_size(const FragtexScene *scene,
+                                         const FragtexRenderOptions *options,
+                                         uint32_t *out_width,
+                                         uint32_t *out_height);
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * Render the scene into caller memory.
+ *
+ * - `out_rgba`: `out_rgba_len` floats, at least `4 * width * height` for
+ *   the output size (`fragtex_render_output_size`); pixel `(x, y)` of the
+ *   output at `out_rgba + 4 (y width + x)`, linear RGB premultiplied by
+ *   coverage, alpha = coverage. A shorter buffer gives
+ *   `FRAGTEX_ERR_BAD_SIZE` (nothing rendered); floats past the image are
+ *   left untouched. On any other failure the image part is set to 0.
+ * - `out_stats`: NULL, or stats with `struct_size` set by the caller.
+ *
+ * Runs on `options->threads` worker threads (0: one per core) and returns
+ * when the image is done. Texture files are read on every call. Texture
+ * files that cannot be read give their `fallback` colour and count in
+ * `out_stats->warnings`; they are not a failure.
+ *
+ * # Safety
+ * `scene` NULL or live; `options` NULL or valid; `out_rgba` NULL or
+ * `out_rgba_len` writable, 4-byte-aligned floats; `out_stats` NULL or a
+ * writable stats struct of at least its `struct_size` bytes.
+ */
+FragtexStatus fragtex_render(const FragtexScene *scene,
+                             const FragtexRenderOptions *options,
+                             float *out_rgba,
+                             size_t out_rgba_len,
+                             FragtexRenderStats *out_stats);
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * Render the scene and write the image to `path`: `.png` (8-bit,
+ * sRGB-encoded RGB, premultiplied over black) or `.exr` (linear float
+ * RGBA), by extension. Options and stats as for `fragtex_render`. An
+ * unknown extension gives `FRAGTEX_ERR_INVALID_ARGUMENT` before rendering;
+ * a file that cannot be written `FRAGTEX_ERR_IO`.
+ *
+ * # Safety
+ * `scene` NULL or live; `options` NULL or valid; `path` NULL or a
+ * NUL-terminated string; `out_stats` NULL or writable as above.
+ */
+FragtexStatus fragtex_render_to_file(const FragtexScene *scene,
+                                     const FragtexRenderOptions *options,
+                                     const char *path,
+                                     FragtexRenderStats *out_stats);
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * Write an image in the renderer's layout (`width x height` pixels of 4
+ * floats, rows top first, linear premultiplied RGBA, `4 * width * height`
+ * floats at `rgba`) to `path`: `.png` with `png_bits` 8 or 16 per channel
+ * (sRGB-encoded RGB, over black) or `.exr` (linear float RGBA; `png_bits`
+ * ignored). Bad names or bit depths give `FRAGTEX_ERR_INVALID_ARGUMENT`, a
+ * zero or oversized side `FRAGTEX_ERR_BAD_SIZE`, a file that cannot be
+ * written `FRAGTEX_ERR_IO`.
+ *
+ * # Safety
+ * `path` NULL or a NUL-terminated string; `rgba` NULL or `4 * width *
+ * height` readable, 4-byte-aligned floats.
+ */
+FragtexStatus fragtex_image_write(const char *path,
+                                  const float *rgba,
+                                  uint32_t width,
+                                  uint32_t height,
+                                  uint32_t png_bits);
+#endif
 
 #ifdef __cplusplus
 }  // extern "C"

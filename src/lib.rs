@@ -52,6 +52,8 @@ pub mod camera;
 pub mod mapping;
 pub mod mip;
 #[cfg(feature = "render")]
+pub mod output;
+#[cfg(feature = "render")]
 pub mod render;
 #[cfg(feature = "render")]
 pub mod scene;

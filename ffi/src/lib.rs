@@ -23,6 +23,11 @@ use fragtex_core::{
 mod convert;
 use convert::{Fail, read_versioned, sample_slice};
 
+#[cfg(feature = "render")]
+mod render;
+#[cfg(feature = "render")]
+pub use render::*;
+
 #[cfg(test)]
 mod tests;
 
@@ -56,7 +61,8 @@ pub enum FragtexStatus {
     FragtexErrStructSize = 5,
     /// A file could not be opened or read.
     FragtexErrIo = 6,
-    /// A file was read but is not a texture fragtex can decode.
+    /// A file was read but is not a texture (or, for `fragtex_scene_from_file`,
+    /// a scene) fragtex can decode.
     FragtexErrDecode = 7,
     /// The tree build was cancelled by the progress callback.
     FragtexErrCancelled = 8,
@@ -326,6 +332,14 @@ pub extern "C" fn fragtex_version() -> *const c_char {
 #[unsafe(no_mangle)]
 pub extern "C" fn fragtex_abi_version() -> u32 {
     catch_unwind(|| FRAGTEX_ABI_VERSION).unwrap_or(FRAGTEX_ABI_VERSION)
+}
+
+/// 1 when this library was built with the renderer's entry points
+/// (`fragtex_scene_*`, `fragtex_render*`, `fragtex_image_write`: the ffi
+/// crate's default `render` feature), 0 when it was built without them.
+#[unsafe(no_mangle)]
+pub extern "C" fn fragtex_has_render() -> c_int {
+    catch_unwind(|| c_int::from(cfg!(feature = "render"))).unwrap_or(0)
 }
 
 /// The message of the last failed call on this thread ("" if none yet).

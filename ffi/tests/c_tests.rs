@@ -1,4 +1,5 @@
-//! Builds the C and C++ tests in `tests/c` against the static library cargo
+//! Builds the C and C++ tests in `tests/c` (the renderer's, `test_render.c`,
+//! with the ffi crate's default `render` feature) against the static library cargo
 //! built for this test run, runs them under AddressSanitizer and
 //! UndefinedBehaviorSanitizer, and fails on any failed C assertion (each
 //! program prints `N passed, N failed` alone on a line).
@@ -27,6 +28,7 @@ fn c_tests_under_sanitizers() {
     for (src, cpp) in [
         ("test_fragtex.c", false),
         ("test_threads.c", false),
+        ("test_render.c", false),
         ("test_cpp.cpp", true),
     ] {
         let exe = dir.join(src.split('.').next().unwrap_or(src));
@@ -45,7 +47,9 @@ fn c_tests_under_sanitizers() {
         compile(cpp, &args);
 
         let mut cmd = Command::new(&exe);
+        // test_render.c reads the shipped scenes; the others ignore it
         cmd.arg(&dir)
+            .arg(root.join("examples/scenes"))
             .env("ASAN_OPTIONS", "detect_leaks=1:halt_on_error=1")
             .env("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1");
         let (ok, out) = run(&mut cmd, src);

@@ -94,22 +94,7 @@ fn main() -> ExitCode {
 }
 
 fn image_size(scene: &Scene, w: Option<u32>, h: Option<u32>) -> (u32, u32) {
-    let ap = scene.camera.vertical_aperture / scene.camera.horizontal_aperture;
-    match (w, h, scene.resolution) {
-        (Some(w), Some(h), _) => (w, h),
-        (None, None, Some([w, h])) => (w, h),
-        (Some(w), None, Some([rw, rh])) => (
-            w,
-            ((f64::from(w) * f64::from(rh) / f64::from(rw)).round() as u32).max(1),
-        ),
-        (None, Some(h), Some([rw, rh])) => (
-            ((f64::from(h) * f64::from(rw) / f64::from(rh)).round() as u32).max(1),
-            h,
-        ),
-        (Some(w), None, None) => (w, ((f64::from(w) * ap).round() as u32).max(1)),
-        (None, Some(h), None) => (((f64::from(h) / ap).round() as u32).max(1), h),
-        (None, None, None) => (512, ((512.0 * ap).round() as u32).max(1)),
-    }
+    scene.image_size(w, h)
 }
 
 fn run(cli: Cli) -> Result<(), String> {
@@ -231,39 +216,7 @@ fn run(cli: Cli) -> Result<(), String> {
 }
 
 fn write_image(img: &Image, path: &Path, bits: u8) -> Result<(), String> {
-    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
-    let is_exr = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-    let (w, h) = (img.width as usize, img.height as usize);
-    if is_exr {
-        let px = &img.pixels;
-        exr::prelude::write_rgba_file(path, w, h, |x, y| {
-            let p = px[y * w + x];
-            (p[0], p[1], p[2], p[3])
-        })
-        .map_err(|e| err(&e))
-    } else if bits == 16 {
-        let buf: Vec<u16> = img
-            .pixels
-            .iter()
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .map(|v| (fragtex::colour::linear_to_srgb(v) * 65535.0).round() as u16)
-            .collect();
-        let im = image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(img.width, img.height, buf)
-            .ok_or_else(|| err(&"buffer size"))?;
-        im.save(path).map_err(|e| err(&e))
-    } else {
-        let buf: Vec<u8> = img
-            .pixels
-            .iter()
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .map(|v| (fragtex::colour::linear_to_srgb(v) * 255.0).round() as u8)
-            .collect();
-        let im = image::RgbImage::from_raw(img.width, img.height, buf)
-            .ok_or_else(|| err(&"buffer size"))?;
-        im.save(path).map_err(|e| err(&e))
-    }
+    fragtex::output::write_image(&img.pixels, img.width, img.height, path, bits)
 }
 
 fn v3(v: glam::DVec3) -> Value {

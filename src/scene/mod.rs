@@ -158,4 +158,28 @@ impl Scene {
     pub fn is_lit(&self) -> bool {
         !self.lights.is_empty()
     }
+
+    /// Image size in pixels for a requested width and/or height: both given
+    /// are used as they are; one given takes the other from the scene's
+    /// `RenderSettings.resolution` aspect, else the camera aperture aspect;
+    /// neither gives the resolution, else 512 wide at the aperture aspect.
+    /// Never 0 on a side.
+    pub fn image_size(&self, width: Option<u32>, height: Option<u32>) -> (u32, u32) {
+        let ap = self.camera.vertical_aperture / self.camera.horizontal_aperture;
+        let ap = if ap.is_finite() && ap > 0.0 { ap } else { 0.75 };
+        let side = |v: f64| (v.round().min(f64::from(u32::MAX)) as u32).max(1);
+        match (width, height, self.resolution) {
+            (Some(w), Some(h), _) => (w, h),
+            (None, None, Some([w, h])) => (w, h),
+            (Some(w), None, Some([rw, rh])) => {
+                (w, side(f64::from(w) * f64::from(rh) / f64::from(rw)))
+            }
+            (None, Some(h), Some([rw, rh])) => {
+                (side(f64::from(h) * f64::from(rw) / f64::from(rh)), h)
+            }
+            (Some(w), None, None) => (w, side(f64::from(w) * ap)),
+            (None, Some(h), None) => (side(f64::from(h) / ap), h),
+            (None, None, None) => (512, side(512.0 * ap)),
+        }
+    }
 }

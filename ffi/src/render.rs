@@ -1,0 +1,767 @@
+//! The corner-ray renderer through the C ABI (feature `render`, on by
+//! default): load a USD scene into an opaque [`FragtexScene`], render it
+//! with [`FragtexRenderOptions`] into a caller buffer or a file, and read
+//! what the render did in [`FragtexRenderStats`]. Thin like the rest of the
+//! crate: check and convert, then call `fragtex::scene::usd::load`,
+//! `fragtex::render::render` and `fragtex::output::write_image`.
+//!
+//! Image conventions are the renderer's: pixel `(0, 0)` is top-left, rows
+//! top first; 4 floats RGBA per pixel, linear RGB premultiplied by coverage,
+//! alpha = coverage (0 where every ray missed).
+
+use std::ffi::{CStr, CString, c_char};
+use std::path::PathBuf;
+
+use fragtex_core::render::{DEFAULT_RENDER_BUDGET, Filter, RenderOptions, Stats, render};
+use fragtex_core::scene::Scene;
+
+use crate::convert::{self, Fail, read_versioned};
+use crate::{FragtexStatus, guard, null};
+
+/// A loaded scene: created by `fragtex_scene_from_file`, released with
+/// `fragtex_scene_free`. Immutable: any number of threads may render one
+/// scene at the same time.
+pub struct FragtexScene {
+    scene: Scene,
+    /// The loader's warnings, NUL-terminated, for `fragtex_scene_warning`.
+    warnings: Vec<CString>,
+}
+
+/// Texture filter of a render (`FragtexRenderOptions.filter`).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[allow(clippy::enum_variant_names)]
+pub enum FragtexRenderFilter {
+    /// The fragment method over each pixel's corner-ray quad (the default).
+    FragtexRenderFilterFragment = 0,
+    /// Trilinear MIP-map lookup over each pixel's quad (baseline).
+    FragtexRenderFilterMip = 1,
+    /// One bilinear lookup at each pixel centre.
+    FragtexRenderFilterBilinear = 2,
+    /// One point sample at each pixel centre.
+    FragtexRenderFilterPoint = 3,
+    /// `supersample x supersample` stratified jittered point samples per
+    /// pixel, box filter (the reference).
+    FragtexRenderFilterSupersample = 4,
+}
+
+/// Options of a render. Initialise with `fragtex_render_options_default`,
+/// or zero it and set `struct_size = sizeof(FragtexRenderOptions)` (all-zero
+/// fields are the defaults). NULL means all defaults: the scene's image
+/// size, delta 0.05, the fragment filter, the whole image, all cores.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FragtexRenderOptions {
+    /// `sizeof(FragtexRenderOptions)` as the caller compiled it.
+    pub struct_size: u32,
+    /// Full image width in pixels, 1..=65536; 0 = from the scene (see
+    /// `fragtex_scene_image_size`; with only `height` set, the scene's
+    /// aspect).
+    pub width: u32,
+    /// Full image height in pixels, 1..=65536; 0 = from the scene.
+    pub height: u32,
+    /// A `FragtexRenderFilter`.
+    pub filter: u32,
+    /// Samples per pixel side of `FRAGTEX_RENDER_FILTER_SUPERSAMPLE`,
+    /// 1..=1024; 0 = 4. Must be 0 for the other filters.
+    pub supersample: u32,
+    /// Crop window `[region_x0, region_x1) x [region_y0, region_y1)` in
+    /// pixels of the full image; the output is the window only. All four 0
+    /// = the whole image.
+    pub region_x0: u32,
+    pub region_y0: u32,
+    pub region_x1: u32,
+    pub region_y1: u32,
+    /// Worker threads; 0 = one per core.
+    pub threads: u32,
+    /// Deepest 2 x 2 subdivision of a pixel that is not one quad, 1..=8;
+    /// 0 = 3.
+    pub max_depth: u32,
+    /// Lookup work budget per whole-pixel quad (see `FragtexFilterOptions`);
+    /// 0 = the renderer's default.
+    pub budget: u32,
+    /// Relative accuracy of the fragment cover (> 0); 0 = 0.05.
+    pub delta: f32,
+    /// Reserved, must be 0.
+    pub reserved: u32,
+}
+
+/// What a render did. The caller sets `struct_size =
+/// sizeof(FragtexRenderStats)` before the call; the library fills the rest
+/// (and leaves `struct_size`). Times are wall-clock seconds.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FragtexRenderStats {
+    /// `sizeof(FragtexRenderStats)` as the caller compiled it.
+    pub struct_size: u32,
+    /// Size of the image written (the region), pixels.
+    pub width: u32,
+    pub height: u32,
+    /// Worker threads used.
+    pub threads: u32,
+    /// Lights in the scene.
+    pub lights: u32,
+    /// 1 when Lambert shading ran (the scene has lights), else 0.
+    pub shading: u32,
+    /// 1 when some light casts shadows (shadow rays may be traced), else 0.
+    pub shadows: u32,
+    /// Warnings: the scene loader's (`fragtex_scene_warning`) plus textures
+    /// that could not be read (their fallback colour was used).
+    pub warnings: u32,
+    /// Reading texture files into trees.
+    pub time_load_textures: f64,
+    /// Building the mesh BVH.
+    pub time_build_bvh: f64,
+    /// Tracing the shared corner-ray grid.
+    pub time_corner_rays: f64,
+    /// Pixels: lookups, subdivision, shading.
+    pub time_pixels: f64,
+    /// The whole render call.
+    pub time_total: f64,
+    /// Rays of the shared `(w+1) x (h+1)` corner grid.
+    pub rays_corner: u64,
+    /// Extra corner and centre rays of subdivided pixels.
+    pub rays_subdivision: u64,
+    /// Centre / jittered rays of the point, bilinear and supersample filters.
+    pub rays_sample: u64,
+    /// Shadow rays (0 for a scene without lights or shadows).
+    pub rays_shadow: u64,
+    /// Texture lookups (one per quad or per sample).
+    pub lookups: u64,
+    /// Fragments integrated by fragment-filter lookups.
+    pub fragments: u64,
+    /// `fragments / lookups` (0 without lookups).
+    pub mean_fragments: f64,
+    /// Pixels rendered.
+    pub pixels: u64,
+    /// Pixels that were not one quad and were subdivided.
+    pub pixels_subdivided: u64,
+    /// Lookups the filter refused (non-finite quads), answered by a point
+    /// sample instead.
+    pub lookup_fallbacks: u64,
+    /// Triangles in the BVH.
+    pub triangles: u64,
+}
+
+/// Largest image side accepted (as `RenderSettings.resolution`).
+const MAX_RENDER_SIDE: u32 = 65536;
+
+fn default_render_options() -> FragtexRenderOptions {
+    FragtexRenderOptions {
+        struct_size: size_of::<FragtexRenderOptions>() as u32,
+        width: 0,
+        height: 0,
+        filter: FragtexRenderFilter::FragtexRenderFilterFragment as u32,
+        supersample: 0,
+        region_x0: 0,
+        region_y0: 0,
+        region_x1: 0,
+        region_y1: 0,
+        threads: 0,
+        max_depth: 0,
+        budget: 0,
+        delta: 0.0,
+        reserved: 0,
+    }
+}
+
+/// Borrow the scene behind a handle.
+///
+/// # Safety
+/// `p` is NULL or a live handle from `fragtex_scene_from_file`.
+unsafe fn scene_ref<'a>(p: *const FragtexScene) -> Result<&'a FragtexScene, Fail> {
+    if p.is_null() {
+        return Err(null("scene"));
+    }
+    convert::check_aligned(p, "scene")?;
+    // SAFETY: non-NULL, aligned; a live handle is a Box<FragtexScene> only
+    // read (shared) until fragtex_scene_free.
+    Ok(unsafe { &*p })
+}
+
+/// A NUL-terminated path argument.
+///
+/// # Safety
+/// `p` is NULL or a NUL-terminated string.
+unsafe fn path_arg(p: *const c_char, what: &str) -> Result<PathBuf, Fail> {
+    if p.is_null() {
+        return Err(null(what));
+    }
+    // SAFETY: non-NULL; the caller guarantees NUL termination.
+    let bytes = unsafe { CStr::from_ptr(p) }.to_bytes();
+    convert::path_from_bytes(bytes)
+}
+
+/// The caller's options, checked, as the renderer's, for this scene.
+///
+/// # Safety
+/// `options` is NULL or valid for its `struct_size` bytes.
+unsafe fn render_options(
+    scene: &Scene,
+    options: *const FragtexRenderOptions,
+) -> Result<RenderOptions, Fail> {
+    // SAFETY: forwarded contract.
+    let o = unsafe { read_versioned(options, default_render_options(), "options")? };
+    if o.reserved != 0 {
+        return Err(Fail::invalid("options.reserved must be 0"));
+    }
+    for (v, n) in [(o.width, "width"), (o.height, "height")] {
+        if v > MAX_RENDER_SIDE {
+            return Err(Fail::bad_size(format!(
+                "options.{n} {v}: at most {MAX_RENDER_SIDE} (0 = from the scene)"
+            )));
+        }
+    }
+    let (width, height) = scene.image_size(
+        (o.width > 0).then_some(o.width),
+        (o.height > 0).then_some(o.height),
+    );
+    if width > MAX_RENDER_SIDE || height > MAX_RENDER_SIDE {
+        return Err(Fail::bad_size(format!(
+            "image {width}x{height} (from the scene's aspect): each side at most {MAX_RENDER_SIDE}"
+        )));
+    }
+    let filter = match o.filter {
+        0 => Filter::Fragment,
+        1 => Filter::Mip,
+        2 => Filter::Bilinear,
+        3 => Filter::Point,
+        4 => match o.supersample {
+            0 => Filter::Supersample(4),
+            n @ 1..=1024 => Filter::Supersample(n),
+            n => {
+                return Err(Fail::invalid(format!(
+                    "options.supersample {n}: 1..=1024 (0 = 4)"
+                )));
+            }
+        },
+        v => {
+            return Err(Fail::invalid(format!(
+                "options.filter {v} (0 fragment, 1 mip, 2 bilinear, 3 point, 4 supersample)"
+            )));
+        }
+    };
+    if o.filter != 4 && o.supersample != 0 {
+        return Err(Fail::invalid(
+            "options.supersample is set but the filter is not FRAGTEX_RENDER_FILTER_SUPERSAMPLE",
+        ));
+    }
+    if !o.delta.is_finite() {
+        return Err(Fail::new(
+            FragtexStatus::FragtexErrNonFinite,
+            format!("options.delta is {}", o.delta),
+        ));
+    }
+    if o.delta < 0.0 {
+        return Err(Fail::invalid(format!(
+            "options.delta {} must be > 0 (0 = 0.05)",
+            o.delta
+        )));
+    }
+    let r = [o.region_x0, o.region_y0, o.region_x1, o.region_y1];
+    let region = if r == [0; 4] {
+        None
+    } else {
+        let [x0, y0, x1, y1] = r;
+        if x0 >= x1 || y0 >= y1 || x1 > width || y1 > height {
+            return Err(Fail::bad_size(format!(
+                "region [{x0}, {x1}) x [{y0}, {y1}) is not a non-empty window of the \
+                 {width}x{height} image"
+            )));
+        }
+        Some(r)
+    };
+    if o.max_depth > 8 {
+        return Err(Fail::invalid(format!(
+            "options.max_depth {}: 1..=8 (0 = 3)",
+            o.max_depth
+        )));
+    }
+    let d = RenderOptions::default();
+    Ok(RenderOptions {
+        width,
+        height,
+        delta: if o.delta == 0.0 {
+            d.delta
+        } else {
+            f64::from(o.delta)
+        },
+        filter,
+        region,
+        max_depth: if o.max_depth == 0 {
+            d.max_depth
+        } else {
+            o.max_depth
+        },
+        threads: (o.threads > 0).then_some(o.threads as usize),
+        seed: d.seed,
+        budget: if o.budget == 0 {
+            DEFAULT_RENDER_BUDGET
+        } else {
+            o.budget
+        },
+    })
+}
+
+/// Width and height of the output of `opts` (the region, or the image).
+fn output_size(opts: &RenderOptions) -> (u32, u32) {
+    match opts.region {
+        Some([x0, y0, x1, y1]) => (x1 - x0, y1 - y0),
+        None => (opts.width, opts.height),
+    }
+}
+
+/// Check an optional render-stats output: `None` for NULL, else the
+/// caller's `struct_size` (at least version 1).
+///
+/// # Safety
+/// `p` is NULL or points to a readable `struct_size` field.
+unsafe fn render_stats_size(p: *mut FragtexRenderStats) -> Result<Option<u32>, Fail> {
+    if p.is_null() {
+        return Ok(None);
+    }
+    convert::check_aligned(p, "out_stats")?;
+    // SAFETY: non-NULL, aligned; the caller set struct_size.
+    let size = unsafe { p.cast::<u32>().read() };
+    let ours = size_of::<FragtexRenderStats>();
+    if (size as usize) < ours || size > 4096 {
+        return Err(Fail::new(
+            FragtexStatus::FragtexErrStructSize,
+            format!(
+                "out_stats->struct_size is {size}, expected sizeof(FragtexRenderStats) = {ours}"
+            ),
+        ));
+    }
+    Ok(Some(size))
+}
+
+fn stats_of(s: &Stats, struct_size: u32, width: u32, height: u32) -> FragtexRenderStats {
+    let sat = |v: usize| u32::try_from(v).unwrap_or(u32::MAX);
+    FragtexRenderStats {
+        struct_size,
+        width,
+        height,
+        threads: sat(s.threads),
+        lights: sat(s.effects.lights),
+        shading: u32::from(s.effects.shading),
+        shadows: u32::from(s.effects.shadows),
+        warnings: sat(s.warnings.len()),
+        time_load_textures: s.time_s.load_textures,
+        time_build_bvh: s.time_s.build_bvh,
+        time_corner_rays: s.time_s.corner_rays,
+        time_pixels: s.time_s.pixels,
+        time_total: s.time_s.total,
+        rays_corner: s.rays.corner,
+        rays_subdivision: s.rays.subdivision,
+        rays_sample: s.rays.sample,
+        rays_shadow: s.rays.shadow,
+        lookups: s.lookups,
+        fragments: s.fragments,
+        mean_fragments: s.mean_fragments,
+        pixels: s.pixels,
+        pixels_subdivided: s.pixels_subdivided,
+        lookup_fallbacks: s.lookup_fallbacks,
+        triangles: s.triangles as u64,
+    }
+}
+
+/// Render with checked options; write the stats if asked.
+///
+/// # Safety
+/// `out_stats` NULL or a writable stats struct of its `struct_size` bytes
+/// (checked by `render_stats_size`, whose result is `stats_size`).
+unsafe fn run(
+    scene: &Scene,
+    opts: &RenderOptions,
+    out_stats: *mut FragtexRenderStats,
+    stats_size: Option<u32>,
+) -> Result<fragtex_core::render::Image, Fail> {
+    let (img, stats) = render(scene, opts, None).map_err(Fail::invalid)?;
+    if let Some(size) = stats_size {
+        // SAFETY: non-NULL, aligned, at least v1-sized (render_stats_size),
+        // writable per the contract.
+        unsafe { out_stats.write(stats_of(&stats, size, img.width, img.height)) };
+    }
+    Ok(img)
+}
+
+/// Load a USD scene (`.usda`, `.usdc`, `.usdz`): geometry, camera,
+/// materials and lights as `fragtex render` understands them (textures are
+/// read at render time). Unsupported prims are skipped with a warning
+/// (`fragtex_scene_warning`). `path` is a NUL-terminated UTF-8 file name.
+/// A missing or unreadable file gives `FRAGTEX_ERR_IO`; a file that is not a
+/// usable scene (not USD, malformed data, no camera) `FRAGTEX_ERR_DECODE`.
+///
+/// On success `*out_scene` is a new scene (free it with
+/// `fragtex_scene_free`); on failure it is set to NULL.
+///
+/// # Safety
+/// `path` NULL or a NUL-terminated string; `out_scene` NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fragtex_scene_from_file(
+    path: *const c_char,
+    out_scene: *mut *mut FragtexScene,
+) -> FragtexStatus {
+    guard(|| {
+        if out_scene.is_null() {
+            return Err(null("out_scene"));
+        }
+        convert::check_aligned(out_scene, "out_scene")?;
+        // SAFETY: non-NULL, aligned, writable per the contract.
+        unsafe { out_scene.write(std::ptr::null_mut()) };
+        // SAFETY: forwarded contract.
+        let path = unsafe { path_arg(path, "path")? };
+        if path.to_str().is_none() {
+            return Err(Fail::invalid(format!(
+                "{}: scene paths must be UTF-8",
+                path.display()
+            )));
+        }
+        if let Err(e) = std::fs::File::open(&path) {
+            return Err(Fail::new(
+                FragtexStatus::FragtexErrIo,
+                format!("{}: {e}", path.display()),
+            ));
+        }
+        let scene = fragtex_core::scene::usd::load(&path)
+            .map_err(|e| Fail::new(FragtexStatus::FragtexErrDecode, e))?;
+        let warnings = scene
+            .warnings
+            .iter()
+            .map(|w| CString::new(w.replace('\0', "?")).unwrap_or_default())
+            .collect();
+        let handle = Box::into_raw(Box::new(FragtexScene { scene, warnings }));
+        // SAFETY: checked above.
+        unsafe { out_scene.write(handle) };
+        Ok(())
+    })
+}
+
+/// Release a scene. NULL is a no-op. It must not be in use by another
+/// thread, nor used after this call.
+///
+/// # Safety
+/// `scene` is NULL or a scene from `fragtex_scene_from_file` not freed yet.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fragtex_scene_free(scene: *mut FragtexScene) {
+    if scene.is_null() {
+        return;
+    }
+    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        // SAFETY: a non-NULL scene came from Box::into_raw in
+        // fragtex_scene_from_file and is freed once, per the contract.
+        drop(unsafe { Box::from_raw(scene) });
+    }));
+}
+
+/// The image size a render with `width = height = 0` uses: the scene's
+/// `RenderSettings.resolution`, else 512 wide at the camera aperture's
+/// aspect.
+///
+/// # Safety
+/// `scene` NULL or live; `out_width`, `out_height` NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fragtex_scene_image_size(
+    scene: *const FragtexScene,
+    out_width: *mut u32,
+    out_height: *mut u32,
+) -> FragtexStatus {
+    guard(|| {
+        // SAFETY: forwarded contract.
+        let s = unsafe { scene_ref(scene)? };
+        // SAFETY: forwarded contract.
+        unsafe { write_size(s.scene.image_size(None, None), out_width, out_height) }
+    })
+}
+
+/// Write a `(width, height)` pair through two checked pointers.
+///
+/// # Safety
+/// Both NULL or writable.
+unsafe fn write_size(
+    (w, h): (u32, u32),
+    out_width: *mut u32,
+    out_height: *mut u32,
+) -> Result<(), Fail> {
+    if out_width.is_null() {
+        return Err(null("out_width"));
+    }
+    if out_height.is_null() {
+        return Err(null("out_height"));
+    }
+    convert::check_aligned(out_width, "out_width")?;
+    convert::check_aligned(out_height, "out_height")?;
+    // SAFETY: non-NULL, aligned, writable per the contract.
+    unsafe {
+        out_width.write(w);
+        out_height.write(h);
+    }
+    Ok(())
+}
+
+/// Number of warnings the loader gave for this scene (things it skipped or
+/// approximated, each naming its prim).
+///
+/// # Safety
+/// `scene` NULL or live; `out_count` NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fragtex_scene_warning_count(
+    scene: *const FragtexScene,
+    out_count: *mut u32,
+) -> FragtexStatus {
+    guard(|| {
+        // SAFETY: forwarded contract.
+        let s = unsafe { scene_ref(scene)? };
+        if out_count.is_null() {
+            return Err(null("out_count"));
+        }
+        convert::check_aligned(out_count, "out_count")?;
+        let n = u32::try_from(s.warnings.len()).unwrap_or(u32::MAX);
+        // SAFETY: non-NULL, aligned, writable per the contract.
+        unsafe { out_count.write(n) };
+        Ok(())
+    })
+}
+
+/// Warning `index` (0-based, below `fragtex_scene_warning_count`) of the
+/// scene loader. `*out_message` is a NUL-terminated string owned by the
+/// scene, valid until `fragtex_scene_free`; never free it. An index out of
+/// range gives `FRAGTEX_ERR_INVALID_ARGUMENT` and sets it to NULL.
+///
+/// # Safety
+/// `scene` NULL or live; `out_message` NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fragtex_scene_warning(
+    scene: *const FragtexScene,
+    index: u32,
+    out_message: *mut *const c_char,
+) -> FragtexStatus {
+    guard(|| {
+        if out_message.is_null() {
+            return Err(null("out_message"));
+        }
+        convert::check_aligned(out_message, "out_message")?;
+        // SAFETY: non-NULL, aligned, writable per the contract.
+        unsafe { out_message.write(std::ptr::null()) };
+        // SAFETY: forwarded contract.
+        let s = unsafe { scene_ref(scene)? };
+        let w = s.warnings.get(index as usize).ok_or_else(|| {
+            Fail::invalid(format!(
+                "warning {index}: the scene has {}",
+                s.warnings.len()
+            ))
+        })?;
+        // SAFETY: as above; the string lives as long as the scene.
+        unsafe { out_message.write(w.as_ptr()) };
+        Ok(())
+    })
+}
+
+/// The default render options (scene image size, fragment filter, delta
+/// 0.05, whole image, all cores), with `struct_size` set.
+///
+/// # Safety
+/// `out` NULL (then `FRAGTEX_ERR_NULL_POINTER`) or writable for one
+/// `FragtexRenderOptions`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fragtex_render_options_default(
+    out: *mut FragtexRenderOptions,
+) -> FragtexStatus {
+    guard(|| {
+        if out.is_null() {
+            return Err(null("out"));
+        }
+        convert::check_aligned(out, "out")?;
+        // SAFETY: non-NULL, aligned, writable per the contract.
+        unsafe { out.write(default_render_options()) };
+        Ok(())
+    })
+}
+
+/// Width and height of the image a render with these options produces (the
+/// region if one is set, else the full image), after checking the options:
+/// `fragtex_render` needs `4 * width * height` floats.
+///
+/// # Safety
+/// `scene` NULL or live; `options` NULL or valid; `out_width`, `out_height`
+/// NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fragtex_render_output_size(
+    scene: *const FragtexScene,
+    options: *const FragtexRenderOptions,
+    out_width: *mut u32,
+    out_height: *mut u32,
+) -> FragtexStatus {
+    guard(|| {
+        // SAFETY: forwarded contract.
+        let s = unsafe { scene_ref(scene)? };
+        // SAFETY: forwarded contract.
+        let opts = unsafe { render_options(&s.scene, options)? };
+        // SAFETY: forwarded contract.
+        unsafe { write_size(output_size(&opts), out_width, out_height) }
+    })
+}
+
+/// Render the scene into caller memory.
+///
+/// - `out_rgba`: `out_rgba_len` floats, at least `4 * width * height` for
+///   the output size (`fragtex_render_output_size`); pixel `(x, y)` of the
+///   output at `out_rgba + 4 (y width + x)`, linear RGB premultiplied by
+///   coverage, alpha = coverage. A shorter buffer gives
+///   `FRAGTEX_ERR_BAD_SIZE` (nothing rendered); floats past the image are
+///   left untouched. On any other failure the image part is set to 0.
+/// - `out_stats`: NULL, or stats with `struct_size` set by the caller.
+///
+/// Runs on `options->threads` worker threads (0: one per core) and returns
+/// when the image is done. Texture files are read on every call. Texture
+/// files that cannot be read give their `fallback` colour and count in
+/// `out_stats->warnings`; they are not a failure.
+///
+/// # Safety
+/// `scene` NULL or live; `options` NULL or valid; `out_rgba` NULL or
+/// `out_rgba_len` writable, 4-byte-aligned floats; `out_stats` NULL or a
+/// writable stats struct of at least its `struct_size` bytes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fragtex_render(
+    scene: *const FragtexScene,
+    options: *const FragtexRenderOptions,
+    out_rgba: *mut f32,
+    out_rgba_len: usize,
+    out_stats: *mut FragtexRenderStats,
+) -> FragtexStatus {
+    guard(|| {
+        // SAFETY: forwarded contract.
+        let s = unsafe { scene_ref(scene)? };
+        // SAFETY: forwarded contract.
+        let opts = unsafe { render_options(&s.scene, options)? };
+        if out_rgba.is_null() {
+            return Err(null("out_rgba"));
+        }
+        convert::check_aligned(out_rgba, "out_rgba")?;
+        let (w, h) = output_size(&opts);
+        let need = (w as usize)
+            .checked_mul(h as usize)
+            .and_then(|n| n.checked_mul(4))
+            .ok_or_else(|| Fail::bad_size(format!("a {w}x{h} image does not fit in memory")))?;
+        if out_rgba_len < need {
+            return Err(Fail::bad_size(format!(
+                "out_rgba_len {out_rgba_len} floats: the {w}x{h} image needs {need}"
+            )));
+        }
+        // SAFETY: non-NULL, aligned, at least `need` writable floats (the
+        // caller's length, checked against it).
+        let out = unsafe { std::slice::from_raw_parts_mut(out_rgba, need) };
+        out.fill(0.0);
+        // SAFETY: forwarded contract.
+        let size = unsafe { render_stats_size(out_stats)? };
+        // SAFETY: forwarded contract, size from render_stats_size.
+        let img = unsafe { run(&s.scene, &opts, out_stats, size)? };
+        for (o, p) in out.chunks_exact_mut(4).zip(&img.pixels) {
+            o.copy_from_slice(p);
+        }
+        Ok(())
+    })
+}
+
+/// Render the scene and write the image to `path`: `.png` (8-bit,
+/// sRGB-encoded RGB, premultiplied over black) or `.exr` (linear float
+/// RGBA), by extension. Options and stats as for `fragtex_render`. An
+/// unknown extension gives `FRAGTEX_ERR_INVALID_ARGUMENT` before rendering;
+/// a file that cannot be written `FRAGTEX_ERR_IO`.
+///
+/// # Safety
+/// `scene` NULL or live; `options` NULL or valid; `path` NULL or a
+/// NUL-terminated string; `out_stats` NULL or writable as above.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fragtex_render_to_file(
+    scene: *const FragtexScene,
+    options: *const FragtexRenderOptions,
+    path: *const c_char,
+    out_stats: *mut FragtexRenderStats,
+) -> FragtexStatus {
+    guard(|| {
+        // SAFETY: forwarded contract.
+        let s = unsafe { scene_ref(scene)? };
+        // SAFETY: forwarded contract.
+        let path = unsafe { path_arg(path, "path")? };
+        check_image_path(&path, 8)?;
+        // SAFETY: forwarded contract.
+        let opts = unsafe { render_options(&s.scene, options)? };
+        // SAFETY: forwarded contract.
+        let size = unsafe { render_stats_size(out_stats)? };
+        // SAFETY: forwarded contract, size from render_stats_size.
+        let img = unsafe { run(&s.scene, &opts, out_stats, size)? };
+        fragtex_core::output::write_image(&img.pixels, img.width, img.height, &path, 8)
+            .map_err(|e| Fail::new(FragtexStatus::FragtexErrIo, e))
+    })
+}
+
+/// The checks `write_image` makes before touching the file, as statuses.
+fn check_image_path(path: &std::path::Path, png_bits: u32) -> Result<(), Fail> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    match ext.as_str() {
+        "exr" => Ok(()),
+        "png" if png_bits == 8 || png_bits == 16 => Ok(()),
+        "png" => Err(Fail::invalid(format!(
+            "png_bits {png_bits}: 8 or 16 for a PNG"
+        ))),
+        _ => Err(Fail::invalid(format!(
+            "{}: the file name must end in .png or .exr",
+            path.display()
+        ))),
+    }
+}
+
+/// Write an image in the renderer's layout (`width x height` pixels of 4
+/// floats, rows top first, linear premultiplied RGBA, `4 * width * height`
+/// floats at `rgba`) to `path`: `.png` with `png_bits` 8 or 16 per channel
+/// (sRGB-encoded RGB, over black) or `.exr` (linear float RGBA; `png_bits`
+/// ignored). Bad names or bit depths give `FRAGTEX_ERR_INVALID_ARGUMENT`, a
+/// zero or oversized side `FRAGTEX_ERR_BAD_SIZE`, a file that cannot be
+/// written `FRAGTEX_ERR_IO`.
+///
+/// # Safety
+/// `path` NULL or a NUL-terminated string; `rgba` NULL or `4 * width *
+/// height` readable, 4-byte-aligned floats.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fragtex_image_write(
+    path: *const c_char,
+    rgba: *const f32,
+    width: u32,
+    height: u32,
+    png_bits: u32,
+) -> FragtexStatus {
+    guard(|| {
+        // SAFETY: forwarded contract.
+        let path = unsafe { path_arg(path, "path")? };
+        check_image_path(&path, png_bits)?;
+        if rgba.is_null() {
+            return Err(null("rgba"));
+        }
+        convert::check_aligned(rgba, "rgba")?;
+        if width == 0 || height == 0 || width > MAX_RENDER_SIDE || height > MAX_RENDER_SIDE {
+            return Err(Fail::bad_size(format!(
+                "image {width}x{height}: each side must be 1..={MAX_RENDER_SIDE}"
+            )));
+        }
+        let n = width as usize * height as usize;
+        // SAFETY: non-NULL, aligned; `n` pixels of 4 floats readable per the
+        // contract ([f32; 4] has the alignment of f32); n * 16 bytes <=
+        // 2^36 fits isize on 64-bit targets.
+        let px = unsafe { std::slice::from_raw_parts(rgba.cast::<[f32; 4]>(), n) };
+        fragtex_core::output::write_image(px, width, height, &path, png_bits as u8)
+            .map_err(|e| Fail::new(FragtexStatus::FragtexErrIo, e))
+    })
+}
+
+// Compile-time guarantees the ABI relies on.
+const _: () = {
+    const fn sync<T: Sync + Send>() {}
+    sync::<FragtexScene>();
+    assert!(size_of::<FragtexRenderOptions>() == 56);
+    assert!(size_of::<FragtexRenderStats>() == 32 + 5 * 8 + 11 * 8);
+};
