@@ -1,6 +1,7 @@
 //! `ffi/install.sh PREFIX` into a temporary prefix, then build
-//! `examples/c_host/c_host.c` exactly as a host would:
-//! `cc c_host.c $(pkg-config --cflags --libs fragtex)`, and run it.
+//! `examples/c_host/c_host.c` and `examples/c_render/c_render.c` exactly as
+//! a host would: `cc c_host.c $(pkg-config --cflags --libs fragtex)`, and
+//! run them.
 //! Needs `pkg-config` on PATH (Debian: `apt-get install -y pkg-config`).
 
 mod support;
@@ -74,4 +75,37 @@ fn install_and_build_a_host_with_pkg_config() {
         "ldd c_host",
     );
     assert!(ok && out.contains(&lib.display().to_string()), "{out}");
+
+    // the renderer example, through the installed library: the horizon
+    // scene at 64 x 48 has no lights, so no shadow rays
+    let exe = dir.join("c_render");
+    let script = format!(
+        "{cc} -std=c99 -Wall -Wextra -Werror '{}' $(pkg-config --cflags --libs fragtex) -o '{}'",
+        root.join("examples/c_render/c_render.c").display(),
+        exe.display()
+    );
+    let (ok, out) = run(
+        Command::new("sh")
+            .arg("-c")
+            .arg(&script)
+            .env("PKG_CONFIG_PATH", &pc),
+        "cc c_render.c $(pkg-config ...)",
+    );
+    assert!(ok, "building c_render failed:\n{script}\n{out}");
+    let png = dir.join("horizon.png");
+    let (ok, out) = run(
+        Command::new(&exe)
+            .arg(root.join("examples/scenes/horizon.usda"))
+            .arg(&png)
+            .args(["64", "48"])
+            .env("LD_LIBRARY_PATH", &lib),
+        "c_render",
+    );
+    assert!(ok, "c_render failed:\n{out}");
+    assert!(out.contains(", 64x48,"), "{out}");
+    assert!(out.contains("rays: 3185 corner,"), "{out}");
+    assert!(out.contains(" 0 shadow"), "{out}");
+    let img = image::open(&png).unwrap_or_else(|e| panic!("{}: {e}", png.display()));
+    assert_eq!((img.width(), img.height()), (64, 48));
 }
+
