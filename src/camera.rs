@@ -1,4 +1,5 @@
-//! Pinhole camera: continuous image coordinates to world-space rays.
+//! Pinhole and orthographic cameras: continuous image coordinates to
+//! world-space rays.
 //!
 //! Spaces and units:
 //! - **World**: right-handed, the scene's units (USD stage units).
@@ -20,8 +21,25 @@
 //! aperture aspect, the aperture is **expanded** on one axis to match
 //! (`UsdRenderSettings` `aspectRatioConformPolicy = "expandAperture"`, its
 //! default), so pixels stay square.
+//!
+//! **Orthographic** (`projection = "orthographic"`): every ray has the
+//! direction `f` and starts on the image plane through the eye, at
+//! `eye + a r + b u` with `a`, `b` as above but the window in **scene
+//! units**: USD gives the apertures and their offsets in tenths of a scene
+//! unit (`GfCamera`'s aperture unit), so `tan_half_w = horizontalAperture /
+//! 20` and `focalLength` plays no part. `t` is again the depth along `f`.
 
 use glam::{DMat4, DVec3};
+
+/// How image points become rays.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Projection {
+    /// Rays from the eye through the image window at unit depth.
+    #[default]
+    Perspective,
+    /// Parallel rays along the view axis from the image window (scene units).
+    Orthographic,
+}
 
 /// A ray in world space: `origin + t * dir`, `t` in `[tmin, tmax]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -51,6 +69,8 @@ pub struct CameraDesc {
     /// Near/far distances along the view axis, scene units (USD default
     /// `(1, 1000000)`).
     pub clipping_range: [f64; 2],
+    /// USD `projection` (default perspective).
+    pub projection: Projection,
 }
 
 impl Default for CameraDesc {
@@ -64,11 +84,12 @@ impl Default for CameraDesc {
             horizontal_aperture_offset: 0.0,
             vertical_aperture_offset: 0.0,
             clipping_range: [1.0, 1_000_000.0],
+            projection: Projection::Perspective,
         }
     }
 }
 
-/// A pinhole camera bound to an image size.
+/// A camera bound to an image size.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     /// Projection centre, world.
@@ -79,11 +100,12 @@ pub struct Camera {
     pub right: DVec3,
     /// Unit screen-up, world (`right x forward`).
     pub up: DVec3,
-    /// Half-width of the image window at unit depth.
+    /// Half-width of the image window: at unit depth (perspective), in
+    /// scene units (orthographic).
     pub tan_half_w: f64,
-    /// Half-height of the image window at unit depth.
+    /// Half-height of the image window, as `tan_half_w`.
     pub tan_half_h: f64,
-    /// Window shift at unit depth `[right, up]`.
+    /// Window shift `[right, up]`, in the units of `tan_half_w`.
     pub offset: [f64; 2],
     /// Clipping range along the view axis (ray `t`).
     pub near: f64,
@@ -91,6 +113,7 @@ pub struct Camera {
     /// Image size, pixels.
     pub width: u32,
     pub height: u32,
+    pub projection: Projection,
 }
 
 impl Camera {
@@ -124,6 +147,7 @@ impl Camera {
             far: f64::INFINITY,
             width,
             height,
+            projection: Projection::Perspective,
         })
     }
 
@@ -134,7 +158,10 @@ impl Camera {
         if width == 0 || height == 0 {
             return Err(format!("{p}: image size {width}x{height} is empty"));
         }
-        let fl = desc.focal_length;
+        let ortho = desc.projection == Projection::Orthographic;
+        // orthographic: window = aperture in tenths of a scene unit, no
+        // focal length (the module docs)
+        let fl = if ortho { 10.0 } else { desc.focal_length };
         let (ha, va) = (desc.horizontal_aperture, desc.vertical_aperture);
         if !(fl.is_finite() && fl > 0.0) {
             return Err(format!("{p}: focalLength {fl} must be > 0"));
@@ -188,46 +215,77 @@ impl Camera {
             far,
             width,
             height,
+            projection: desc.projection,
         })
     }
 
-    /// Direction (not normalised, `D . forward = 1`) through the continuous
-    /// image point `(x, y)`.
+    /// Window coordinates `(a, b)` of the continuous image point `(x, y)`
+    /// (the module docs).
     #[inline]
-    pub fn direction(&self, x: f64, y: f64) -> DVec3 {
+    fn window(&self, x: f64, y: f64) -> (f64, f64) {
         let a = (2.0 * x / f64::from(self.width) - 1.0) * self.tan_half_w + self.offset[0];
         let b = (1.0 - 2.0 * y / f64::from(self.height)) * self.tan_half_h + self.offset[1];
-        self.forward + a * self.right + b * self.up
+        (a, b)
+    }
+
+    /// Direction (not normalised, `D . forward = 1`) of the ray through the
+    /// continuous image point `(x, y)`; `forward` for every point of an
+    /// orthographic camera.
+    #[inline]
+    pub fn direction(&self, x: f64, y: f64) -> DVec3 {
+        match self.projection {
+            Projection::Perspective => {
+                let (a, b) = self.window(x, y);
+                self.forward + a * self.right + b * self.up
+            }
+            Projection::Orthographic => self.forward,
+        }
     }
 
     /// The ray through the continuous image point `(x, y)`, clipped to the
     /// clipping range.
     #[inline]
     pub fn ray(&self, x: f64, y: f64) -> Ray {
+        let origin = match self.projection {
+            Projection::Perspective => self.eye,
+            Projection::Orthographic => {
+                let (a, b) = self.window(x, y);
+                self.eye + a * self.right + b * self.up
+            }
+        };
         Ray {
-            origin: self.eye,
+            origin,
             dir: self.direction(x, y),
             tmin: self.near,
             tmax: self.far,
         }
     }
 
-    /// Horizontal and vertical field of view, degrees.
+    /// Horizontal and vertical field of view, degrees (0 for an
+    /// orthographic camera, whose window is `2 tan_half_w x 2 tan_half_h`
+    /// scene units).
     pub fn fov_deg(&self) -> [f64; 2] {
-        [
-            2.0 * self.tan_half_w.atan().to_degrees(),
-            2.0 * self.tan_half_h.atan().to_degrees(),
-        ]
+        match self.projection {
+            Projection::Perspective => [
+                2.0 * self.tan_half_w.atan().to_degrees(),
+                2.0 * self.tan_half_h.atan().to_degrees(),
+            ],
+            Projection::Orthographic => [0.0, 0.0],
+        }
     }
 
     /// Project a world point to continuous image coordinates (`None` behind
-    /// the camera).
+    /// the camera, i.e. behind the image plane of an orthographic one).
     pub fn project(&self, p: DVec3) -> Option<[f64; 2]> {
         let v = p - self.eye;
         let z = v.dot(self.forward);
         if z <= 0.0 {
             return None;
         }
+        let z = match self.projection {
+            Projection::Perspective => z,
+            Projection::Orthographic => 1.0,
+        };
         let a = v.dot(self.right) / z - self.offset[0];
         let b = v.dot(self.up) / z - self.offset[1];
         Some([

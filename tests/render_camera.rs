@@ -39,10 +39,17 @@ fn usd_camera_matches_horizon_md() {
     );
     assert!((c.forward - DVec3::new(0.0, -0.242535625, 0.970142500)).length() < 1e-9);
     assert!((c.up - DVec3::new(0.0, 0.970142500, 0.242535625)).length() < 1e-9);
-    assert!((c.tan_half_h - T).abs() < 1e-6);
-    // 2 atan(A T) = 75.1782° (horizon.md rounds it to 75.1806)
+    // the scene's float apertures have the ratio tan 30° to double precision
+    assert!((c.tan_half_h - T).abs() < 1e-14, "{}", c.tan_half_h - T);
     assert!(
-        (c.fov_deg()[0] - 75.178_179).abs() < 1e-4,
+        (c.tan_half_w - A * T).abs() < 1e-14,
+        "{}",
+        c.tan_half_w - A * T
+    );
+    // 2 atan(A T) = 75.1782° (horizon.md's "75.1806" disagrees with its own
+    // formulas; the scene follows the formulas)
+    assert!(
+        (c.fov_deg()[0] - 75.178_178_937_95).abs() < 1e-9,
         "{:?}",
         c.fov_deg()
     );
@@ -55,12 +62,12 @@ fn usd_camera_matches_horizon_md() {
         let d = c.direction(x, y);
         let e = d_formula(x, y);
         assert!(
-            (d - e).length() < 1e-6 * e.length(),
+            (d - e).length() < 1e-13 * e.length(),
             "D({x},{y}) {d} vs {e}"
         );
     }
-    // the horizon row: D.y = 0 at y_h (to the float precision of USD apertures)
-    assert!(c.direction(300.0, 192.0 * (1.0 - 0.25 / T)).y.abs() < 1e-7);
+    // the horizon row: D.y = 0 at y_h
+    assert!(c.direction(300.0, 192.0 * (1.0 - 0.25 / T)).y.abs() < 1e-13);
 }
 
 #[test]

@@ -108,4 +108,3 @@ fn install_and_build_a_host_with_pkg_config() {
     let img = image::open(&png).unwrap_or_else(|e| panic!("{}: {e}", png.display()));
     assert_eq!((img.width(), img.height()), (64, 48));
 }
-

@@ -336,6 +336,7 @@ fn inspect(s: &Scene) -> Result<Value, String> {
             "horizontal_aperture_offset": c.horizontal_aperture_offset,
             "vertical_aperture_offset": c.vertical_aperture_offset,
             "clipping_range": c.clipping_range,
+            "projection": format!("{:?}", c.projection).to_lowercase(),
             "resolution": [w, h],
             "eye": v3(cam.eye),
             "forward": v3(cam.forward),

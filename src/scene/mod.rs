@@ -5,6 +5,7 @@
 //! world space is right-handed, in the stage's units. Texture coordinates are
 //! USD `st` (tile units, `t` up); see [`crate::mapping`].
 
+pub mod shapes;
 pub mod usd;
 
 use std::path::PathBuf;

@@ -1,15 +1,27 @@
 //! USD loader (`.usda`, `.usdc`, `.usdz`) through the `openusd` crate.
 //!
 //! `openusd` 0.6 composes the stage but applies no schema defaults, has no
-//! world-transform cache and no PrimvarsAPI: this module fills those in, read
-//! at time code 0 (the default value when nothing is time-sampled):
+//! world-transform cache and no PrimvarsAPI: this module fills those in.
+//!
+//! One frame is loaded. Every attribute is read at the stage's
+//! `startTimeCode` when the root layer authors one, else at the **earliest
+//! time** (pxr's `Usd.TimeCode.EarliestTime()`): a time-sampled attribute
+//! then gives its first sample, an unsampled one its default. Samples are
+//! interpolated as the stage says (linear by default) when `startTimeCode`
+//! falls between two; a scene with time samples gets one warning saying
+//! which time was read. What is read:
 //! - transforms: `xformOpOrder` composed per prim (translate, scale, rotate*,
 //!   orient, transform, `!invert!`, `!resetXformStack!`), multiplied down the
 //!   ancestors like `ComputeLocalToWorldTransform`;
 //! - `Mesh`: points, counts/indices (polygons fan-triangulated), the `st`
 //!   primvar with `constant`/`uniform`/`vertex`/`varying`/`faceVarying`
 //!   interpolation and `:indices`;
-//! - `Sphere`, `Cylinder`, `Plane` with their schema defaults; `Camera`;
+//! - `Sphere`, `Cylinder`, `Plane` with their schema defaults; `Cube`,
+//!   `Cone`, `Capsule` as meshes ([`super::shapes`]: their mappings);
+//!   `Camera` (perspective or orthographic);
+//! - `GeomSubset`s of a mesh in the `materialBind` family (face elements):
+//!   per-face materials, each subset becoming its own primitive named by
+//!   its path;
 //!   `DistantLight`, `SphereLight`;
 //! - material binding (`material:binding`, inherited from ancestors) to a
 //!   `UsdPreviewSurface` whose `diffuseColor` is a constant or a
@@ -31,12 +43,20 @@ use glam::{DMat4, DVec2, DVec3};
 use openusd::{sdf, usd};
 
 use super::{Light, LightKind, Material, MeshData, Prim, Scene, Shape, TextureRef};
-use crate::camera::CameraDesc;
+use crate::camera::{CameraDesc, Projection};
 use crate::colour::ColourSpace;
 use crate::mapping::{Affine2, Axis, Mapping};
 use crate::wrap::Wrap;
 
 type R<T> = std::result::Result<T, String>;
+
+/// A `GeomSubset` binding a material to some faces of its parent mesh.
+struct Subset {
+    path: String,
+    /// Face indices (`indices`), unchecked.
+    indices: Vec<i64>,
+    material: Material,
+}
 
 /// Load a USD file into a [`Scene`]. Errors are messages naming the file or
 /// prim.
@@ -52,8 +72,16 @@ pub fn load(path: &Path) -> R<Scene> {
     stage
         .traverse(usd::PrimPredicate::DEFAULT, |p| paths.push(p.clone()))
         .map_err(|e| format!("{ps}: traversal failed: {e:#}"))?;
+    let start = stage
+        .stage_metadata("startTimeCode")
+        .map_err(|e| format!("{ps}: startTimeCode: {e:#}"))?
+        .and_then(|v| scalar(&v))
+        .filter(|t| t.is_finite());
     let mut l = Loader {
         stage: &stage,
+        time: start.map_or(usd::TimeCode::EARLIEST, usd::TimeCode::new),
+        start,
+        sampled: Default::default(),
         dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
         usdz: path
             .extension()
@@ -75,16 +103,18 @@ pub fn load(path: &Path) -> R<Scene> {
 
 struct Loader<'a> {
     stage: &'a usd::Stage,
+    /// The time every attribute is read at (module docs).
+    time: usd::TimeCode,
+    /// The authored `startTimeCode`, if any.
+    start: Option<f64>,
+    /// Time-sampled attributes read (paths), for the warning.
+    sampled: std::cell::RefCell<std::collections::BTreeSet<String>>,
     dir: PathBuf,
     usdz: Option<PathBuf>,
     xf: HashMap<String, DMat4>,
     scene: Scene,
     cameras: Vec<CameraDesc>,
     settings_camera: Option<String>,
-}
-
-fn time() -> usd::TimeCode {
-    usd::TimeCode::new(0.0)
 }
 
 impl Loader<'_> {
@@ -94,10 +124,15 @@ impl Loader<'_> {
 
     /// Attribute value, `None` if unauthored or blocked.
     fn val(&self, prim: &usd::Prim, name: &str) -> R<Option<sdf::Value>> {
-        let v = prim
-            .attribute(name)
-            .get_at::<sdf::Value>(time())
+        let attr = prim.attribute(name);
+        let v = attr
+            .get_at::<sdf::Value>(self.time)
             .map_err(|e| format!("{}.{name}: cannot read: {e:#}", prim.path().as_str()))?;
+        if v.is_some() && attr.num_time_samples().unwrap_or(0) > 0 {
+            self.sampled
+                .borrow_mut()
+                .insert(format!("{}.{name}", prim.path().as_str()));
+        }
         Ok(v.filter(|v| !matches!(v, sdf::Value::None | sdf::Value::ValueBlock)))
     }
 
@@ -284,7 +319,7 @@ impl Loader<'_> {
         match ty.as_str() {
             "" | "Xform" | "Scope" | "Material" | "Shader" | "NodeGraph" | "RenderProduct"
             | "RenderVar" => Ok(()),
-            "Mesh" | "Sphere" | "Cylinder" | "Plane" => {
+            "Mesh" | "Sphere" | "Cylinder" | "Plane" | "Cube" | "Cone" | "Capsule" => {
                 if self.hidden(path)? {
                     return Ok(());
                 }
@@ -318,9 +353,19 @@ impl Loader<'_> {
                 Ok(())
             }
             "GeomSubset" => {
-                self.warn(format!(
-                    "{pp}: GeomSubset (per-face material) is not supported; the mesh uses its own binding"
-                ));
+                // read by the parent Mesh (per-face materials, see `subsets`)
+                let parent = path.parent().unwrap_or_else(sdf::Path::abs_root);
+                let pty = self
+                    .stage
+                    .prim(parent)
+                    .type_name()
+                    .map_err(|e| format!("{pp}: {e:#}"))?
+                    .map(|t| t.as_str().to_string());
+                if pty.as_deref() != Some("Mesh") {
+                    self.warn(format!(
+                        "{pp}: GeomSubset whose parent is not a Mesh is not supported; skipped"
+                    ));
+                }
                 Ok(())
             }
             other => {
@@ -332,13 +377,15 @@ impl Loader<'_> {
 
     fn camera(&mut self, prim: &usd::Prim) -> R<CameraDesc> {
         let pp = prim.path().as_str().to_string();
-        if let Some(p) = self.token(prim, "projection")?
-            && p != "perspective"
-        {
-            return Err(format!(
-                "{pp}: projection {p:?} is not supported (perspective only)"
-            ));
-        }
+        let projection = match self.token(prim, "projection")?.as_deref() {
+            None | Some("perspective") => Projection::Perspective,
+            Some("orthographic") => Projection::Orthographic,
+            Some(p) => {
+                return Err(format!(
+                    "{pp}: projection {p:?} is not perspective or orthographic"
+                ));
+            }
+        };
         let d = CameraDesc::default();
         let clip = self.vec_or(prim, "clippingRange", &d.clipping_range)?;
         Ok(CameraDesc {
@@ -350,6 +397,7 @@ impl Loader<'_> {
             horizontal_aperture_offset: self.f64_or(prim, "horizontalApertureOffset", 0.0)?,
             vertical_aperture_offset: self.f64_or(prim, "verticalApertureOffset", 0.0)?,
             clipping_range: [clip[0], clip[1]],
+            projection,
         })
     }
 
@@ -435,15 +483,70 @@ impl Loader<'_> {
                 axis: axis(self)?,
                 infinite: self.bool_or(prim, "fragtex:infinite", false)?,
             },
+            "Cube" => Shape::Mesh(super::shapes::cube(pos(
+                self.f64_or(prim, "size", 2.0)?,
+                "size",
+            )?)),
+            "Cone" => {
+                self.warn(format!(
+                    "{pp}: Cone rendered as a mesh of {} side facets (polygonal silhouette)",
+                    super::shapes::SEGMENTS
+                ));
+                Shape::Mesh(super::shapes::cone(
+                    pos(self.f64_or(prim, "radius", 1.0)?, "radius")?,
+                    pos(self.f64_or(prim, "height", 2.0)?, "height")?,
+                    axis(self)?,
+                ))
+            }
+            "Capsule" => {
+                self.warn(format!(
+                    "{pp}: Capsule rendered as a mesh of {} x {} facets (polygonal silhouette)",
+                    super::shapes::SEGMENTS,
+                    super::shapes::RINGS
+                ));
+                Shape::Mesh(super::shapes::capsule(
+                    pos(self.f64_or(prim, "radius", 0.5)?, "radius")?,
+                    pos(self.f64_or(prim, "height", 1.0)?, "height")?,
+                    axis(self)?,
+                ))
+            }
             _ => {
-                let varname = material
-                    .texture
-                    .as_ref()
-                    .map_or("st".to_string(), |t| t.varname.clone());
-                Shape::Mesh(self.mesh(prim, &varname, material.texture.is_some())?)
+                let subsets = self.subsets(prim)?;
+                // the primvar the materials read: the mesh's, else the first
+                // textured subset's
+                let varname = std::iter::once(&material)
+                    .chain(subsets.iter().map(|s| &s.material))
+                    .find_map(|m| m.texture.as_ref().map(|t| t.varname.clone()))
+                    .unwrap_or_else(|| "st".to_string());
+                let want_st = std::iter::once(&material)
+                    .chain(subsets.iter().map(|s| &s.material))
+                    .any(|m| m.texture.is_some());
+                for sub in &subsets {
+                    if let Some(t) = &sub.material.texture
+                        && t.varname != varname
+                    {
+                        self.warn(format!(
+                            "{}: material reads primvar {:?}, the mesh's other materials {varname:?}; {varname:?} used",
+                            sub.path, t.varname
+                        ));
+                    }
+                }
+                let (mesh, tri_face, nface) = self.mesh(prim, &varname, want_st)?;
+                if !subsets.is_empty() {
+                    return self.push_subsets(prim, mesh, &tri_face, nface, subsets, material);
+                }
+                Shape::Mesh(mesh)
             }
         };
-        let mapping = match self.token(prim, "fragtex:mapping")?.as_deref() {
+        let mapping = self.mapping(prim)?;
+        self.push_prim(pp, shape, to_world, mapping, material);
+        Ok(())
+    }
+
+    /// `F1` of a prim: natural, or the `fragtex:mapping` override.
+    fn mapping(&mut self, prim: &usd::Prim) -> R<Mapping> {
+        let pp = prim.path().as_str().to_string();
+        Ok(match self.token(prim, "fragtex:mapping")?.as_deref() {
             None | Some("natural") => Mapping::Natural,
             Some("planar") => {
                 let s = self.vec_or(prim, "fragtex:planarS", &[1.0, 0.0, 0.0, 0.0])?;
@@ -459,7 +562,17 @@ impl Loader<'_> {
                 ));
                 Mapping::Natural
             }
-        };
+        })
+    }
+
+    fn push_prim(
+        &mut self,
+        pp: String,
+        shape: Shape,
+        to_world: DMat4,
+        mapping: Mapping,
+        material: Material,
+    ) {
         if let Shape::Mesh(m) = &shape
             && m.st.is_none()
             && material.texture.is_some()
@@ -476,10 +589,136 @@ impl Loader<'_> {
             mapping,
             material,
         });
+    }
+
+    /// The mesh's `GeomSubset` children of the `materialBind` family with
+    /// face elements, each with its bound material (its own binding, else
+    /// the mesh's). Subsets of other families are not materials and are
+    /// left alone; a binding on one is warned about.
+    fn subsets(&mut self, prim: &usd::Prim) -> R<Vec<Subset>> {
+        let pp = prim.path().as_str().to_string();
+        let mut out = Vec::new();
+        let children = prim.children().map_err(|e| format!("{pp}: {e:#}"))?;
+        for c in children {
+            let ty = c.type_name().map_err(|e| format!("{pp}: {e:#}"))?;
+            if ty.as_ref().map(|t| t.as_str()) != Some("GeomSubset") {
+                continue;
+            }
+            let cp = c.path().as_str().to_string();
+            let bound = !c
+                .relationship("material:binding")
+                .targets()
+                .map_err(|e| format!("{cp}.material:binding: {e:#}"))?
+                .is_empty();
+            let family = self.token(&c, "familyName")?.unwrap_or_default();
+            if family != "materialBind" {
+                if bound {
+                    self.warn(format!(
+                        "{cp}: material:binding on a GeomSubset of family {family:?}, not \"materialBind\"; ignored"
+                    ));
+                }
+                continue;
+            }
+            let element = self
+                .token(&c, "elementType")?
+                .unwrap_or_else(|| "face".into());
+            if element != "face" {
+                self.warn(format!(
+                    "{cp}: GeomSubset elementType {element:?} is not supported (face only); skipped"
+                ));
+                continue;
+            }
+            let indices = match self.val(&c, "indices")? {
+                None => Vec::new(),
+                Some(v) => int_array(&v).ok_or_else(|| bad(&c, "indices", "int[]", &v))?,
+            };
+            let material = self.material(&c)?;
+            out.push(Subset {
+                path: cp,
+                indices,
+                material,
+            });
+        }
+        Ok(out)
+    }
+
+    /// Push a mesh split by its material subsets: one prim per subset (named
+    /// by the subset's path) holding the subset's faces, and one for the
+    /// faces in no subset (the mesh's path and material). A face listed in
+    /// two subsets goes to the first (with a warning).
+    fn push_subsets(
+        &mut self,
+        prim: &usd::Prim,
+        mesh: MeshData,
+        tri_face: &[u32],
+        nface: usize,
+        subsets: Vec<Subset>,
+        material: Material,
+    ) -> R<()> {
+        let pp = prim.path().as_str().to_string();
+        let to_world = self.world(prim.path())?;
+        let mapping = self.mapping(prim)?;
+        // owner[face]: index of its subset, or subsets.len() for none
+        let none = subsets.len() as u32;
+        let mut owner = vec![none; nface];
+        for (k, sub) in subsets.iter().enumerate() {
+            for &i in &sub.indices {
+                if i < 0 || i as usize >= nface {
+                    return Err(format!(
+                        "{}: indices holds {i}, outside the mesh's {nface} faces",
+                        sub.path
+                    ));
+                }
+                let o = &mut owner[i as usize];
+                if *o == none {
+                    *o = k as u32;
+                } else if *o != k as u32 {
+                    self.warn(format!(
+                        "{}: face {i} is also in {}; the first subset's material used",
+                        sub.path, subsets[*o as usize].path
+                    ));
+                }
+            }
+        }
+        let groups = subsets
+            .into_iter()
+            .map(|s| (s.path, s.material))
+            .chain(std::iter::once((pp, material)));
+        for (k, (path, mat)) in groups.enumerate() {
+            let keep: Vec<usize> = (0..mesh.triangles.len())
+                .filter(|&t| owner[tri_face[t] as usize] == k as u32)
+                .collect();
+            if keep.is_empty() {
+                continue;
+            }
+            let triangles: Vec<[u32; 3]> = keep.iter().map(|&t| mesh.triangles[t]).collect();
+            let st = mesh
+                .st
+                .as_ref()
+                .map(|st| keep.iter().map(|&t| st[t]).collect::<Vec<_>>());
+            let charts = match &st {
+                Some(st) => charts(&triangles, st),
+                None => vec![0; triangles.len()],
+            };
+            let part = MeshData {
+                points: mesh.points.clone(),
+                triangles,
+                st,
+                charts,
+                st_flat: mesh.st_flat.clone(),
+            };
+            self.push_prim(path, Shape::Mesh(part), to_world, mapping.clone(), mat);
+        }
         Ok(())
     }
 
-    fn mesh(&mut self, prim: &usd::Prim, varname: &str, want_st: bool) -> R<MeshData> {
+    /// The mesh, the face each triangle came from, and the face count.
+    fn mesh(
+        &mut self,
+        prim: &usd::Prim,
+        varname: &str,
+        want_st: bool,
+    ) -> R<(MeshData, Vec<u32>, usize)> {
         let pp = prim.path().as_str().to_string();
         let points = match self.val(prim, "points")? {
             None => Vec::new(),
@@ -583,6 +822,7 @@ impl Loader<'_> {
         }
         let mut triangles = Vec::new();
         let mut tri_st = Vec::new();
+        let mut tri_face = Vec::new();
         let mut fv = 0usize;
         for (face, &c) in counts.iter().enumerate() {
             let c = c as usize;
@@ -605,17 +845,19 @@ impl Loader<'_> {
             for k in 1..c - 1 {
                 triangles.push([0, k, k + 1].map(|j| indices[fv + j] as u32));
                 tri_st.push([st_at(0), st_at(k), st_at(k + 1)]);
+                tri_face.push(face as u32);
             }
             fv += c;
         }
         let charts = charts(&triangles, &tri_st);
-        Ok(MeshData {
+        let mesh = MeshData {
             points,
             triangles,
             st: st_flat.is_some().then_some(tri_st),
             charts,
             st_flat: st_flat.map(|f| (interp, f)),
-        })
+        };
+        Ok((mesh, tri_face, nface))
     }
 
     /// Bound material (direct or inherited) as a `UsdPreviewSurface`.
@@ -826,6 +1068,17 @@ impl Loader<'_> {
             }
         };
         self.scene.camera = cam;
+        let sampled = self.sampled.take();
+        if let Some(first) = sampled.iter().next() {
+            let at = match self.start {
+                Some(t) => format!("at startTimeCode {t}"),
+                None => "at their earliest samples (no startTimeCode)".to_string(),
+            };
+            let n = sampled.len();
+            self.warn(format!(
+                "{first}: {n} time-sampled attribute(s) read {at}; one frame is rendered, no motion blur"
+            ));
+        }
         Ok(self.scene)
     }
 }
