@@ -31,6 +31,10 @@ fn c_tests_under_sanitizers() {
         ("test_render.c", false),
         ("test_cpp.cpp", true),
     ] {
+        if src == "test_render.c" && !cfg!(feature = "render") {
+            eprintln!("test_render.c not built: the `render` feature is off");
+            continue;
+        }
         let exe = dir.join(src.split('.').next().unwrap_or(src));
         let std = if cpp { "-std=c++17" } else { "-std=c99" };
         let mut args: Vec<String> = [std, "-Wall", "-Wextra", "-Werror", "-pedantic", "-g", "-O1"]

@@ -78,6 +78,10 @@ fn install_and_build_a_host_with_pkg_config() {
 
     // the renderer example, through the installed library: the horizon
     // scene at 64 x 48 has no lights, so no shadow rays
+    if !cfg!(feature = "render") {
+        eprintln!("c_render not built: the `render` feature is off");
+        return;
+    }
     let exe = dir.join("c_render");
     let script = format!(
         "{cc} -std=c99 -Wall -Wextra -Werror '{}' $(pkg-config --cflags --libs fragtex) -o '{}'",
