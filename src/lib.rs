@@ -54,6 +54,8 @@ pub mod ewa;
 pub mod mapping;
 pub mod mip;
 #[cfg(feature = "render")]
+pub mod output;
+#[cfg(feature = "render")]
 pub mod render;
 #[cfg(feature = "render")]
 pub mod scene;
