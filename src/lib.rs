@@ -59,7 +59,7 @@ pub mod output;
 pub mod render;
 #[cfg(feature = "render")]
 pub mod scene;
-#[cfg(feature = "render")]
+#[cfg(feature = "study")]
 pub mod study;
 #[cfg(feature = "render")]
 pub mod trace;
