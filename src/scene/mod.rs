@@ -5,6 +5,7 @@
 //! world space is right-handed, in the stage's units. Texture coordinates are
 //! USD `st` (tile units, `t` up); see [`crate::mapping`].
 
+pub mod charts;
 pub mod shapes;
 pub mod usd;
 
@@ -91,7 +92,8 @@ pub struct MeshData {
     /// the primvar the material reads.
     pub st: Option<Vec<[DVec2; 3]>>,
     /// UV chart (island) of each triangle: triangles sharing an edge with the
-    /// same `st` on both ends are in one chart.
+    /// same `st` on both ends are in one chart, and charts cut by their own
+    /// seam are split ([`charts::charts`]).
     pub charts: Vec<u32>,
     /// The st primvar as authored and flattened (indices resolved), with
     /// its interpolation, for `inspect`.

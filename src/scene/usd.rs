@@ -42,6 +42,7 @@ use std::path::{Path, PathBuf};
 use glam::{DMat4, DVec2, DVec3};
 use openusd::{sdf, usd};
 
+use super::charts::charts;
 use super::{Light, LightKind, Material, MeshData, Prim, Scene, Shape, TextureRef};
 use crate::camera::{CameraDesc, Projection};
 use crate::colour::ColourSpace;
@@ -697,7 +698,7 @@ impl Loader<'_> {
                 .as_ref()
                 .map(|st| keep.iter().map(|&t| st[t]).collect::<Vec<_>>());
             let charts = match &st {
-                Some(st) => charts(&triangles, st),
+                Some(st) => charts(&mesh.points, &triangles, st),
                 None => vec![0; triangles.len()],
             };
             let part = MeshData {
@@ -849,7 +850,7 @@ impl Loader<'_> {
             }
             fv += c;
         }
-        let charts = charts(&triangles, &tri_st);
+        let charts = charts(&points, &triangles, &tri_st);
         let mesh = MeshData {
             points,
             triangles,
@@ -1081,45 +1082,6 @@ impl Loader<'_> {
         }
         Ok(self.scene)
     }
-}
-
-/// Triangles sharing an edge whose two ends carry the same `st` in both are
-/// in one chart (union-find over edges keyed by point indices).
-fn charts(tris: &[[u32; 3]], st: &[[DVec2; 3]]) -> Vec<u32> {
-    let mut parent: Vec<u32> = (0..tris.len() as u32).collect();
-    fn find(p: &mut [u32], mut i: u32) -> u32 {
-        while p[i as usize] != i {
-            p[i as usize] = p[p[i as usize] as usize];
-            i = p[i as usize];
-        }
-        i
-    }
-    let mut edges: HashMap<(u32, u32), (u32, DVec2, DVec2)> = HashMap::new();
-    for (k, t) in tris.iter().enumerate() {
-        for e in 0..3 {
-            let (a, b) = (t[e], t[(e + 1) % 3]);
-            let (sa, sb) = (st[k][e], st[k][(e + 1) % 3]);
-            let (key, sa, sb) = if a < b {
-                ((a, b), sa, sb)
-            } else {
-                ((b, a), sb, sa)
-            };
-            match edges.get(&key) {
-                Some(&(o, oa, ob)) => {
-                    if oa == sa && ob == sb {
-                        let (x, y) = (find(&mut parent, o), find(&mut parent, k as u32));
-                        parent[x as usize] = y;
-                    }
-                }
-                None => {
-                    edges.insert(key, (k as u32, sa, sb));
-                }
-            }
-        }
-    }
-    (0..tris.len() as u32)
-        .map(|i| find(&mut parent, i))
-        .collect()
 }
 
 fn bad(prim: &usd::Prim, name: &str, want: &str, got: &sdf::Value) -> String {
