@@ -53,11 +53,13 @@
 //! on the descent.
 //!
 //! # Memory
-//! 16 bytes per cell, channel and level (`F` and `G` in f64), about 4/3 of
-//! the finest level's share over all levels: 67 MB for a 1024² RGB texture.
-//! [`PrefixTables::build`] includes levels from 0 down while they fit a byte
-//! limit ([`DEFAULT_PREFIX_BYTES`] by default); lookups at finer levels use
-//! the descent.
+//! 32 bytes per cell and channel and level (`F` and `G` in f64, for rows
+//! and for columns), about 4/3 of the finest level's share over all levels:
+//! 45 MB for a 1024² grey texture, 134 MB for RGB. [`PrefixTables::build`]
+//! includes levels from 0 down while they fit a byte limit
+//! ([`DEFAULT_PREFIX_BYTES`] by default) and are not mostly covered by
+//! uniform squares ([`MAX_UNIFORM_SHARE`]); lookups at finer levels use the
+//! descent.
 
 use crate::fragment::Family;
 use crate::polygon::Pt;
@@ -233,12 +235,51 @@ fn level_bytes(nx: usize, ny: usize, ch: usize) -> usize {
         .saturating_add((nx + ny + 2) * 16)
 }
 
+/// Levels whose uniform share (see [`uniform_shares`]) reaches this get no
+/// tables: the descent takes their uniform squares whole and is the faster
+/// path there, so the tables would be memory spent for nothing (a checker's
+/// tree would carry 45 MB of them).
+pub const MAX_UNIFORM_SHARE: f64 = 0.5;
+
+/// Per level `0..=depth`, the share of the texture's area lying in leaves
+/// of a coarser level (uniform squares, exact over all their finer squares).
+/// Non-decreasing with the level.
+pub fn uniform_shares(tree: &Tree) -> Vec<f64> {
+    let depth = usize::from(tree.depth());
+    let mut area = vec![0u64; depth + 2];
+    let mut stack = vec![tree.root()];
+    while let Some(n) = stack.pop() {
+        match tree.children(&n) {
+            Some(c) => stack.extend(c.into_iter().filter(|c| !c.rect.is_empty())),
+            // counts for every level finer than the leaf's
+            None => area[usize::from(n.level) + 1] += n.rect.cells(),
+        }
+    }
+    let total = (u64::from(tree.width()) * u64::from(tree.height())) as f64;
+    let mut acc = 0u64;
+    area[..=depth]
+        .iter()
+        .map(|a| {
+            acc += a;
+            acc as f64 / total
+        })
+        .collect()
+}
+
 impl PrefixTables {
-    /// Tables for as many levels, from 0 down to the tree's depth, as fit in
-    /// `max_bytes`. `None` when not even level 0 fits (`max_bytes` tiny).
+    /// Tables for levels from 0 down to the tree's depth, as many as fit in
+    /// `max_bytes` and are not mostly uniform ([`MAX_UNIFORM_SHARE`]).
+    /// `None` when not even level 0 fits (`max_bytes` tiny).
     pub fn build(tree: &Tree, max_bytes: usize) -> Option<PrefixTables> {
+        Self::build_with(tree, max_bytes, MAX_UNIFORM_SHARE)
+    }
+
+    /// [`PrefixTables::build`] with another uniform-share limit (`> 1`:
+    /// every level that fits).
+    pub fn build_with(tree: &Tree, max_bytes: usize, max_uniform: f64) -> Option<PrefixTables> {
         let ch = usize::from(tree.channels());
-        let depth = usize::from(tree.depth());
+        let shares = uniform_shares(tree);
+        let depth = shares.iter().rposition(|&u| u < max_uniform).unwrap_or(0);
         // per-axis cell ranges of each level that fits
         let mut xr = vec![vec![(0, tree.width())]];
         let mut yr = vec![vec![(0, tree.height())]];
@@ -269,7 +310,6 @@ impl PrefixTables {
         let mut means: Vec<Vec<f32>> = (0..=finest)
             .map(|g| vec![0.0; xr[g].len() * yr[g].len() * ch])
             .collect();
-        let mut in_leaves = vec![0u64; finest + 1];
         let mut stack = vec![tree.root()];
         while let Some(n) = stack.pop() {
             let g0 = usize::from(n.level);
@@ -284,9 +324,6 @@ impl PrefixTables {
                 let nx = xr[g].len();
                 let (x0, x1) = (xi[g][n.rect.x0 as usize], xi[g][n.rect.x1 as usize - 1]);
                 let (y0, y1) = (yi[g][n.rect.y0 as usize], yi[g][n.rect.y1 as usize - 1]);
-                if g > g0 {
-                    in_leaves[g] += u64::from(x1 - x0 + 1) * u64::from(y1 - y0 + 1);
-                }
                 for y in y0..=y1 {
                     for x in x0..=x1 {
                         let i = (y as usize * nx + x as usize) * ch;
@@ -306,7 +343,7 @@ impl PrefixTables {
             .map(|g| {
                 let x = Axis::new(&xr[g], iw);
                 let y = Axis::new(&yr[g], ih);
-                let uniform = in_leaves[g] as f64 / (x.cells() * y.cells()) as f64;
+                let uniform = shares[g];
                 Level {
                     rows: Strips::new(&x, &y, &means[g], ch, true),
                     cols: Strips::new(&x, &y, &means[g], ch, false),
@@ -684,7 +721,7 @@ mod tests {
     #[test]
     fn row_totals_are_the_row_means() {
         let t = tree(5, 3);
-        let p = PrefixTables::build(&t, usize::MAX).unwrap();
+        let p = PrefixTables::build_with(&t, usize::MAX, 2.0).unwrap();
         let lv = &p.levels[p.finest()].rows;
         assert_eq!(lv.along.cells(), 5);
         for r in 0..3u32 {
@@ -695,6 +732,26 @@ mod tests {
             let got = lv.fg[(r as usize * 6 + 5) * 3][0];
             assert!((got - want).abs() < 1e-12, "row {r}: {got} vs {want}");
         }
+    }
+
+    #[test]
+    fn mostly_uniform_levels_get_no_tables() {
+        // 64 x 64 texels in 8 x 8 uniform squares: levels 4.. are uniform
+        let mut v = Vec::new();
+        for y in 0..64u32 {
+            for x in 0..64u32 {
+                v.push(((x / 8 + y / 8) % 2) as f32);
+            }
+        }
+        let t = build_tree(
+            &Texels::from_linear_premultiplied(v, 64, 64, 1).unwrap(),
+            None,
+        )
+        .unwrap();
+        let u = uniform_shares(&t);
+        assert_eq!(u, vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
+        assert_eq!(PrefixTables::build(&t, usize::MAX).unwrap().finest(), 3);
+        assert_eq!(t.prefix_tables().unwrap().finest(), 3);
     }
 
     #[test]
