@@ -730,14 +730,34 @@ fn time_green() {
                 mode,
                 ..FilterOptions::default()
             };
-            let t: Vec<f64> = quads
+            let mut work: Vec<(f64, Filtered)> = quads
                 .iter()
                 .map(|q| {
                     let t0 = Instant::now();
-                    black_box(filter_footprint(black_box(q), &tree, 0.05, &o).expect("lookup"));
-                    t0.elapsed().as_nanos() as f64
+                    let f =
+                        black_box(filter_footprint(black_box(q), &tree, 0.05, &o).expect("lookup"));
+                    (t0.elapsed().as_nanos() as f64, f)
                 })
                 .collect();
+            let t: Vec<f64> = work.iter().map(|w| w.0).collect();
+            // what the slowest 1% of lookups are
+            work.sort_by(|a, b| b.0.total_cmp(&a.0));
+            let top = &work[..work.len().div_ceil(100)];
+            let n = top.len() as f64;
+            println!(
+                "{tex:9} {:11} slowest 1%: {:.0} outline steps, {:.0} squares visited, {:.0}% coarsened, {:.0}% outline path",
+                mode_name(mode),
+                top.iter()
+                    .map(|w| f64::from(w.1.outline_steps))
+                    .sum::<f64>()
+                    / n,
+                top.iter()
+                    .map(|w| f64::from(w.1.nodes_visited))
+                    .sum::<f64>()
+                    / n,
+                100.0 * top.iter().filter(|w| w.1.coarsened).count() as f64 / n,
+                100.0 * top.iter().filter(|w| w.1.outline_steps > 0).count() as f64 / n,
+            );
             runs.push((mode_name(mode), t));
         }
         for (name, v) in runs {

@@ -137,30 +137,53 @@ impl Axis {
     }
 }
 
+/// Side of the square blocks (strips x edges) the tables are stored in.
+const BLOCK: usize = 8;
+
 /// Prefix integrals along one family of strips at one level: `along` is
 /// the axis a strip runs along, `across` the one it is stacked on.
+///
+/// Layout: an outline steps from strip to strip, moving a little along
+/// each, so entries are stored in `BLOCK x BLOCK` blocks of (strip, edge):
+/// consecutive steps stay in one block (one page, neighbouring cache lines)
+/// instead of jumping a whole strip's length in memory each time, which
+/// made every step a cache and TLB miss on a 1024² texture.
 #[derive(Clone, Debug)]
 struct Strips {
     along: Axis,
     across: Axis,
+    /// Blocks per strip group (`ceil((n_along + 1) / BLOCK)`).
+    blocks: usize,
     /// `[F, G]` at edge `j` of the `along` axis in strip `r`, channel `c`,
-    /// at `(r * (n_along + 1) + j) * channels + c`.
+    /// at [`Strips::index`].
     fg: Vec<[f64; 2]>,
+    /// `[F, G]` at the strip's far end (one tile along), at `r * ch + c`.
+    total: Vec<[f64; 2]>,
+    ch: usize,
 }
 
 impl Strips {
     /// Prefix integrals of `means` (row-major, `nx x ny x ch`), along `s`
     /// (`rows`) or along `t`.
     fn new(x: &Axis, y: &Axis, means: &[f32], ch: usize, rows: bool) -> Strips {
-        let (nx, ny) = (x.cells(), y.cells());
+        let nx = x.cells();
         let (along, across) = if rows { (x, y) } else { (y, x) };
         let (na, nc) = (along.cells(), across.cells());
-        let mut fg = vec![[0.0; 2]; nc * (na + 1) * ch];
+        let blocks = (na + 1).div_ceil(BLOCK);
+        let mut st = Strips {
+            along: along.clone(),
+            across: across.clone(),
+            blocks,
+            fg: vec![[0.0; 2]; nc.div_ceil(BLOCK) * blocks * BLOCK * BLOCK * ch],
+            total: vec![[0.0; 2]; nc * ch],
+            ch,
+        };
         for r in 0..nc {
             for c in 0..ch {
                 let (mut f, mut gg) = (0.0f64, 0.0f64);
                 for j in 0..=na {
-                    fg[(r * (na + 1) + j) * ch + c] = [f, gg];
+                    let i = st.index(r, j) + c;
+                    st.fg[i] = [f, gg];
                     if j < na {
                         let w = along.edges[j + 1] - along.edges[j];
                         let cell = if rows { r * nx + j } else { j * nx + r };
@@ -169,18 +192,22 @@ impl Strips {
                         f += v * w;
                     }
                 }
+                st.total[r * ch + c] = [f, gg];
             }
         }
-        debug_assert_eq!(nx * ny * ch, means.len());
-        Strips {
-            along: along.clone(),
-            across: across.clone(),
-            fg,
-        }
+        st
+    }
+
+    /// Index of channel 0 of edge `j` in strip `r`.
+    #[inline]
+    fn index(&self, r: usize, j: usize) -> usize {
+        let block = (r / BLOCK) * self.blocks + j / BLOCK;
+        (block * BLOCK * BLOCK + (r % BLOCK) * BLOCK + j % BLOCK) * self.ch
     }
 
     fn bytes(&self) -> usize {
-        self.fg.len() * 16 + (self.along.edges.len() + self.across.edges.len()) * 8
+        (self.fg.len() + self.total.len()) * 16
+            + (self.along.edges.len() + self.across.edges.len()) * 8
     }
 }
 
@@ -429,6 +456,16 @@ pub fn family(fp: &Footprint, tables: &PrefixTables, g: i32) -> Option<Family> {
     (steps <= descent).then_some(fam)
 }
 
+/// `x.floor()` for the plane coordinates here (`|x| <= MAX_TILES + 2`,
+/// finite): a truncating cast and one compare, where `f64::floor` is a libm
+/// call on the x86-64 baseline (no SSE4.1 `roundsd`), a tenth of a step's
+/// time.
+#[inline]
+fn floor(x: f64) -> f64 {
+    let t = (x as i64) as f64;
+    if t > x { t - 1.0 } else { t }
+}
+
 /// One level's evaluation context for a footprint.
 ///
 /// Axes are the strips' own: `[along, across]` (`[s, t]` for rows, `[t, s]`
@@ -466,16 +503,15 @@ impl Eval<'_> {
     #[inline]
     fn unit(&self, r: usize, u: f64) -> ([f64; 4], [f64; 4]) {
         let x = &self.st.along;
-        let nx = x.cells();
         let j = x.cell(u);
         let e0 = x.edges[j];
         let w = x.edges[j + 1] - e0;
         let d = u - e0;
-        let base = (r * (nx + 1) + j) * self.ch;
+        let (i0, i1) = (self.st.index(r, j), self.st.index(r, j + 1));
         let (mut f, mut g) = ([0.0; 4], [0.0; 4]);
         for c in 0..self.ch {
-            let [f0, g0] = self.st.fg[base + c];
-            let f1 = self.st.fg[base + self.ch + c][0];
+            let [f0, g0] = self.st.fg[i0 + c];
+            let f1 = self.st.fg[i1 + c][0];
             let v = (f1 - f0) / w;
             f[c] = f0 + v * d;
             g[c] = g0 + d * (f0 + 0.5 * v * d);
@@ -486,9 +522,8 @@ impl Eval<'_> {
     /// `[F, G]` at plane coordinate `sigma` (tile units from the origin
     /// tile's left edge), row `r`.
     fn plane(&self, r: usize, sigma: f64) -> ([f64; 4], [f64; 4]) {
-        let nx = self.st.along.cells();
-        let last = (r * (nx + 1) + nx) * self.ch;
-        let mf = sigma.floor();
+        let last = r * self.ch;
+        let mf = floor(sigma);
         let m = mf as i64;
         let u = sigma - mf;
         let refl = self.reflected(0, m);
@@ -500,7 +535,7 @@ impl Eval<'_> {
         let nref = self.reflected_before(m);
         let (mut f, mut g) = ([0.0; 4], [0.0; 4]);
         for c in 0..self.ch {
-            let [t, g1] = self.st.fg[last + c];
+            let [t, g1] = self.st.total[last + c];
             let gm = t * mf * (mf - 1.0) * 0.5 + mf * g1 + nref * (t - 2.0 * g1);
             if refl {
                 f[c] = mf * t + t - fu[c];
@@ -515,7 +550,7 @@ impl Eval<'_> {
 
     /// Left edge (plane coordinate) of the cell holding `sigma`.
     fn cell_left(&self, sigma: f64) -> f64 {
-        let mf = sigma.floor();
+        let mf = floor(sigma);
         let u = sigma - mf;
         let x = &self.st.along;
         if self.reflected(0, mf as i64) {
@@ -572,7 +607,7 @@ impl Eval<'_> {
     /// The band holding plane coordinate `tau`.
     #[inline]
     fn band_of(&self, tau: f64) -> (i64, usize) {
-        let mf = tau.floor();
+        let mf = floor(tau);
         let mt = mf as i64;
         let v = tau - mf;
         let y = &self.st.across;
@@ -704,6 +739,15 @@ mod tests {
     }
 
     #[test]
+    fn fast_floor_is_floor() {
+        for x in [
+            -70.5, -3.0, -2.999, -1e-300, -0.0, 0.0, 1e-300, 0.5, 1.0, 2.75, 66.0,
+        ] {
+            assert_eq!(floor(x), x.floor(), "{x}");
+        }
+    }
+
+    #[test]
     fn axis_cell_finds_the_half_open_cell() {
         let a = Axis::new(&[(0, 2), (2, 3), (3, 5)], 0.2);
         assert!(!a.uniform);
@@ -729,7 +773,8 @@ mod tests {
             for x in 0..5 {
                 want += f64::from(t.cell(x, r)[0]) / 5.0;
             }
-            let got = lv.fg[(r as usize * 6 + 5) * 3][0];
+            let got = lv.total[r as usize * 3][0];
+            assert_eq!(lv.fg[lv.index(r as usize, 5)], lv.total[r as usize * 3]);
             assert!((got - want).abs() < 1e-12, "row {r}: {got} vs {want}");
         }
     }
