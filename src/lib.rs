@@ -31,6 +31,7 @@ pub mod load;
 pub mod magnify;
 pub mod packed;
 pub mod polygon;
+pub mod prefix;
 pub mod quad;
 pub mod raster;
 pub mod reference;
@@ -50,12 +51,17 @@ pub mod vector;
 pub use vector::{VectorTexture, build_vector_tree};
 #[cfg(feature = "render")]
 pub mod camera;
+pub mod ewa;
 #[cfg(feature = "render")]
 pub mod mapping;
 pub mod mip;
 #[cfg(feature = "render")]
+pub mod output;
+#[cfg(feature = "render")]
 pub mod render;
 #[cfg(feature = "render")]
 pub mod scene;
+#[cfg(feature = "study")]
+pub mod study;
 #[cfg(feature = "render")]
 pub mod trace;

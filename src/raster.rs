@@ -201,24 +201,30 @@ impl Texels {
     }
 }
 
-/// Build the classification-square tree of a texel grid.
+/// Build the classification-square tree of a texel grid, with row prefix
+/// tables ([`crate::prefix`]) for the levels that fit
+/// [`crate::prefix::DEFAULT_PREFIX_BYTES`] (detach or resize them with
+/// [`Tree::with_prefix_tables`]).
 ///
 /// Depth-first: a node's four children are allocated as a block, built, and
 /// dropped again if they turn out to be uniform leaves of one colour. Time is
 /// linear in the texel count; memory is the output tree plus the recursion.
 pub fn build_tree(texels: &Texels, progress: Option<Progress<'_>>) -> Result<Tree> {
-    build_tree_from_fn(
+    let tree = build_tree_from_fn(
         texels.width,
         texels.height,
         texels.channels,
         |x, y| texels.get(x, y),
         progress,
-    )
+    )?;
+    Ok(tree.with_prefix_tables(crate::prefix::DEFAULT_PREFIX_BYTES))
 }
 
 /// Build the tree of a `width x height` grid whose texel `(x, y)` (column,
 /// row; linear, premultiplied, unused channels 0) is `texel(x, y)`, without
-/// holding the texels in memory: for procedural or streamed textures.
+/// holding the texels in memory: for procedural or streamed textures. No
+/// prefix tables are attached (such textures are typically packed to disk);
+/// [`Tree::with_prefix_tables`] adds them.
 pub fn build_tree_from_fn(
     width: u32,
     height: u32,

@@ -41,7 +41,10 @@
 //! memory-mapped packed file (`docs/format.md`); [`Tree::node`] returns a
 //! [`Node`] by value from either.
 
+use std::sync::Arc;
+
 use crate::error::{Error, Result};
+use crate::prefix::PrefixTables;
 
 fn check_shape(channels: u8, width: u32, height: u32) -> Result<()> {
     if !(1..=4).contains(&channels) {
@@ -282,6 +285,8 @@ pub struct Tree {
     count: usize,
     storage: Storage,
     source: Source,
+    /// Optional row prefix tables for the outline path of lookups.
+    prefix: Option<Arc<PrefixTables>>,
 }
 
 impl Tree {
@@ -354,6 +359,7 @@ impl Tree {
             count,
             storage,
             source,
+            prefix: None,
         };
         tree.validate(checkpoint)?;
         Ok(tree)
@@ -460,10 +466,29 @@ impl Tree {
         self.count
     }
 
-    /// Bytes of the node records plus the struct (for a mapped tree the
-    /// records are the mapped file's, resident only where touched).
+    /// Bytes this tree occupies in memory: node records (for a mapped tree
+    /// the mapped file's, resident only where touched), prefix tables and
+    /// the struct.
     pub fn bytes(&self) -> usize {
-        std::mem::size_of::<Self>() + self.storage.bytes().len()
+        std::mem::size_of::<Self>()
+            + self.storage.bytes().len()
+            + self.prefix.as_ref().map_or(0, |p| p.bytes())
+    }
+
+    /// Attach row prefix tables ([`crate::prefix`]) for as many levels as
+    /// fit in `max_bytes` (none if not even level 0 fits; `0` removes them).
+    /// Lookups whose level has tables integrate along the outline. Built
+    /// from the records, so a packed tree and its in-memory original get
+    /// identical tables.
+    pub fn with_prefix_tables(mut self, max_bytes: usize) -> Tree {
+        self.prefix = PrefixTables::build(&self, max_bytes).map(Arc::new);
+        self
+    }
+
+    /// The attached prefix tables, if any.
+    #[inline]
+    pub fn prefix_tables(&self) -> Option<&PrefixTables> {
+        self.prefix.as_deref()
     }
 
     /// Whether the records are read in place from a memory-mapped file.

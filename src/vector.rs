@@ -698,6 +698,9 @@ pub fn build_vector_tree(
         return Err(Error::Cancelled);
     }
     let side = 1u32 << depth;
+    // No prefix tables by default: they would grow with the grid, not with
+    // the outlines, and uniform leaves make the descent the faster path on
+    // vector trees anyway (`Tree::with_prefix_tables` adds them).
     Tree::from_array(side, side, b.out, Source::Vector)
 }
 

@@ -133,8 +133,19 @@ fn packed_lookups_equal_in_memory_lookups_bit_for_bit() {
         // load_tree dispatches on the extension
         let loaded = fragtex::load::load_tree(&path, &Default::default(), None).unwrap();
         assert!(loaded.is_mapped());
-        same_lookups(&tree, &mapped, name);
-        same_lookups(&tree, &read, name);
+        // packed trees carry no prefix tables (building them would read the
+        // whole file); without tables the in-memory tree takes the same
+        // paths, and with the same tables attached so does the packed one
+        let bare = tree.clone().with_prefix_tables(0);
+        same_lookups(&bare, &mapped, name);
+        same_lookups(&bare, &read, name);
+        assert!(mapped.prefix_tables().is_none() && read.prefix_tables().is_none());
+        let limit = fragtex::prefix::DEFAULT_PREFIX_BYTES;
+        same_lookups(
+            &tree.clone().with_prefix_tables(limit),
+            &mapped.clone().with_prefix_tables(limit),
+            name,
+        );
         // a mapped tree saves back to the same bytes
         let again = scratch("again.ftree");
         packed::save(&mapped, Encoding::Srgb, &again).unwrap();

@@ -24,6 +24,11 @@ mod convert;
 use convert::{Fail, read_versioned, sample_slice};
 mod packed;
 
+#[cfg(feature = "render")]
+mod render;
+#[cfg(feature = "render")]
+pub use render::*;
+
 #[cfg(test)]
 mod tests;
 
@@ -57,7 +62,8 @@ pub enum FragtexStatus {
     FragtexErrStructSize = 5,
     /// A file could not be opened or read.
     FragtexErrIo = 6,
-    /// A file was read but is not a texture fragtex can decode.
+    /// A file was read but is not a texture (or, for `fragtex_scene_from_file`,
+    /// a scene) fragtex can decode.
     FragtexErrDecode = 7,
     /// The tree build was cancelled by the progress callback.
     FragtexErrCancelled = 8,
@@ -87,11 +93,14 @@ pub enum FragtexWrap {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[allow(clippy::enum_variant_names)]
 pub enum FragtexMode {
-    /// The footprint cut by the tree's own squares: exact coverage, fewest
-    /// fragments (the default).
+    /// The default: exact row strips integrated along the outline where the
+    /// tree has prefix tables for the level, the descent elsewhere.
     FragtexModeAdaptive = 0,
     /// The paper's literal GX/GZ strips and daughter fragments (reference).
     FragtexModeStrips = 1,
+    /// The footprint cut by the tree's own squares (no prefix tables):
+    /// exact coverage, same integral as adaptive.
+    FragtexModeDescent = 2,
 }
 
 /// Reconstruction used for footprints about a texel across or smaller.
@@ -137,7 +146,7 @@ pub enum FragtexKind {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[allow(clippy::enum_variant_names)]
 pub enum FragtexFamily {
-    /// Not applicable (adaptive mode).
+    /// Not applicable (the descent: squares, not strips).
     FragtexFamilyNone = 0,
     /// Strips between lines of constant s (the paper's GX).
     FragtexFamilyGx = 1,
@@ -225,7 +234,9 @@ pub struct FragtexFilterStats {
     pub coarsened: u32,
     /// Fragments integrated.
     pub fragments: u32,
-    /// A `FragtexFamily` (strips mode), else `FRAGTEX_FAMILY_NONE`.
+    /// A `FragtexFamily`: the strips kept in strips mode, or the exact
+    /// strips of adaptive mode's outline path (rows GZ, columns GX); else
+    /// `FRAGTEX_FAMILY_NONE` (the descent).
     pub family: u32,
     /// Daughter fragments (pieces of fragments in each unit tile).
     pub daughter_fragments: u64,
@@ -238,8 +249,9 @@ pub struct FragtexFilterStats {
     pub estimated_error: f64,
     /// Tree squares whose overlap was computed.
     pub nodes_visited: u32,
-    /// Reserved, set to 0.
-    pub reserved: u32,
+    /// Edge pieces integrated along the outline (adaptive mode with prefix
+    /// tables), else 0.
+    pub outline_steps: u32,
 }
 
 // ---------------------------------------------------------------------------
@@ -327,6 +339,14 @@ pub extern "C" fn fragtex_version() -> *const c_char {
 #[unsafe(no_mangle)]
 pub extern "C" fn fragtex_abi_version() -> u32 {
     catch_unwind(|| FRAGTEX_ABI_VERSION).unwrap_or(FRAGTEX_ABI_VERSION)
+}
+
+/// 1 when this library was built with the renderer's entry points
+/// (`fragtex_scene_*`, `fragtex_render*`, `fragtex_image_write`: the ffi
+/// crate's default `render` feature), 0 when it was built without them.
+#[unsafe(no_mangle)]
+pub extern "C" fn fragtex_has_render() -> c_int {
+    catch_unwind(|| c_int::from(cfg!(feature = "render"))).unwrap_or(0)
 }
 
 /// The message of the last failed call on this thread ("" if none yet).
@@ -820,7 +840,7 @@ fn stats_of(f: &Filtered, struct_size: u32) -> FragtexFilterStats {
         area: f.area,
         estimated_error: f.estimated_error,
         nodes_visited: f.nodes_visited,
-        reserved: 0,
+        outline_steps: f.outline_steps,
     }
 }
 

@@ -8,6 +8,7 @@
 //! fragtex inspect SCENE --json
 //! fragtex pack INPUT -o OUT.ftree [--depth N --raw|--srgb]
 //! fragtex inspect FILE.ftree
+//! fragtex study [--quick] [--out docs/study] [--doc docs/study.md] ...
 //! ```
 
 use std::io::IsTerminal;
@@ -75,6 +76,10 @@ enum Cmd {
         #[arg(short, long)]
         quiet: bool,
     },
+    /// What accuracy costs in time: render references and every method of
+    /// the comparison, write docs/study/results.csv, tables and plots
+    /// (see `fragtex::study`; `scripts/study.sh` builds the external hosts).
+    Study(StudyArgs),
     /// Build a texture's tree (PNG, JPEG, EXR, SVG) and write it as a packed
     /// .ftree file, which renders and the C ABI open in place (memory-mapped).
     Pack {
@@ -102,6 +107,96 @@ enum Cmd {
     },
 }
 
+#[derive(clap::Args)]
+struct StudyArgs {
+    /// Reduced settings (128x96 horizon, 2 textures, fewer sweeps).
+    #[arg(long)]
+    quick: bool,
+    /// Output directory.
+    #[arg(long, default_value = "docs/study")]
+    out: PathBuf,
+    /// Markdown file whose generated section is replaced.
+    #[arg(long, default_value = "docs/study.md")]
+    doc: PathBuf,
+    /// Don't touch the Markdown file.
+    #[arg(long)]
+    no_doc: bool,
+    /// Directory of horizon.usda and objects.usda.
+    #[arg(long, default_value = "examples/scenes")]
+    scenes: PathBuf,
+    /// Threads of every timed method.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Reference strata per side.
+    #[arg(long, default_value_t = 64)]
+    ref_n: u32,
+    /// Horizon image width and height (default 512x384, quick 128x96).
+    #[arg(long, num_args = 2, value_names = ["W", "H"])]
+    size: Option<Vec<u32>>,
+    /// Textures: checker, checker_svg, zoneplate, photo (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    textures: Option<Vec<String>>,
+    /// The examples/oiio_host executable (skipped if not given).
+    #[arg(long)]
+    oiio_host: Option<PathBuf>,
+    /// The povray executable (default: `povray` if on PATH).
+    #[arg(long)]
+    povray: Option<PathBuf>,
+    /// Skip POV-Ray.
+    #[arg(long)]
+    no_povray: bool,
+    #[arg(long)]
+    no_objects: bool,
+    #[arg(long)]
+    no_memory: bool,
+    #[arg(long)]
+    no_scaling: bool,
+}
+
+fn study(a: StudyArgs) -> Result<(), String> {
+    use fragtex::study::{StudyOptions, textures::StudyTexture};
+    let mut o = if a.quick {
+        StudyOptions::quick(a.out)
+    } else {
+        StudyOptions::full(a.out)
+    };
+    o.command = std::env::args().collect::<Vec<_>>().join(" ");
+    o.doc = (!a.no_doc).then_some(a.doc);
+    o.scenes = a.scenes;
+    o.threads = a.threads.max(1);
+    o.ref_n = a.ref_n.max(1);
+    if let Some(s) = a.size {
+        (o.width, o.height) = (s[0].max(8), s[1].max(8));
+    }
+    if let Some(t) = a.textures {
+        o.textures = t
+            .iter()
+            .map(|s| StudyTexture::from_slug(s).ok_or_else(|| format!("unknown texture {s:?}")))
+            .collect::<Result<_, _>>()?;
+    }
+    o.oiio_host = a.oiio_host;
+    o.povray = match a.povray {
+        _ if a.no_povray => None,
+        Some(p) => Some(p),
+        None => std::env::var_os("PATH").and_then(|path| {
+            std::env::split_paths(&path)
+                .map(|d| d.join("povray"))
+                .find(|p| p.is_file())
+        }),
+    };
+    o.objects = !a.no_objects;
+    o.memory = !a.no_memory;
+    o.scaling = !a.no_scaling;
+    let s = fragtex::study::run(&o)?;
+    eprintln!(
+        "study: {} frames judged in {:.0} s; wrote {}/results.csv",
+        s.rows.len(),
+        s.seconds,
+        o.out.display()
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(cli) {
@@ -114,26 +209,12 @@ fn main() -> ExitCode {
 }
 
 fn image_size(scene: &Scene, w: Option<u32>, h: Option<u32>) -> (u32, u32) {
-    let ap = scene.camera.vertical_aperture / scene.camera.horizontal_aperture;
-    match (w, h, scene.resolution) {
-        (Some(w), Some(h), _) => (w, h),
-        (None, None, Some([w, h])) => (w, h),
-        (Some(w), None, Some([rw, rh])) => (
-            w,
-            ((f64::from(w) * f64::from(rh) / f64::from(rw)).round() as u32).max(1),
-        ),
-        (None, Some(h), Some([rw, rh])) => (
-            ((f64::from(h) * f64::from(rw) / f64::from(rh)).round() as u32).max(1),
-            h,
-        ),
-        (Some(w), None, None) => (w, ((f64::from(w) * ap).round() as u32).max(1)),
-        (None, Some(h), None) => (((f64::from(h) / ap).round() as u32).max(1), h),
-        (None, None, None) => (512, ((512.0 * ap).round() as u32).max(1)),
-    }
+    scene.image_size(w, h)
 }
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.cmd {
+        Cmd::Study(a) => study(a),
         Cmd::Pack {
             input,
             output,
@@ -262,39 +343,7 @@ fn run(cli: Cli) -> Result<(), String> {
 }
 
 fn write_image(img: &Image, path: &Path, bits: u8) -> Result<(), String> {
-    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
-    let is_exr = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-    let (w, h) = (img.width as usize, img.height as usize);
-    if is_exr {
-        let px = &img.pixels;
-        exr::prelude::write_rgba_file(path, w, h, |x, y| {
-            let p = px[y * w + x];
-            (p[0], p[1], p[2], p[3])
-        })
-        .map_err(|e| err(&e))
-    } else if bits == 16 {
-        let buf: Vec<u16> = img
-            .pixels
-            .iter()
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .map(|v| (fragtex::colour::linear_to_srgb(v) * 65535.0).round() as u16)
-            .collect();
-        let im = image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(img.width, img.height, buf)
-            .ok_or_else(|| err(&"buffer size"))?;
-        im.save(path).map_err(|e| err(&e))
-    } else {
-        let buf: Vec<u8> = img
-            .pixels
-            .iter()
-            .flat_map(|p| [p[0], p[1], p[2]])
-            .map(|v| (fragtex::colour::linear_to_srgb(v) * 255.0).round() as u8)
-            .collect();
-        let im = image::RgbImage::from_raw(img.width, img.height, buf)
-            .ok_or_else(|| err(&"buffer size"))?;
-        im.save(path).map_err(|e| err(&e))
-    }
+    fragtex::output::write_image(&img.pixels, img.width, img.height, path, bits)
 }
 
 /// Peak resident set of this process (`VmHWM` in /proc/self/status), bytes;
@@ -530,6 +579,7 @@ fn inspect(s: &Scene) -> Result<Value, String> {
             "horizontal_aperture_offset": c.horizontal_aperture_offset,
             "vertical_aperture_offset": c.vertical_aperture_offset,
             "clipping_range": c.clipping_range,
+            "projection": format!("{:?}", c.projection).to_lowercase(),
             "resolution": [w, h],
             "eye": v3(cam.eye),
             "forward": v3(cam.forward),
