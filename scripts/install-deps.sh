@@ -24,10 +24,10 @@ if ! command -v cbindgen >/dev/null || ! cbindgen --version | grep -q '0.29.4'; 
   cargo install cbindgen --version 0.29.4 --locked --quiet
 fi
 
-# only for the opt-in fuzzing campaign (FRAGTEX_FUZZ_SECONDS, scripts/fuzz.sh)
-if [ -n "${FRAGTEX_FUZZ_SECONDS:-}" ] && ! command -v cargo-fuzz >/dev/null; then
-  echo "cargo install cargo-fuzz"
-  cargo install cargo-fuzz --locked --quiet
+# for the fuzzing campaign of scripts/test.sh (skipped with FRAGTEX_FUZZ_SECONDS=0)
+if [ "${FRAGTEX_FUZZ_SECONDS:-20}" != 0 ] && ! command -v cargo-fuzz >/dev/null; then
+  echo "cargo install cargo-fuzz 0.13.2"
+  cargo install cargo-fuzz --version 0.13.2 --locked --quiet
 fi
 
 if ! python3 -c 'import pxr, pytest' 2>/dev/null; then

@@ -31,11 +31,16 @@ if [ -x tests/usd/run.sh ]; then
   tests/usd/run.sh
 fi
 
-if [ -n "${FRAGTEX_FUZZ_SECONDS:-}" ]; then
-  # Opt-in: the instrumented build of every dependency takes ~10 min cold
-  # on 2 cores; the corpora are replayed by tests/fuzz_corpus.rs anyway.
-  step "fuzzing campaign (${FRAGTEX_FUZZ_SECONDS} s per target)"
-  scripts/fuzz.sh "$FRAGTEX_FUZZ_SECONDS"
+# A short fuzzing campaign (scripts/fuzz.sh): FRAGTEX_FUZZ_SECONDS per target
+# (default 20; 0 skips it), on FRAGTEX_FUZZ_TARGETS (default all but `usd`,
+# whose open crashes are inside openusd 0.6, see fuzz/known-issues/). The
+# corpora and regressions are also replayed by tests/fuzz_corpus.rs above.
+# The instrumented build costs ~10 min cold on 2 cores.
+fuzz_secs=${FRAGTEX_FUZZ_SECONDS:-20}
+if [ "$fuzz_secs" != 0 ]; then
+  step "fuzzing campaign (${fuzz_secs} s per target)"
+  # shellcheck disable=SC2086
+  scripts/fuzz.sh "$fuzz_secs" ${FRAGTEX_FUZZ_TARGETS:-packed filter svg image}
 fi
 
 step "all tests passed"
