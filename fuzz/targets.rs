@@ -117,10 +117,10 @@ pub fn filter(data: &[u8]) {
     let budget = u32::from(u16::from_le_bytes(b.take()));
     let opts = FilterOptions {
         wrap: [wraps[usize::from(w & 3)], wraps[usize::from((w >> 2) & 3)]],
-        mode: if m & 1 == 0 {
-            Mode::Adaptive
-        } else {
-            Mode::Strips
+        mode: match (m & 1, m & 4) {
+            (0, 0) => Mode::Adaptive,
+            (0, _) => Mode::Descent,
+            _ => Mode::Strips,
         },
         magnification: if m & 2 == 0 {
             Magnification::Box

@@ -62,12 +62,23 @@ pub struct Accum {
 /// How a tile sits in the local frame.
 #[derive(Clone, Copy, Debug)]
 pub struct TilePlace {
-    /// Local coordinates of the tile's corner `(s, t) = (0, 0)` before
-    /// reflection (its lower corner in the plane).
-    pub x: f64,
-    pub y: f64,
+    /// Local coordinates of the tile's low and high edge on `s` and on `t`
+    /// (before reflection), each computed directly from its integer index,
+    /// so neighbouring tiles share bit-identical edges however small the
+    /// origin's tile fraction is (`-1 - frac + 1` would round to `0`, not
+    /// `-frac`, and count a tiny footprint in two tiles).
+    pub x: [f64; 2],
+    pub y: [f64; 2],
     /// Mirrored on s / on t (odd tile under mirror wrap).
     pub mirrored: [bool; 2],
+}
+
+/// Local position of unit-tile coordinate `u` in `[0, 1]` on a tile spanning
+/// `e[0]..e[1]`: measured from the nearer edge, so `u = 0` and `u = 1` land
+/// exactly on the edges and equal `u` always gives the same position.
+#[inline]
+fn place(e: [f64; 2], u: f64) -> f64 {
+    if u <= 0.5 { e[0] + u } else { e[1] - (1.0 - u) }
 }
 
 impl TilePlace {
@@ -75,14 +86,14 @@ impl TilePlace {
     #[inline]
     pub fn rect(&self, u: [f64; 4]) -> Rect {
         let (x0, x1) = if self.mirrored[0] {
-            (self.x + 1.0 - u[2], self.x + 1.0 - u[0])
+            (place(self.x, 1.0 - u[2]), place(self.x, 1.0 - u[0]))
         } else {
-            (self.x + u[0], self.x + u[2])
+            (place(self.x, u[0]), place(self.x, u[2]))
         };
         let (y0, y1) = if self.mirrored[1] {
-            (self.y + 1.0 - u[3], self.y + 1.0 - u[1])
+            (place(self.y, 1.0 - u[3]), place(self.y, 1.0 - u[1]))
         } else {
-            (self.y + u[1], self.y + u[3])
+            (place(self.y, u[1]), place(self.y, u[3]))
         };
         Rect { x0, y0, x1, y1 }
     }
@@ -196,7 +207,14 @@ impl Descent<'_> {
         while cy <= cy1 {
             let mut cx = cx0;
             while cx <= cx1 {
-                self.square(js, cx * l - offs[0], cy * l - offs[1], l, &parts, acc);
+                // both edges from their own index: neighbours share them
+                let r = Rect {
+                    x0: cx * l - offs[0],
+                    y0: cy * l - offs[1],
+                    x1: (cx + 1.0) * l - offs[0],
+                    y1: (cy + 1.0) * l - offs[1],
+                };
+                self.square(js, r, &parts, acc);
                 cx += 1.0;
             }
             cy += 1.0;
@@ -212,13 +230,7 @@ impl Descent<'_> {
 
     /// A square of level `j <= 0` with lower corner `(x0, y0)` (local), side
     /// `l`; `parent` holds the footprint's parts in the enclosing square.
-    fn square(&self, j: i32, x0: f64, y0: f64, l: f64, parent: &Parts, acc: &mut Accum) {
-        let r = Rect {
-            x0,
-            y0,
-            x1: x0 + l,
-            y1: y0 + l,
-        };
+    fn square(&self, j: i32, r: Rect, parent: &Parts, acc: &mut Accum) {
         if parent.misses(&r) {
             return;
         }
@@ -239,22 +251,34 @@ impl Descent<'_> {
             return;
         }
         if j < 0 {
-            let h = 0.5 * l;
-            for (dx, dy) in [(0.0, 0.0), (h, 0.0), (0.0, h), (h, h)] {
-                self.square(j + 1, x0 + dx, y0 + dy, h, &parts, acc);
+            // children share the parent's edges and one midpoint per axis
+            let (mx, my) = (r.x0 + 0.5 * (r.x1 - r.x0), r.y0 + 0.5 * (r.y1 - r.y0));
+            for (xs, ys) in [
+                ((r.x0, mx), (r.y0, my)),
+                ((mx, r.x1), (r.y0, my)),
+                ((r.x0, mx), (my, r.y1)),
+                ((mx, r.x1), (my, r.y1)),
+            ] {
+                let c = Rect {
+                    x0: xs.0,
+                    y0: ys.0,
+                    x1: xs.1,
+                    y1: ys.1,
+                };
+                self.square(j + 1, c, &parts, acc);
             }
             return;
         }
         // a tile: its absolute index decides mirroring
         let o = &self.fp.origin;
-        let rel = [(x0 + o.frac[0]).round(), (y0 + o.frac[1]).round()];
+        let rel = [(r.x0 + o.frac[0]).round(), (r.y0 + o.frac[1]).round()];
         let odd = |axis: usize| {
             self.wrap[axis] == Wrap::Mirror
                 && o.tile[axis].wrapping_add(rel[axis] as i64).rem_euclid(2) == 1
         };
         let place = TilePlace {
-            x: x0,
-            y: y0,
+            x: [r.x0, r.x1],
+            y: [r.y0, r.y1],
             mirrored: [odd(0), odd(1)],
         };
         acc.daughters = acc.daughters.saturating_add(1);
