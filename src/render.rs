@@ -596,16 +596,27 @@ impl Ctx<'_> {
         out
     }
 
-    /// Texture colour over a quad of USD `st` (F1 output) on prim `prim`.
-    fn quad_colour(&self, prim: u32, st: &[DVec2; 4], depth: u32, c: &mut Counts) -> [f64; 3] {
+    /// The texture `prim`'s material reads, its tree and pyramid; or the
+    /// colour to use instead (no texture: the diffuse colour; unreadable:
+    /// the texture's fallback).
+    #[allow(clippy::type_complexity)]
+    fn texture(&self, prim: u32) -> Result<(&TextureRef, &Arc<Tree>, &Option<Arc<Mip>>), [f64; 3]> {
         let p = &self.scene.prims[prim as usize];
         let Some(t) = &p.material.texture else {
-            return p.material.diffuse;
+            return Err(p.material.diffuse);
         };
-        let (tree, mip) = match &self.tex[prim as usize] {
-            Some(Tex::Tree(tree, mip)) => (tree, mip),
-            Some(Tex::Fallback(f)) => return *f,
-            None => return p.material.diffuse,
+        match &self.tex[prim as usize] {
+            Some(Tex::Tree(tree, mip)) => Ok((t, tree, mip)),
+            Some(Tex::Fallback(f)) => Err(*f),
+            None => Err(p.material.diffuse),
+        }
+    }
+
+    /// Texture colour over a quad of USD `st` (F1 output) on prim `prim`.
+    fn quad_colour(&self, prim: u32, st: &[DVec2; 4], depth: u32, c: &mut Counts) -> [f64; 3] {
+        let (t, tree, mip) = match self.texture(prim) {
+            Ok(x) => x,
+            Err(colour) => return colour,
         };
         c.lookups += 1;
         let q = st.map(|s| to_filter(t.transform.apply(s)));
@@ -643,22 +654,18 @@ impl Ctx<'_> {
 
     /// Texture colour at one USD `st`.
     fn point_colour(&self, prim: u32, st: DVec2, bilinear: bool, c: &mut Counts) -> [f64; 3] {
-        let p = &self.scene.prims[prim as usize];
-        let Some(t) = &p.material.texture else {
-            return p.material.diffuse;
-        };
-        let (tree, mip) = match &self.tex[prim as usize] {
-            Some(Tex::Tree(tree, mip)) => (tree, mip),
-            Some(Tex::Fallback(f)) => return *f,
-            None => return p.material.diffuse,
+        let (t, tree, mip) = match self.texture(prim) {
+            Ok(x) => x,
+            Err(colour) => return colour,
         };
         c.lookups += 1;
         let q = to_filter(t.transform.apply(st));
+        // every sampling filter loads the pyramid; the fragment filter's
+        // point samples (deepest subdivision) walk the tree
         let raw = match (mip, bilinear) {
             (Some(m), true) => m.bilinear_point(q, t.wrap),
             (Some(m), false) => m.point(q, t.wrap),
-            (None, true) => bilinear_tree(tree, q, t.wrap),
-            (None, false) => reference::point(tree, q, t.wrap).map(f64::from),
+            (None, _) => reference::point(tree, q, t.wrap).map(f64::from),
         };
         finish(t, tree_rgb(raw, tree.channels()))
     }
@@ -778,29 +785,4 @@ fn finish(t: &TextureRef, rgb: [f64; 3]) -> [f64; 3] {
         rgb[1] * t.scale[1] + t.bias[1],
         rgb[2] * t.scale[2] + t.bias[2],
     ]
-}
-
-/// Bilinear lookup of the box cells at texture-plane point `p`.
-fn bilinear_tree(tree: &Tree, p: [f64; 2], wrap: [crate::Wrap; 2]) -> [f64; 4] {
-    let (w, h) = (tree.width(), tree.height());
-    let x = p[0] * f64::from(w) - 0.5;
-    let y = p[1] * f64::from(h) - 0.5;
-    if !x.is_finite() || !y.is_finite() {
-        return [0.0; 4];
-    }
-    let (fx, fy) = (x.floor(), y.floor());
-    let (ax, ay) = (x - fx, y - fy);
-    let mut out = [0.0; 4];
-    for (dy, wy) in [(0i64, 1.0 - ay), (1, ay)] {
-        for (dx, wx) in [(0i64, 1.0 - ax), (1, ax)] {
-            let ix = wrap[0].cell_index((fx as i64).saturating_add(dx), w);
-            let iy = wrap[1].cell_index((fy as i64).saturating_add(dy), h);
-            if let (Some(ix), Some(iy)) = (ix, iy) {
-                for (o, v) in out.iter_mut().zip(tree.cell(ix, iy)) {
-                    *o += wx * wy * f64::from(v);
-                }
-            }
-        }
-    }
-    out
 }
