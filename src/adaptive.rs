@@ -185,6 +185,17 @@ impl Descent<'_> {
         if ext.is_nan() || ext <= 0.0 {
             return;
         }
+        if self.stop <= 0 && self.wrap.iter().all(|w| w.is_tiled()) {
+            // Squares of level <= 0 are whole tiles or blocks of them: under
+            // repeat and mirror every one has the tile mean, so the sum is
+            // the mean times the area, whatever the footprint's shape (the
+            // square-by-square walk would reach the same sum, up to the cap).
+            self.add(acc, self.tree.mean(), self.fp.area);
+            acc.daughters = acc
+                .daughters
+                .saturating_add(self.fp.area.ceil().min(u64::MAX as f64) as u64);
+            return;
+        }
         let j0 = (-ext.log2()).floor().clamp(-60.0, 0.0) as i32;
         // Start at the footprint's own size even when the stop level is
         // coarser: every square of level <= 0 contributes the tree's mean,

@@ -252,19 +252,6 @@ fn adaptive(
     let g_wanted = k.min(depth);
     let g = level_within_budget(g_wanted, fp.perimeter, o.budget);
     let mut acc = Accum::default();
-    if g <= 0 && o.wrap[0].is_tiled() && o.wrap[1].is_tiled() {
-        // Squares of level <= 0 are whole tiles or blocks of them: under
-        // repeat and mirror every one has the tile mean, so the descent's
-        // sum is the mean times the area, whatever the footprint's shape.
-        let m = tree.mean();
-        out.level_used = if g < g_wanted { g } else { k };
-        out.coarsened = g < g_wanted;
-        out.traversal_level = g;
-        out.estimated_error = estimated_error(out.level_used, fp.area, fp.perimeter);
-        out.fragments = 1;
-        out.daughter_fragments = fp.area.ceil().min(u64::MAX as f64) as u64;
-        return (m.map(|v| f64::from(v) * fp.area), fp.area);
-    }
     let mut line = Outline::default();
     let tables = tree.prefix_tables().filter(|_| outline);
     let descend = |fp: &Footprint, weight: f64, acc: &mut Accum, line: &mut Outline| {

@@ -432,7 +432,10 @@ pub struct Outline {
 pub fn family(fp: &Footprint, tables: &PrefixTables, g: i32) -> Option<Family> {
     let w = fp.bbox.x1 - fp.bbox.x0;
     let h = fp.bbox.y1 - fp.bbox.y0;
-    if g < 0 || g as usize > tables.finest() || !(w.min(h) >= MIN_EXTENT && w.max(h) <= MAX_TILES) {
+    // at level <= 0 every square has the tile mean: the descent takes the
+    // footprint in one step
+    if g <= 0 || g as usize > tables.finest() || !(w.min(h) >= MIN_EXTENT && w.max(h) <= MAX_TILES)
+    {
         return None;
     }
     let lv = &tables.levels[g as usize];
