@@ -439,6 +439,43 @@ fn read_grey(path: &Path) -> Result<Vec<f32>, String> {
         .collect())
 }
 
+/// Options of one study frame: `w x h`, the given filter, delta, jitter
+/// seed and threads, everything else the renderer's default.
+fn frame_options(
+    w: u32,
+    h: u32,
+    filter: Filter,
+    delta: f64,
+    seed: u64,
+    threads: Option<usize>,
+) -> RenderOptions {
+    RenderOptions {
+        width: w,
+        height: h,
+        delta,
+        filter,
+        threads,
+        seed,
+        ..RenderOptions::default()
+    }
+}
+
+/// The box-filtered reference of a scene rendered twice, with independent
+/// jitter (seeds 1 and 2), and the seconds both took: the second estimate
+/// measures the first's self-error.
+fn references(
+    scene: &Scene,
+    o: &StudyOptions,
+    w: u32,
+    h: u32,
+) -> Result<(Image, Image, f64), String> {
+    let t0 = Instant::now();
+    let opts = |seed| frame_options(w, h, Filter::Supersample(o.ref_n), 0.05, seed, None);
+    let (r1, _) = render(scene, &opts(1), None)?;
+    let (r2, _) = render(scene, &opts(2), None)?;
+    Ok((r1, r2, t0.elapsed().as_secs_f64()))
+}
+
 /// Run the study. Errors: unreadable scenes, failing renders or writes.
 /// Missing external tools (OpenImageIO host, POV-Ray) are skipped with a
 /// note.
@@ -462,14 +499,8 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
         ),
     );
     study.bands = Some(bands.clone());
-    let ropts = |filter: Filter, delta: f64, seed: u64, threads: Option<usize>| RenderOptions {
-        width: w,
-        height: h,
-        delta,
-        filter,
-        threads,
-        seed,
-        ..RenderOptions::default()
+    let ropts = |filter: Filter, delta: f64, seed: u64, threads: Option<usize>| {
+        frame_options(w, h, filter, delta, seed, threads)
     };
     let hfov = cam.fov_deg()[0];
     let crops_of = |px: &[f32]| -> (u32, u32, Vec<f32>) {
@@ -495,18 +526,7 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
             o,
             &format!("{slug}: reference {0}x{0} strata, two seeds", o.ref_n),
         );
-        let t0 = Instant::now();
-        let (r1, _) = render(
-            &scene,
-            &ropts(Filter::Supersample(o.ref_n), 0.05, 1, None),
-            None,
-        )?;
-        let (r2, _) = render(
-            &scene,
-            &ropts(Filter::Supersample(o.ref_n), 0.05, 2, None),
-            None,
-        )?;
-        let secs = t0.elapsed().as_secs_f64();
+        let (r1, r2, secs) = references(&scene, o, w, h)?;
         let se =
             |rows: std::ops::Range<u32>| metrics::self_error(&r1.pixels, &r2.pixels, w, rows, 1);
         let rf = Reference {
@@ -788,32 +808,16 @@ fn objects(
 ) -> Result<Curved, String> {
     let scene = crate::scene::usd::load(&o.scenes.join("objects.usda"))?;
     let [w, h] = o.objects_size;
-    let ro = |filter: Filter, delta: f64, seed: u64, threads: Option<usize>| RenderOptions {
-        width: w,
-        height: h,
-        delta,
-        filter,
-        threads,
-        seed,
-        ..RenderOptions::default()
+    let ro = |filter: Filter, delta: f64, seed: u64, threads: Option<usize>| {
+        frame_options(w, h, filter, delta, seed, threads)
     };
-    let t0 = Instant::now();
-    let (r1, _) = render(
-        &scene,
-        &ro(Filter::Supersample(o.ref_n), 0.05, 1, None),
-        None,
-    )?;
-    let (r2, _) = render(
-        &scene,
-        &ro(Filter::Supersample(o.ref_n), 0.05, 2, None),
-        None,
-    )?;
+    let (r1, r2, secs) = references(&scene, o, w, h)?;
     let se = metrics::self_error(&r1.pixels, &r2.pixels, w, 0..h, 3);
     refs.push(Reference {
         scene: "objects".into(),
         texture: "grid".into(),
         n: o.ref_n,
-        seconds: t0.elapsed().as_secs_f64(),
+        seconds: secs,
         self_all: se,
         self_below: se,
         self_near: f64::NAN,
