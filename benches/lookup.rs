@@ -21,8 +21,8 @@ mod common;
 
 use common::{Class, DELTAS, photo, vector_texture};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use fragtex::vector::build_vector_tree;
-use fragtex::{FilterOptions, Mode, Tree, filter_footprint};
+use fragtex::texture::vector::build_vector_tree;
+use fragtex::{FilterOptions, Mode, Texture, filter_footprint};
 
 const MODES: [(Mode, &str); 3] = [
     (Mode::Adaptive, "adaptive"),
@@ -32,7 +32,7 @@ const MODES: [(Mode, &str); 3] = [
 /// Quads per class, cycled through.
 const QUADS: usize = 64;
 
-fn bench_texture(c: &mut Criterion, name: &str, tree: &Tree) {
+fn bench_texture(c: &mut Criterion, name: &str, tree: &Texture) {
     for class in Class::ALL {
         let quads = class.quads(QUADS);
         let mut g = c.benchmark_group(format!("{name}/{}", class.slug()));
@@ -60,7 +60,7 @@ fn bench_texture(c: &mut Criterion, name: &str, tree: &Tree) {
 fn lookup(c: &mut Criterion) {
     let photo = photo(1024, 1024);
     bench_texture(c, "photo", &photo);
-    let vector = build_vector_tree(&vector_texture(), 12, None).expect("vector tree");
+    let vector = Texture::new(build_vector_tree(&vector_texture(), 12, None).expect("vector tree"));
     bench_texture(c, "vector", &vector);
 }
 

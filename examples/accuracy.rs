@@ -20,7 +20,7 @@
 //!    the median / p90 / p99 lookup time, the frame's filter time and the RMSE
 //!    against the exact integral per pixel quad.
 //!
-//! The exact yardstick is [`fragtex::reference::exact`] wherever it accepts
+//! The exact yardstick is [`fragtex::yardstick::reference::exact`] wherever it accepts
 //! the footprint; footprints it refuses (more than 5e7 cells in their
 //! bounding box, and ones too slow for it) use [`green_exact`], the same
 //! integral of the box-reconstructed texture computed as a line integral
@@ -37,11 +37,11 @@ use rayon::prelude::*;
 mod common;
 use common::{Class, DELTAS, photo, vector_texture};
 
-use fragtex::colour::ColourSpace;
-use fragtex::reference;
-use fragtex::vector::{self, VectorTexture};
+use fragtex::texture::colour::ColourSpace;
+use fragtex::texture::vector::{self, VectorTexture};
+use fragtex::yardstick::reference;
 use fragtex::{
-    FilterOptions, Filtered, Mode, Quad, Texels, Tree, Wrap, build_tree, filter_footprint,
+    FilterOptions, Filtered, Mode, Quad, Texels, Texture, Wrap, build_texture, filter_footprint,
 };
 
 const MODES: [Mode; 3] = [Mode::Adaptive, Mode::Descent, Mode::Strips];
@@ -55,18 +55,18 @@ const EXACT_CELLS: f64 = 2.0e5;
 // Textures
 
 /// An 8-bit grey 1024^2 texture read as `code / 255` (horizon.md: linear data).
-fn grey8(f: impl Fn(u32, u32) -> u8) -> Tree {
+fn grey8(f: impl Fn(u32, u32) -> u8) -> Texture {
     let n = 1024u32;
     let data: Vec<u8> = (0..n)
         .flat_map(|t| (0..n).map(move |s| (s, t)))
         .map(|(s, t)| f(s, t))
         .collect();
     let tx = Texels::from_u8(&data, n, n, 1, n as usize, ColourSpace::Linear).expect("texels");
-    build_tree(&tx, None).expect("tree")
+    build_texture(&tx, None).expect("texture")
 }
 
 /// horizon.md texture 1: squares of 128 x 128 texels, texel (0, 0) white.
-fn horizon_checker() -> Tree {
+fn horizon_checker() -> Texture {
     grey8(|s, t| {
         if ((s >> 7) + (t >> 7)) % 2 == 0 {
             255
@@ -78,7 +78,7 @@ fn horizon_checker() -> Tree {
 
 /// horizon.md texture 2: `round(255 (0.5 + 0.5 cos(pi r^2 / 1024)))`, `r`
 /// from the texel centre to (512, 512).
-fn horizon_zoneplate() -> Tree {
+fn horizon_zoneplate() -> Texture {
     grey8(|s, t| {
         let dx = f64::from(s) + 0.5 - 512.0;
         let dy = f64::from(t) + 0.5 - 512.0;
@@ -176,16 +176,16 @@ struct Prefix {
 }
 
 impl Prefix {
-    fn new(tree: &Tree) -> Prefix {
-        let (w, h) = (tree.width(), tree.height());
-        let ch = usize::from(tree.channels());
+    fn new(tree: &Texture) -> Prefix {
+        let (w, h) = (tree.tree().width(), tree.tree().height());
+        let ch = usize::from(tree.tree().channels());
         let mut cell = Vec::with_capacity(w as usize * h as usize * ch);
         let mut pre = Vec::with_capacity((w as usize + 1) * h as usize * ch);
         for j in 0..h {
             let mut run = [0.0f64; 4];
             pre.extend_from_slice(&run[..ch]);
             for i in 0..w {
-                let c = tree.cell(i, j);
+                let c = tree.tree().cell(i, j);
                 for k in 0..ch {
                     cell.push(f64::from(c[k]));
                     run[k] += f64::from(c[k]);
@@ -322,9 +322,13 @@ enum Yard {
 
 /// The exact raster integral: `reference::exact` when the footprint is
 /// small enough for it, else [`green_exact`].
-fn raster_exact(tree: &Tree, p: &Prefix, q: &Quad) -> ([f64; 4], Yard) {
-    if bbox_cells(q, f64::from(tree.width()), f64::from(tree.height())) <= EXACT_CELLS
-        && let Ok(v) = reference::exact(tree, q, REPEAT)
+fn raster_exact(tree: &Texture, p: &Prefix, q: &Quad) -> ([f64; 4], Yard) {
+    if bbox_cells(
+        q,
+        f64::from(tree.tree().width()),
+        f64::from(tree.tree().height()),
+    ) <= EXACT_CELLS
+        && let Ok(v) = reference::exact(tree.tree(), q, REPEAT)
     {
         return (v, Yard::Exact);
     }
@@ -339,7 +343,7 @@ fn raster_exact(tree: &Tree, p: &Prefix, q: &Quad) -> ([f64; 4], Yard) {
 
 /// Nanoseconds per lookup of one quad: a batch of repetitions long enough
 /// to be well above the clock's resolution, after one warm-up call.
-fn time_quad(q: &Quad, tree: &Tree, delta: f64, o: &FilterOptions) -> (f64, Filtered) {
+fn time_quad(q: &Quad, tree: &Texture, delta: f64, o: &FilterOptions) -> (f64, Filtered) {
     let t0 = Instant::now();
     let r = filter_footprint(black_box(q), tree, delta, o).expect("lookup");
     let once = t0.elapsed().as_nanos() as f64;
@@ -387,7 +391,7 @@ type ExactFn<'a> = dyn Fn(&Quad) -> ([f64; 4], Yard) + Sync + 'a;
 
 struct ClassTexture<'a> {
     name: &'a str,
-    tree: &'a Tree,
+    tree: &'a Texture,
     /// The exact mean for each quad of each class, and which yardstick.
     exact: Box<ExactFn<'a>>,
 }
@@ -406,7 +410,7 @@ struct Cell {
 }
 
 fn run_classes(tex: &ClassTexture, n: usize, cells: &mut Vec<Cell>, yards: &mut Vec<String>) {
-    let ch = usize::from(tex.tree.channels());
+    let ch = usize::from(tex.tree.tree().channels());
     for class in Class::ALL {
         let quads = class.quads(n);
         let t0 = Instant::now();
@@ -578,7 +582,7 @@ struct HorizonCell {
 /// One frame pass: each lookup timed on its own.
 fn horizon_frame(
     texture: &'static str,
-    tree: &Tree,
+    tree: &Texture,
     quads: &[Quad],
     refs: &[[f64; 4]],
     mode: Mode,
@@ -637,17 +641,17 @@ struct HorizonRef {
     secs: f64,
 }
 
-fn horizon_refs(tree: &Tree, quads: &[Quad]) -> HorizonRef {
+fn horizon_refs(tree: &Texture, quads: &[Quad]) -> HorizonRef {
     let t0 = Instant::now();
     let p = Prefix::new(tree);
-    let w = f64::from(tree.width());
+    let w = f64::from(tree.tree().width());
     // not timed: both cores
     let both: Vec<([f64; 4], Option<f64>)> = quads
         .par_iter()
         .map(|q| {
             let g = green_exact(&p, q);
             if bbox_cells(q, w, w) <= EXACT_CELLS
-                && let Ok(e) = reference::exact(tree, q, REPEAT)
+                && let Ok(e) = reference::exact(tree.tree(), q, REPEAT)
             {
                 (e, Some((e[0] - g[0]).abs()))
             } else {
@@ -820,7 +824,7 @@ fn main() {
     for class in Class::ALL {
         for q in class.quads(16) {
             if bbox_cells(&q, 1024.0, 1024.0) <= 2.0e6
-                && let Ok(e) = reference::exact(&photo_tree, &q, REPEAT)
+                && let Ok(e) = reference::exact(photo_tree.tree(), &q, REPEAT)
             {
                 let g = green_exact(&photo_prefix, &q);
                 agree = agree.max((e[0] - g[0]).abs());
@@ -834,7 +838,8 @@ fn main() {
     eprintln!("vector texture, depth {VECTOR_DEPTH}");
     let vtex = vector_texture();
     let t0 = Instant::now();
-    let vtree = vector::build_vector_tree(&vtex, VECTOR_DEPTH, None).expect("vector tree");
+    let vtree =
+        Texture::new(vector::build_vector_tree(&vtex, VECTOR_DEPTH, None).expect("vector tree"));
     let vbuild = t0.elapsed().as_secs_f64();
     let unit: Vec<[f64; 2]> = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
     let (vtile, _) = vector::exact_integral(&vtex, &unit);
@@ -851,7 +856,7 @@ fn main() {
          ({s}^2 full-depth squares; {} nodes, {} bytes, built in {vbuild:.2} s). Its \
          yardstick is `vector::exact_integral` (exact polygon booleans) summed over the \
          tiles the quad touches (whole tiles by their exact integral).",
-        vtree.node_count(),
+        vtree.tree().node_count(),
         vtree.bytes(),
         s = 1u32 << VECTOR_DEPTH
     );
@@ -919,7 +924,7 @@ fn main() {
         w,
         "- Single thread, `FilterOptions::default()` (repeat wrap, box \
          magnification, budget {}) with the mode shown; run time {:.0} s.\n",
-        fragtex::filter::DEFAULT_BUDGET,
+        fragtex::lookup::filter::DEFAULT_BUDGET,
         started.elapsed().as_secs_f64()
     );
 

@@ -39,7 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = PathBuf::from(out);
     let t0 = std::time::Instant::now();
     if fragtex::packed::is_packed_path(&out) {
-        let tree = fragtex::raster::build_tree_from_fn(
+        let tree = fragtex::texture::raster::build_tree_from_fn(
             n,
             n,
             1,

@@ -7,7 +7,7 @@
 
 use std::time::Instant;
 
-use fragtex::vector::{VectorTexture, build_vector_tree};
+use fragtex::texture::vector::{VectorTexture, build_vector_tree};
 
 fn main() {
     let depths: Vec<u8> = {

@@ -1,6 +1,8 @@
-//! The bodies of the fuzz targets, shared by `fuzz/fuzz_targets/*.rs`
-//! (libFuzzer) and by `tests/fuzz_corpus.rs`, which replays every corpus
-//! and regression file through them on each test run.
+//! The bodies of the library's fuzz targets, shared by
+//! `fuzz/fuzz_targets/*.rs` (libFuzzer) and by `tests/fuzz_corpus.rs`,
+//! which replays every corpus and regression file through them on each test
+//! run. The scene loader's target is `fuzz/usd_target.rs` (it needs the
+//! renderer crate).
 //!
 //! Each target panics only when the library misbehaves: a panic inside the
 //! library, or a result that breaks a documented invariant (checked by the
@@ -12,12 +14,13 @@ use std::sync::OnceLock;
 
 use fragtex::packed;
 use fragtex::{
-    Error, FilterOptions, Magnification, Mode, Texels, Tree, Wrap, build_tree, filter_footprint,
+    Error, FilterOptions, Magnification, Mode, Texels, Texture, Wrap, build_texture,
+    filter_footprint,
 };
 
 /// Whole-tile and small lookups on a tree that was accepted: they must
 /// succeed and give finite colours.
-fn probe(tree: &Tree) {
+fn probe(tree: &Texture) {
     let quads = [
         [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
         [[0.3, 0.2], [0.31, 0.21], [0.29, 0.26], [0.27, 0.22]],
@@ -27,7 +30,8 @@ fn probe(tree: &Tree) {
         let f = filter_footprint(q, tree, 0.05, &FilterOptions::default()).expect("lookup");
         assert!(f.colour.iter().all(|c| c.is_finite()), "{f:?}");
     }
-    let _ = tree.cell(tree.width() - 1, tree.height() / 2);
+    let t = tree.tree();
+    let _ = t.cell(t.width() - 1, t.height() / 2);
 }
 
 /// Packed-file loader: accepted files are valid trees and write back to the
@@ -45,14 +49,14 @@ pub fn packed(data: &[u8]) {
     want[60..64].copy_from_slice(&crc.to_le_bytes());
     assert_eq!(again, want, "accepted file does not round-trip");
     assert_eq!(tree.nodes().len(), tree.node_count());
-    probe(&tree);
+    probe(&Texture::new(tree));
 }
 
 /// Small trees of each kind for the filter target, built once. Values lie
 /// in [0, 1] and colour never exceeds alpha, so every mean (a convex
 /// combination) lies in [0, 1] too.
-fn trees() -> &'static [Tree; 3] {
-    static T: OnceLock<[Tree; 3]> = OnceLock::new();
+fn trees() -> &'static [Texture; 3] {
+    static T: OnceLock<[Texture; 3]> = OnceLock::new();
     T.get_or_init(|| {
         let grey: Vec<f32> = (0..13 * 9).map(|i| ((i * 7) % 11) as f32 / 10.0).collect();
         let rgba: Vec<f32> = (0..4 * 5 * 4).map(|i| ((i * 5) % 9) as f32 / 8.0).collect();
@@ -60,9 +64,9 @@ fn trees() -> &'static [Tree; 3] {
         let vector = fragtex::VectorTexture::checker(3, [1.0, 1.0, 0.0, 0.0], [0.0; 4], 2)
             .with_polygon(&[[0.1, 0.1], [0.8, 0.3], [0.4, 0.9]], [0.25, 0.5, 0.0, 0.0]);
         [
-            build_tree(&Texels::from_f32(&grey, 13, 9, 1, 13).unwrap(), None).unwrap(),
-            build_tree(&Texels::from_f32(&rgba, 4, 5, 4, 16).unwrap(), None).unwrap(),
-            fragtex::build_vector_tree(&vector, 6, None).unwrap(),
+            build_texture(&Texels::from_f32(&grey, 13, 9, 1, 13).unwrap(), None).unwrap(),
+            build_texture(&Texels::from_f32(&rgba, 4, 5, 4, 16).unwrap(), None).unwrap(),
+            Texture::new(fragtex::build_vector_tree(&vector, 6, None).unwrap()),
         ]
     })
 }
@@ -146,12 +150,12 @@ pub fn filter(data: &[u8]) {
 
 /// SVG parser and vector tree builder (depth 6, so each input is quick).
 pub fn svg(data: &[u8]) {
-    let Ok((tex, _warnings)) = fragtex::svg::parse_svg_for_depth(data, 6) else {
+    let Ok((tex, _warnings)) = fragtex::texture::svg::parse_svg_for_depth(data, 6) else {
         return;
     };
     if let Ok(tree) = fragtex::build_vector_tree(&tex, 6, None) {
         assert!(tree.mean().iter().all(|c| c.is_finite()));
-        probe(&tree);
+        probe(&Texture::new(tree));
     }
 }
 
@@ -176,32 +180,8 @@ pub fn image(data: &[u8]) {
         let Ok(texels) = fragtex::load::texels_from_bytes(data, Path::new("fuzz"), space) else {
             return;
         };
-        if let Ok(tree) = build_tree(&texels, None) {
+        if let Ok(tree) = build_texture(&texels, None) {
             probe(&tree);
         }
     }
-}
-
-/// USD scene loader (.usda text),
-/// through a scratch file since the loader opens paths. The loader catches
-/// panics inside openusd and returns them as errors; libFuzzer's panic hook
-/// would abort on those caught panics too, so the fuzz binary installs a
-/// quiet hook first (`fuzz_targets/usd.rs`): a panic that escapes the
-/// loader still fails the run.
-///
-/// Binary crate files (and usdz packages, which hold them) are skipped:
-/// openusd 0.6 aborts on allocation failure for a crafted usdc, which no
-/// caller can catch (`fuzz/known-issues/README.md`); fuzzing them would
-/// only find that again.
-pub fn usd(data: &[u8]) {
-    if data.starts_with(b"PXR-USDC") || data.starts_with(b"PK\x03\x04") {
-        return;
-    }
-    let ext = "usda";
-    let path = std::env::temp_dir().join(format!("fragtex-fuzz-{}.{ext}", std::process::id()));
-    if std::fs::write(&path, data).is_err() {
-        return;
-    }
-    let _ = fragtex::scene::usd::load(&path);
-    let _ = std::fs::remove_file(&path);
 }

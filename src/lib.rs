@@ -1,67 +1,49 @@
 //! # fragtex
 //!
 //! Anti-aliased texture lookup for ray tracers by integrating the texture over
-//! the real shape of a pixel's footprint (the fragment method).
+//! the real shape of a pixel's footprint (the fragment method,
+//! `shared/docs/method.md`), for raster and vector textures alike.
 //!
-//! Data flow, one module per term of the method:
-//! - [`tree`]: the classification-square texture tree over one unit texture;
-//!   built from texels by [`raster`] (files read by [`load`]) or from filled
-//!   shapes by [`vector`] (SVG read by [`svg`]).
-//! - [`quad`]: the pixel's footprint `abcd` in texture-plane coordinates,
-//!   checked and normalised into simple counter-clockwise polygons.
-//! - [`level`]: the split level `k` of formula (9) and the work budget.
-//! - [`fragment`]: the paper's GX/GZ strip construction (reference mode).
-//! - [`daughter`]: daughter fragments, the pieces of a fragment in each unit
-//!   tile, under the wrap modes of [`wrap`].
-//! - [`filter`]: `filter_footprint`, the lookup: colour by formulas (3)-(4).
-//! - [`reference`]: the exact and supersampled yardsticks.
-//! - [`packed`]: trees saved to `.ftree` files and opened in place (mmap).
+//! ```no_run
+//! use fragtex::{FilterOptions, filter_footprint, load};
 //!
-//! Pure numeric code ([`polygon`], [`tree`], [`filter`] ...) never touches
-//! files; I/O lives in [`load`] and [`svg`].
+//! let texture = load::load_texture("wood.png".as_ref(), &Default::default(), None)?;
+//! // a pixel's four corners in texture coordinates (s, t), t down, in order
+//! let quad = [[0.10, 0.20], [0.12, 0.20], [0.125, 0.23], [0.098, 0.231]];
+//! let f = filter_footprint(&quad, &texture, 0.05, &FilterOptions::default())?;
+//! println!("{:?} at level {}", f.colour, f.level_used);
+//! # Ok::<(), fragtex::Error>(())
+//! ```
+//!
+//! The corner-ray renderer, the `fragtex` command and the study are the
+//! `fragtex-render` crate (`render/`); the C ABI is `ffi/`. This crate
+//! reads files but knows nothing of scenes.
 
-pub mod adaptive;
-pub mod colour;
-pub mod daughter;
-pub mod error;
-pub mod filter;
-pub mod fragment;
-pub mod level;
-pub mod load;
-pub mod magnify;
-pub mod packed;
-pub mod polygon;
-pub mod prefix;
-pub mod quad;
-pub mod raster;
-pub mod reference;
-pub mod tree;
-pub mod wrap;
-
-pub use colour::ColourSpace;
+// The public API: the one call, what it takes and what it returns.
 pub use error::{Error, Result};
-pub use filter::{FilterOptions, Filtered, Magnification, Mode, filter_footprint};
-pub use fragment::Family;
-pub use quad::{Kind, Quad};
-pub use raster::{Texels, build_tree};
-pub use tree::Tree;
-pub use wrap::Wrap;
-pub mod svg;
-pub mod vector;
-pub use vector::{VectorTexture, build_vector_tree};
-#[cfg(feature = "render")]
-pub mod camera;
-pub mod ewa;
-#[cfg(feature = "render")]
-pub mod mapping;
-pub mod mip;
-#[cfg(feature = "render")]
-pub mod output;
-#[cfg(feature = "render")]
-pub mod render;
-#[cfg(feature = "render")]
-pub mod scene;
-#[cfg(feature = "study")]
-pub mod study;
-#[cfg(feature = "render")]
-pub mod trace;
+pub use lookup::filter::{FilterOptions, Filtered, Magnification, Mode, filter_footprint};
+pub use lookup::fragment::Family;
+pub use lookup::quad::{Kind, Quad};
+pub use lookup::wrap::Wrap;
+pub use texture::Texture;
+pub use texture::colour::ColourSpace;
+pub use texture::load;
+pub use texture::packed;
+pub use texture::raster::{Texels, build_texture, build_tree};
+pub use texture::tree::Tree;
+pub use texture::vector::{VectorTexture, build_vector_tree};
+
+// The folders, in data-flow order.
+
+/// Errors of every fallible call.
+pub mod error;
+/// The lookup: footprint quad → fragments → integral colour.
+pub mod lookup;
+/// Polygons and rectangles in the plane: clipping, area, moments (shared
+/// by the lookup, the vector builder and the yardsticks).
+pub mod polygon;
+/// Textures: the tree format, its prefix tables, builders from texels and
+/// shapes, and the files they are loaded from and packed to.
+pub mod texture;
+/// Yardsticks and baselines: exact and supersampled references, MIP, EWA.
+pub mod yardstick;

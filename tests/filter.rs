@@ -5,10 +5,10 @@
 mod common;
 
 use common::{checker_1024, grey, parallelogram, photo};
-use fragtex::filter::DEFAULT_BUDGET;
-use fragtex::fragment::{Family, fragments, strips, total_area};
-use fragtex::quad::Footprint;
-use fragtex::reference::{exact, supersampled};
+use fragtex::lookup::filter::DEFAULT_BUDGET;
+use fragtex::lookup::fragment::{Family, fragments, strips, total_area};
+use fragtex::lookup::quad::Footprint;
+use fragtex::yardstick::reference::{exact, supersampled};
 use fragtex::*;
 use proptest::prelude::*;
 
@@ -35,7 +35,7 @@ fn rot(c: [f64; 2], w: f64, h: f64, angle: f64) -> Quad {
 }
 
 /// A 64 x 64 texture with texels in [0, 1] and real contrast everywhere.
-fn small_photo() -> Tree {
+fn small_photo() -> Texture {
     photo(64, 64)
 }
 
@@ -92,8 +92,8 @@ fn adaptive_mode_is_exact_at_texel_level() {
     .enumerate()
     {
         let f = filter_footprint(q, &t, 0.01, &FilterOptions::default()).unwrap();
-        assert_eq!(f.traversal_level, i32::from(t.depth()), "case {i}");
-        let e = exact(&t, q, REPEAT).unwrap();
+        assert_eq!(f.traversal_level, i32::from(t.tree().depth()), "case {i}");
+        let e = exact(t.tree(), q, REPEAT).unwrap();
         assert!(
             (f64::from(f.colour[0]) - e[0]).abs() < 1e-6,
             "case {i}: {} vs {}",
@@ -108,8 +108,8 @@ fn adaptive_mode_is_exact_at_texel_level() {
 fn exact_and_supersampled_references_agree() {
     let t = small_photo();
     let q = rot([0.4, 0.45], 0.3, 0.2, 0.7);
-    let e = exact(&t, &q, REPEAT).unwrap()[0];
-    let s = supersampled(&t, &q, REPEAT, 400, 7).unwrap()[0];
+    let e = exact(t.tree(), &q, REPEAT).unwrap()[0];
+    let s = supersampled(t.tree(), &q, REPEAT, 400, 7).unwrap()[0];
     assert!((e - s).abs() < 2e-3, "{e} vs {s}");
 }
 
@@ -148,7 +148,7 @@ fn checker_over_known_quads_matches_analytic_values() {
         [0.125, 0.375],
         [0.125, 0.25],
     ];
-    let e = exact(&t, &q, REPEAT).unwrap()[0];
+    let e = exact(t.tree(), &q, REPEAT).unwrap()[0];
     assert!((e - 0.5).abs() < 1e-9, "{e}");
     let c = filter_footprint(&q, &t, 0.05, &FilterOptions::default())
         .unwrap()
@@ -203,7 +203,7 @@ proptest! {
     #[test]
     fn strips_cover_without_overlap_within_the_bound(q in quad_strategy(), d in prop::sample::select(vec![0.5, 0.2, 0.1, 0.05])) {
         let fp = Footprint::new(&q).unwrap();
-        let k = fragtex::level::split_level(d, fp.area, fp.perimeter);
+        let k = fragtex::lookup::level::split_level(d, fp.area, fp.perimeter);
         if let Some((_, frags)) = fragments(&fp, k, 4096) {
             let covered: f64 = frags.iter().map(|r| fp.area_in(r)).sum();
             prop_assert!((covered - fp.area).abs() <= 1e-9 * fp.area, "covered {covered} of {}", fp.area);
@@ -213,7 +213,7 @@ proptest! {
                 }
             }
             let ratio = total_area(&frags) / fp.area;
-            let est = fragtex::level::estimated_error(k, fp.area, fp.perimeter);
+            let est = fragtex::lookup::level::estimated_error(k, fp.area, fp.perimeter);
             let bound = if is_convex(&q) { est } else { std::f64::consts::SQRT_2 * est };
             prop_assert!(ratio >= 1.0 - 1e-12);
             prop_assert!(ratio - 1.0 <= bound * (1.0 + 1e-9), "ratio {ratio} bound {bound}");
@@ -228,7 +228,7 @@ proptest! {
     #[test]
     fn error_within_what_delta_allows(q in quad_strategy(), d in prop::sample::select(vec![0.5, 0.2, 0.1, 0.05, 0.01])) {
         let t = small_photo();
-        let e = exact(&t, &q, REPEAT).unwrap()[0];
+        let e = exact(t.tree(), &q, REPEAT).unwrap()[0];
         let a = filter_footprint(&q, &t, d, &opts(Mode::Adaptive)).unwrap();
         prop_assert!(!a.coarsened);
         prop_assert!((f64::from(a.colour[0]) - e).abs() <= 2.0 * d, "adaptive {} exact {e}", a.colour[0]);
@@ -275,7 +275,7 @@ proptest! {
                 // past the visit cap each of the <= 9 daughter classes of a
                 // fragment costs one square
                 Mode::Strips => prop_assert!(f.fragments <= DEFAULT_BUDGET
-                    && f.nodes_visited <= (fragtex::filter::STRIPS_VISITS_PER_FRAGMENT + 9) * DEFAULT_BUDGET + 16384),
+                    && f.nodes_visited <= (fragtex::lookup::filter::STRIPS_VISITS_PER_FRAGMENT + 9) * DEFAULT_BUDGET + 16384),
             }
         }
     }
@@ -300,7 +300,7 @@ fn wrap_modes_match_the_exact_integral() {
         [Wrap::Black, Wrap::Repeat],
     ] {
         for q in &quads {
-            let e = exact(&t, q, wrap).unwrap()[0];
+            let e = exact(t.tree(), q, wrap).unwrap()[0];
             let o = FilterOptions {
                 wrap,
                 ..FilterOptions::default()
@@ -393,7 +393,7 @@ fn hard_case_bow_tie() {
         assert!((f.area - 0.5).abs() < 1e-12);
         assert!((f.colour[0] - 0.5).abs() < 0.05, "{o:?}: {}", f.colour[0]);
     }
-    let e = exact(&t, &q, REPEAT).unwrap()[0];
+    let e = exact(t.tree(), &q, REPEAT).unwrap()[0];
     assert!((e - 0.5).abs() < 1e-12);
 }
 
@@ -401,7 +401,7 @@ fn hard_case_bow_tie() {
 fn hard_case_non_convex_quad() {
     let t = small_photo();
     let q = [[0.1, 0.1], [0.5, 0.3], [0.1, 0.5], [0.2, 0.3]];
-    let e = exact(&t, &q, REPEAT).unwrap()[0];
+    let e = exact(t.tree(), &q, REPEAT).unwrap()[0];
     for o in all_modes() {
         let c = filter_footprint(&q, &t, 0.02, &o).unwrap().colour[0];
         assert!((f64::from(c) - e).abs() < 0.04, "{o:?}: {c} vs {e}");
@@ -427,10 +427,10 @@ fn hard_case_corners_1e9_apart() {
     for o in all_modes() {
         let f = filter_footprint(&q, &t, 0.05, &o).unwrap();
         // the mean over ~10^18 whole tiles is the tile mean
-        assert!((f.colour[0] - t.mean()[0]).abs() < 1e-6, "{f:?}");
+        assert!((f.colour[0] - t.tree().mean()[0]).abs() < 1e-6, "{f:?}");
         // work depends on the shape, not the size: a few times the squares
         // formula (6) says the outline crosses at the level used
-        let crossed = fragtex::level::crossed_squares(f.level_used, f.area.sqrt() * 4.0);
+        let crossed = fragtex::lookup::level::crossed_squares(f.level_used, f.area.sqrt() * 4.0);
         assert!(f64::from(f.nodes_visited) <= 4.0 * crossed + 64.0, "{f:?}");
     }
 }
@@ -498,7 +498,7 @@ fn hard_case_grazing_sliver_is_bounded_and_flagged() {
     assert!(f.coarsened, "{f:?}");
     assert!(f.level_used < f.level);
     assert!(f.nodes_visited <= 8 * DEFAULT_BUDGET);
-    let e = supersampled(&t, &q, REPEAT, 2000, 3).unwrap()[0];
+    let e = supersampled(t.tree(), &q, REPEAT, 2000, 3).unwrap()[0];
     assert!(
         (f64::from(f.colour[0]) - e).abs() < 0.02,
         "{} vs {e}",
@@ -639,7 +639,7 @@ fn strips_family_choice_is_reported() {
 
 mod vector_textures {
     use super::*;
-    use fragtex::vector::{VectorTexture, build_vector_tree, exact_integral};
+    use fragtex::texture::vector::{VectorTexture, build_vector_tree, exact_integral};
 
     fn mean_of(tex: &VectorTexture, q: &Quad) -> f64 {
         let (sum, area) = exact_integral(tex, q);
@@ -651,7 +651,7 @@ mod vector_textures {
         let white = [1.0, 0.0, 0.0, 0.0];
         let black = [0.0; 4];
         let tex = VectorTexture::checker(8, white, black, 1);
-        let tree = build_vector_tree(&tex, 10, None).unwrap();
+        let tree = Texture::new(build_vector_tree(&tex, 10, None).unwrap());
         // 64 uniform squares: every quad's integral is exact under the tree
         let cases: [Quad; 3] = [
             [[0.1, 0.0], [0.2, 0.0], [0.2, 0.1], [0.1, 0.1]],
@@ -686,7 +686,7 @@ mod vector_textures {
     #[test]
     fn vector_disc_over_squares_and_quads_matches_exact_area() {
         let tex = VectorTexture::disc([0.5, 0.5], 0.3, 2048, [1.0, 0.0, 0.0, 0.0], [0.0; 4], 1);
-        let tree = build_vector_tree(&tex, 14, None).unwrap();
+        let tree = Texture::new(build_vector_tree(&tex, 14, None).unwrap());
         // dyadic squares: the tree's means are exact there
         for (x, y, l) in [
             (0.25, 0.25, 0.25),

@@ -1,7 +1,8 @@
 //! Replays every seed-corpus and regression input under `fuzz/corpus/TARGET`
 //! and `fuzz/regressions/TARGET` through the fuzz targets' own code
 //! (`fuzz/targets.rs`), without libFuzzer, on every test run. A target
-//! panics if the library misbehaves on an input.
+//! panics if the library misbehaves on an input. (The scene loader's corpus
+//! is replayed by `render/tests/fuzz_corpus_usd.rs`.)
 
 #[path = "../fuzz/targets.rs"]
 mod targets;
@@ -52,23 +53,4 @@ fn svg_corpus() {
 #[test]
 fn image_corpus() {
     replay("image", targets::image);
-}
-
-#[test]
-fn usd_corpus() {
-    replay("usd", targets::usd);
-}
-
-/// Binary usdc inputs are skipped by the `usd` target (see
-/// `fuzz/known-issues/README.md`); the one that made openusd panic is
-/// replayed here directly: the loader must turn the panic into an error.
-#[test]
-fn usdc_reader_panic_is_an_error() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz");
-    let bad = root.join("regressions/usd/usdc-reader-index-panic.usdc");
-    let e = fragtex::scene::usd::load(&bad).expect_err("crafted usdc");
-    assert!(e.contains("USD reader failed"), "{e}");
-    let good = root.join("corpus/usd/tiny.usdc");
-    let s = fragtex::scene::usd::load(&good).expect("seed usdc loads");
-    assert!(!s.prims.is_empty());
 }

@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 
 use common::{grey, photo};
 use fragtex::packed::{self, Encoding, HEADER_SIZE};
-use fragtex::reference::SplitMix;
-use fragtex::tree::{Node, Source};
+use fragtex::texture::tree::{Node, Source};
+use fragtex::yardstick::reference::SplitMix;
 use fragtex::{
-    Error, FilterOptions, Magnification, Mode, Quad, Tree, Wrap, build_vector_tree,
+    Error, FilterOptions, Magnification, Mode, Quad, Texture, Tree, Wrap, build_vector_tree,
     filter_footprint,
 };
 
@@ -27,12 +27,12 @@ fn bytes_of(tree: &Tree) -> Vec<u8> {
     v
 }
 
-fn trees() -> Vec<(&'static str, Tree)> {
+fn trees() -> Vec<(&'static str, Texture)> {
     let rgba = {
         let px: Vec<f32> = (0..19 * 11 * 4)
             .map(|i| ((i * 37) % 64) as f32 / 63.0)
             .collect();
-        fragtex::build_tree(
+        fragtex::build_texture(
             &fragtex::Texels::from_f32(&px, 19, 11, 4, 19 * 4).unwrap(),
             None,
         )
@@ -46,13 +46,15 @@ fn trees() -> Vec<(&'static str, Tree)> {
         ("column 1x9", grey(1, 9, |_, y| y as f32 / 8.0)),
         (
             "vector depth 7",
-            build_vector_tree(
-                &fragtex::VectorTexture::checker(4, [1.0, 0.0, 0.0, 0.5], [0.0; 4], 2)
-                    .with_polygon(&[[0.1, 0.2], [0.9, 0.35], [0.3, 0.8]], [0.2, 0.0, 0.0, 1.0]),
-                7,
-                None,
-            )
-            .unwrap(),
+            Texture::new(
+                build_vector_tree(
+                    &fragtex::VectorTexture::checker(4, [1.0, 0.0, 0.0, 0.5], [0.0; 4], 2)
+                        .with_polygon(&[[0.1, 0.2], [0.9, 0.35], [0.3, 0.8]], [0.2, 0.0, 0.0, 1.0]),
+                    7,
+                    None,
+                )
+                .unwrap(),
+            ),
         ),
     ]
 }
@@ -87,7 +89,7 @@ fn options(i: usize) -> FilterOptions {
     }
 }
 
-fn same_lookups(a: &Tree, b: &Tree, what: &str) {
+fn same_lookups(a: &Texture, b: &Texture, what: &str) {
     let mut rng = SplitMix(7);
     for i in 0..400 {
         let q = random_quad(&mut rng);
@@ -101,6 +103,7 @@ fn same_lookups(a: &Tree, b: &Tree, what: &str) {
         );
         assert_eq!(x, y, "{what}");
     }
+    let (a, b) = (a.tree(), b.tree());
     for y in 0..a.height() {
         for x in 0..a.width() {
             assert_eq!(a.cell(x, y), b.cell(x, y), "{what}: cell {x},{y}");
@@ -110,9 +113,10 @@ fn same_lookups(a: &Tree, b: &Tree, what: &str) {
 
 #[test]
 fn packed_lookups_equal_in_memory_lookups_bit_for_bit() {
-    for (name, tree) in trees() {
+    for (name, texture) in trees() {
+        let tree = texture.tree();
         let path = scratch(&format!("{}.ftree", name.replace(' ', "_")));
-        packed::save(&tree, Encoding::Srgb, &path).unwrap();
+        packed::save(tree, Encoding::Srgb, &path).unwrap();
         let (mapped, h) = packed::open_with_header(&path).unwrap();
         assert!(mapped.is_mapped(), "{name}");
         assert_eq!(
@@ -130,25 +134,27 @@ fn packed_lookups_equal_in_memory_lookups_bit_for_bit() {
         assert_eq!(mapped.node_bytes(), tree.node_bytes(), "{name}");
         let (read, _) = packed::read(&path).unwrap();
         assert!(!read.is_mapped());
-        // load_tree dispatches on the extension
-        let loaded = fragtex::load::load_tree(&path, &Default::default(), None).unwrap();
-        assert!(loaded.is_mapped());
+        // load_texture dispatches on the extension
+        let loaded = fragtex::load::load_texture(&path, &Default::default(), None).unwrap();
+        assert!(loaded.tree().is_mapped());
         // packed trees carry no prefix tables (building them would read the
         // whole file); without tables the in-memory tree takes the same
         // paths, and with the same tables attached so does the packed one
-        let bare = tree.clone().with_prefix_tables(0);
+        let (mapped, read) = (Texture::new(mapped), Texture::new(read));
+        let bare = texture.clone().with_prefix_tables(0);
         same_lookups(&bare, &mapped, name);
         same_lookups(&bare, &read, name);
         assert!(mapped.prefix_tables().is_none() && read.prefix_tables().is_none());
-        let limit = fragtex::prefix::DEFAULT_PREFIX_BYTES;
+        assert!(loaded.prefix_tables().is_none());
+        let limit = fragtex::texture::prefix_tables::DEFAULT_PREFIX_BYTES;
         same_lookups(
-            &tree.clone().with_prefix_tables(limit),
+            &texture.clone().with_prefix_tables(limit),
             &mapped.clone().with_prefix_tables(limit),
             name,
         );
         // a mapped tree saves back to the same bytes
         let again = scratch("again.ftree");
-        packed::save(&mapped, Encoding::Srgb, &again).unwrap();
+        packed::save(mapped.tree(), Encoding::Srgb, &again).unwrap();
         assert_eq!(
             std::fs::read(&again).unwrap(),
             std::fs::read(&path).unwrap()
@@ -176,7 +182,7 @@ fn expect_bad(bytes: &[u8], what: &str) -> String {
 #[test]
 fn truncation_at_every_offset_is_an_error() {
     let tree = photo(13, 9);
-    let b = bytes_of(&tree);
+    let b = bytes_of(tree.tree());
     for len in 0..b.len() {
         expect_bad(&b[..len], &format!("truncated to {len}"));
     }
@@ -202,7 +208,7 @@ fn truncation_at_every_offset_is_an_error() {
 
 #[test]
 fn every_flipped_bit_is_caught() {
-    let b = bytes_of(&photo(9, 7));
+    let b = bytes_of(photo(9, 7).tree());
     for i in 0..b.len() {
         for bit in [0, 3, 7] {
             let mut c = b.clone();
@@ -228,7 +234,7 @@ fn put_u32(b: &mut [u8], at: usize, v: u32) {
 #[test]
 fn crafted_files_are_rejected_with_reasons() {
     let tree = grey(4, 4, |x, y| (x + 4 * y) as f32 / 15.0);
-    let good = bytes_of(&tree);
+    let good = bytes_of(tree.tree());
     assert!(packed::from_bytes(&good, Path::new("g")).is_ok());
     let rs = 8; // grey: child index + one float
     let node = |i: usize| HEADER_SIZE + i * rs;
@@ -381,7 +387,7 @@ fn crafted_files_are_rejected_with_reasons() {
 /// accepts must be a tree every lookup handles.
 #[test]
 fn random_resealed_damage_never_panics() {
-    let good = bytes_of(&photo(23, 17));
+    let good = bytes_of(photo(23, 17).tree());
     let mut rng = SplitMix(99);
     let mut accepted = 0;
     for _ in 0..3000 {
@@ -392,6 +398,7 @@ fn random_resealed_damage_never_panics() {
         }
         reseal(&mut b);
         if let Ok((t, _)) = packed::from_bytes(&b, Path::new("r")) {
+            let t = Texture::new(t);
             accepted += 1;
             for _ in 0..4 {
                 let q = random_quad(&mut rng);

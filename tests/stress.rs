@@ -7,8 +7,8 @@ mod common;
 use std::sync::Arc;
 
 use fragtex::packed::{self, Encoding};
-use fragtex::reference::SplitMix;
-use fragtex::{FilterOptions, Quad, Tree, Wrap, filter_footprint};
+use fragtex::yardstick::reference::SplitMix;
+use fragtex::{FilterOptions, Quad, Texture, Wrap, filter_footprint};
 
 const THREADS: usize = 8;
 const LOOKUPS: usize = 1_000_000;
@@ -38,14 +38,14 @@ fn quads() -> Vec<(Quad, FilterOptions)> {
         .collect()
 }
 
-fn bits(tree: &Tree, q: &Quad, o: &FilterOptions) -> [u32; 4] {
+fn bits(tree: &Texture, q: &Quad, o: &FilterOptions) -> [u32; 4] {
     filter_footprint(q, tree, 0.05, o)
         .expect("finite quad")
         .colour
         .map(f32::to_bits)
 }
 
-fn hammer(tree: Arc<Tree>, work: Arc<Vec<(Quad, FilterOptions)>>, want: Arc<Vec<[u32; 4]>>) {
+fn hammer(tree: Arc<Texture>, work: Arc<Vec<(Quad, FilterOptions)>>, want: Arc<Vec<[u32; 4]>>) {
     let handles: Vec<_> = (0..THREADS)
         .map(|t| {
             let (tree, work, want) = (tree.clone(), work.clone(), want.clone());
@@ -83,9 +83,9 @@ fn eight_threads_match_single_threaded_results() {
     hammer(Arc::new(tree.clone()), work.clone(), want.clone());
 
     let path = std::env::temp_dir().join(format!("fragtex-stress-{}.ftree", std::process::id()));
-    packed::save(&tree, Encoding::Linear, &path).unwrap();
-    let mapped = packed::open(&path).unwrap();
-    assert!(mapped.is_mapped());
+    packed::save(tree.tree(), Encoding::Linear, &path).unwrap();
+    let mapped = Texture::new(packed::open(&path).unwrap());
+    assert!(mapped.tree().is_mapped());
     hammer(Arc::new(mapped), work, want);
     std::fs::remove_file(&path).unwrap();
 }

@@ -1,8 +1,8 @@
 //! Vector texture trees: exact means, uniform structure, fill rules,
 //! compositing, the `exact_integral` yardstick, SVG input, bad input.
 
-use fragtex::tree::NodeRef;
-use fragtex::vector::{
+use fragtex::texture::tree::NodeRef;
+use fragtex::texture::vector::{
     FillRule, Shape, VectorTexture, build_vector_tree, exact_integral, regular_polygon,
 };
 use fragtex::{Error, Tree};
@@ -700,7 +700,7 @@ const SVG: &str = r##"<svg xmlns="http://www.w3.org/2000/svg" width="200" height
 
 #[test]
 fn svg_shapes_map_onto_the_unit_square() {
-    let (tex, warnings) = fragtex::svg::parse_svg(SVG.as_bytes()).unwrap();
+    let (tex, warnings) = fragtex::texture::svg::parse_svg(SVG.as_bytes()).unwrap();
     assert!(warnings.is_empty(), "{warnings:?}");
     assert_eq!(tex.channels, 4);
     assert_eq!(tex.shapes.len(), 4);
@@ -746,7 +746,7 @@ fn svg_strokes_clips_gradients_and_warnings() {
       <g clip-path="url(#cp)"><rect x="0" y="0" width="100" height="50" fill="#ffffff"/></g>
       <rect id="grad" x="0" y="0" width="10" height="10" fill="url(#g)"/>
     </svg>"##;
-    let (tex, warnings) = fragtex::svg::parse_svg(svg.as_bytes()).unwrap();
+    let (tex, warnings) = fragtex::texture::svg::parse_svg(svg.as_bytes()).unwrap();
     assert!(
         warnings
             .iter()
@@ -770,32 +770,32 @@ fn svg_strokes_clips_gradients_and_warnings() {
 #[test]
 fn svg_errors() {
     assert!(matches!(
-        fragtex::svg::parse_svg(b"<svg"),
+        fragtex::texture::svg::parse_svg(b"<svg"),
         Err(Error::Decode { .. })
     ));
     assert!(matches!(
-        fragtex::svg::parse_svg(b"not svg at all"),
+        fragtex::texture::svg::parse_svg(b"not svg at all"),
         Err(Error::Decode { .. })
     ));
     let missing = std::path::Path::new("/nonexistent/x.svg");
     assert!(matches!(
-        fragtex::svg::load_svg_tree(missing, 8, None),
+        fragtex::texture::svg::load_svg_tree(missing, 8, None),
         Err(Error::Io { .. })
     ));
     let dir = std::env::temp_dir().join(format!("fragtex-vector-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let junk = dir.join("junk.svg");
     std::fs::write(&junk, b"<svg><rect").unwrap();
-    match fragtex::svg::load_svg_tree(&junk, 8, None) {
+    match fragtex::texture::svg::load_svg_tree(&junk, 8, None) {
         Err(Error::Decode { path, .. }) => assert_eq!(path, junk),
         other => panic!("{other:?}"),
     }
     let good = dir.join("good.svg");
     std::fs::write(&good, SVG).unwrap();
-    let t = fragtex::svg::load_svg_tree(&good, 9, None).unwrap();
+    let t = fragtex::texture::svg::load_svg_tree(&good, 9, None).unwrap();
     assert_eq!(t.width(), 512);
     assert!(matches!(
-        fragtex::svg::load_svg_tree(&good, 0, None),
+        fragtex::texture::svg::load_svg_tree(&good, 0, None),
         Err(Error::InvalidArgument(_))
     ));
 }
@@ -910,7 +910,7 @@ fn svg_unsupported_features_are_never_silent() {
       <g id="half" opacity="0.5"><rect width="30" height="30" fill="blue"/><rect x="10" width="30" height="30" fill="blue"/></g>
       <rect id="far" x="1e12" width="10" height="10" fill="blue"/>
     </svg>"##;
-    let (tex, warnings) = fragtex::svg::parse_svg(svg.as_bytes()).unwrap();
+    let (tex, warnings) = fragtex::texture::svg::parse_svg(svg.as_bytes()).unwrap();
     let has = |a: &str, b: &str| warnings.iter().any(|w| w.contains(a) && w.contains(b));
     assert!(has("text", "'label'"), "{warnings:?}");
     assert!(has("pattern", "'pat'"), "{warnings:?}");

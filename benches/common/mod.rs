@@ -4,22 +4,23 @@
 //! quads.
 #![allow(dead_code)]
 
-use fragtex::reference::SplitMix;
-use fragtex::vector::{VectorTexture, regular_polygon};
-use fragtex::{Quad, Texels, Tree, build_tree};
+use fragtex::texture::vector::{VectorTexture, regular_polygon};
+use fragtex::yardstick::reference::SplitMix;
+use fragtex::{Quad, Texels, Texture, build_texture};
 
 /// One texel of a 1024^2 texture, in tile units.
 pub const TEXEL: f64 = 1.0 / 1024.0;
 /// The deltas every table and bench sweeps.
 pub const DELTAS: [f64; 5] = [0.5, 0.2, 0.1, 0.05, 0.01];
 
-/// Grey tree from a function of texel (column, row), values taken as linear.
-pub fn grey(w: u32, h: u32, f: impl Fn(u32, u32) -> f32) -> Tree {
+/// Grey texture (tree and prefix tables) from a function of texel (column,
+/// row), values taken as linear.
+pub fn grey(w: u32, h: u32, f: impl Fn(u32, u32) -> f32) -> Texture {
     let data = (0..h)
         .flat_map(|y| (0..w).map(move |x| (x, y)))
         .map(|(x, y)| f(x, y))
         .collect();
-    build_tree(
+    build_texture(
         &Texels::from_linear_premultiplied(data, w, h, 1).expect("texels"),
         None,
     )
@@ -28,7 +29,7 @@ pub fn grey(w: u32, h: u32, f: impl Fn(u32, u32) -> f32) -> Tree {
 
 /// The photo-like texture of `tests/common/mod.rs`: smooth gradients plus
 /// noise-like detail, no flat regions.
-pub fn photo(w: u32, h: u32) -> Tree {
+pub fn photo(w: u32, h: u32) -> Texture {
     grey(w, h, |x, y| {
         let (u, v) = (x as f32 / w as f32, y as f32 / h as f32);
         let hash = ((x.wrapping_mul(73856093) ^ y.wrapping_mul(19349663)) % 1000) as f32 / 1000.0;

@@ -1,23 +1,13 @@
 //! Packed tree files (`.ftree`) through the C ABI: open in place, save.
 
-use std::ffi::{CStr, c_char};
+use std::ffi::c_char;
 
-use fragtex_core::packed;
+use fragtex_core::{Texture, packed};
 
-use super::{FragtexStatus, FragtexTree, convert, emit, guard, null, query};
-
-/// Read a NUL-terminated path argument.
-///
-/// # Safety
-/// `path` NULL or a NUL-terminated string.
-unsafe fn path_arg(path: *const c_char) -> Result<std::path::PathBuf, convert::Fail> {
-    if path.is_null() {
-        return Err(null("path"));
-    }
-    // SAFETY: non-NULL; the caller guarantees a NUL-terminated string.
-    let bytes = unsafe { CStr::from_ptr(path) }.to_bytes();
-    convert::path_from_bytes(bytes)
-}
+use crate::error::FragtexStatus;
+use crate::panic::guard;
+use crate::ptr::{clear_out, path_arg};
+use crate::tree::{FragtexTree, emit, query, texture_ref};
 
 /// Open a packed tree file (`.ftree`, written by `fragtex pack` or
 /// `fragtex_tree_save_packed`) in place: the file is memory-mapped read-only
@@ -38,17 +28,13 @@ pub unsafe extern "C" fn fragtex_tree_open_packed(
     out_tree: *mut *mut FragtexTree,
 ) -> FragtexStatus {
     guard(|| {
-        if out_tree.is_null() {
-            return Err(null("out_tree"));
-        }
-        convert::check_aligned(out_tree, "out_tree")?;
-        // SAFETY: non-NULL, aligned, writable per the contract.
-        unsafe { out_tree.write(std::ptr::null_mut()) };
         // SAFETY: forwarded contract.
-        let path = unsafe { path_arg(path)? };
+        unsafe { clear_out(out_tree, "out_tree")? };
+        // SAFETY: forwarded contract.
+        let path = unsafe { path_arg(path, "path")? };
         let tree = packed::open(&path)?;
         // SAFETY: out_tree checked above.
-        unsafe { emit(out_tree, tree) };
+        unsafe { emit(out_tree, Texture::new(tree)) };
         Ok(())
     })
 }
@@ -66,10 +52,10 @@ pub unsafe extern "C" fn fragtex_tree_save_packed(
 ) -> FragtexStatus {
     guard(|| {
         // SAFETY: forwarded contract (NULL checked inside).
-        let tree = unsafe { convert::tree_ref(tree)? };
+        let texture = unsafe { texture_ref(tree)? };
         // SAFETY: forwarded contract.
-        let path = unsafe { path_arg(path)? };
-        packed::save(tree, packed::Encoding::Unknown, &path)?;
+        let path = unsafe { path_arg(path, "path")? };
+        packed::save(texture.tree(), packed::Encoding::Unknown, &path)?;
         Ok(())
     })
 }
@@ -85,5 +71,5 @@ pub unsafe extern "C" fn fragtex_tree_is_mapped(
     out: *mut u32,
 ) -> FragtexStatus {
     // SAFETY: forwarded contract.
-    unsafe { query(tree, out, |t| u32::from(t.is_mapped())) }
+    unsafe { query(tree, out, |t| u32::from(t.tree().is_mapped())) }
 }

@@ -1,31 +1,23 @@
-//! The corner-ray renderer through the C ABI (feature `render`, on by
-//! default): load a USD scene into an opaque [`FragtexScene`], render it
+//! Renders through the C ABI (feature `render`, on by
+//! default): render a [`FragtexScene`] (see [`crate::scene`])
 //! with [`FragtexRenderOptions`] into a caller buffer or a file, and read
 //! what the render did in [`FragtexRenderStats`]. Thin like the rest of the
-//! crate: check and convert, then call `fragtex::scene::usd::load`,
-//! `fragtex::render::render` and `fragtex::output::write_image`.
+//! crate: check and convert, then call `fragtex_render::scene::usd::load`,
+//! `fragtex_render::frame::render` and `fragtex_render::output::write_image`.
 //!
 //! Image conventions are the renderer's: pixel `(0, 0)` is top-left, rows
 //! top first; 4 floats RGBA per pixel, linear RGB premultiplied by coverage,
 //! alpha = coverage (0 where every ray missed).
 
-use std::ffi::{CStr, CString, c_char};
-use std::path::PathBuf;
+use std::ffi::c_char;
 
-use fragtex_core::render::{DEFAULT_RENDER_BUDGET, Filter, RenderOptions, Stats, render};
-use fragtex_core::scene::Scene;
+use fragtex_render::frame::{DEFAULT_RENDER_BUDGET, Filter, RenderOptions, Stats, render};
+use fragtex_render::scene::Scene;
 
-use crate::convert::{self, Fail, read_versioned};
-use crate::{FragtexStatus, guard, null};
-
-/// A loaded scene: created by `fragtex_scene_from_file`, released with
-/// `fragtex_scene_free`. Immutable: any number of threads may render one
-/// scene at the same time.
-pub struct FragtexScene {
-    scene: Scene,
-    /// The loader's warnings, NUL-terminated, for `fragtex_scene_warning`.
-    warnings: Vec<CString>,
-}
+use crate::error::{Fail, FragtexStatus};
+use crate::panic::guard;
+use crate::ptr::{check_aligned, null, out_struct_size, path_arg, read_versioned, write_size};
+use crate::scene::{FragtexScene, scene_ref};
 
 /// Texture filter of a render (`FragtexRenderOptions.filter`).
 #[repr(u32)]
@@ -165,33 +157,6 @@ fn default_render_options() -> FragtexRenderOptions {
     }
 }
 
-/// Borrow the scene behind a handle.
-///
-/// # Safety
-/// `p` is NULL or a live handle from `fragtex_scene_from_file`.
-unsafe fn scene_ref<'a>(p: *const FragtexScene) -> Result<&'a FragtexScene, Fail> {
-    if p.is_null() {
-        return Err(null("scene"));
-    }
-    convert::check_aligned(p, "scene")?;
-    // SAFETY: non-NULL, aligned; a live handle is a Box<FragtexScene> only
-    // read (shared) until fragtex_scene_free.
-    Ok(unsafe { &*p })
-}
-
-/// A NUL-terminated path argument.
-///
-/// # Safety
-/// `p` is NULL or a NUL-terminated string.
-unsafe fn path_arg(p: *const c_char, what: &str) -> Result<PathBuf, Fail> {
-    if p.is_null() {
-        return Err(null(what));
-    }
-    // SAFETY: non-NULL; the caller guarantees NUL termination.
-    let bytes = unsafe { CStr::from_ptr(p) }.to_bytes();
-    convert::path_from_bytes(bytes)
-}
-
 /// The caller's options, checked, as the renderer's, for this scene.
 ///
 /// # Safety
@@ -317,22 +282,8 @@ fn output_size(opts: &RenderOptions) -> (u32, u32) {
 /// # Safety
 /// `p` is NULL or points to a readable `struct_size` field.
 unsafe fn render_stats_size(p: *mut FragtexRenderStats) -> Result<Option<u32>, Fail> {
-    if p.is_null() {
-        return Ok(None);
-    }
-    convert::check_aligned(p, "out_stats")?;
-    // SAFETY: non-NULL, aligned; the caller set struct_size.
-    let size = unsafe { p.cast::<u32>().read() };
-    let ours = size_of::<FragtexRenderStats>();
-    if (size as usize) < ours || size > 4096 {
-        return Err(Fail::new(
-            FragtexStatus::FragtexErrStructSize,
-            format!(
-                "out_stats->struct_size is {size}, expected sizeof(FragtexRenderStats) = {ours}"
-            ),
-        ));
-    }
-    Ok(Some(size))
+    // SAFETY: forwarded contract.
+    unsafe { out_struct_size(p, "FragtexRenderStats") }
 }
 
 fn stats_of(s: &Stats, struct_size: u32, width: u32, height: u32) -> FragtexRenderStats {
@@ -375,7 +326,7 @@ unsafe fn run(
     opts: &RenderOptions,
     out_stats: *mut FragtexRenderStats,
     stats_size: Option<u32>,
-) -> Result<fragtex_core::render::Image, Fail> {
+) -> Result<fragtex_render::frame::Image, Fail> {
     let (img, stats) = render(scene, opts, None).map_err(Fail::invalid)?;
     if let Some(size) = stats_size {
         // SAFETY: non-NULL, aligned, at least v1-sized (render_stats_size),
@@ -383,178 +334,6 @@ unsafe fn run(
         unsafe { out_stats.write(stats_of(&stats, size, img.width, img.height)) };
     }
     Ok(img)
-}
-
-/// Load a USD scene (`.usda`, `.usdc`, `.usdz`): geometry, camera,
-/// materials and lights as `fragtex render` understands them (textures are
-/// read at render time). Unsupported prims are skipped with a warning
-/// (`fragtex_scene_warning`). `path` is a NUL-terminated UTF-8 file name.
-/// A missing or unreadable file gives `FRAGTEX_ERR_IO`; a file that is not a
-/// usable scene (not USD, malformed data, no camera) `FRAGTEX_ERR_DECODE`.
-///
-/// On success `*out_scene` is a new scene (free it with
-/// `fragtex_scene_free`); on failure it is set to NULL.
-///
-/// # Safety
-/// `path` NULL or a NUL-terminated string; `out_scene` NULL or writable.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fragtex_scene_from_file(
-    path: *const c_char,
-    out_scene: *mut *mut FragtexScene,
-) -> FragtexStatus {
-    guard(|| {
-        if out_scene.is_null() {
-            return Err(null("out_scene"));
-        }
-        convert::check_aligned(out_scene, "out_scene")?;
-        // SAFETY: non-NULL, aligned, writable per the contract.
-        unsafe { out_scene.write(std::ptr::null_mut()) };
-        // SAFETY: forwarded contract.
-        let path = unsafe { path_arg(path, "path")? };
-        if path.to_str().is_none() {
-            return Err(Fail::invalid(format!(
-                "{}: scene paths must be UTF-8",
-                path.display()
-            )));
-        }
-        if let Err(e) = std::fs::File::open(&path) {
-            return Err(Fail::new(
-                FragtexStatus::FragtexErrIo,
-                format!("{}: {e}", path.display()),
-            ));
-        }
-        let scene = fragtex_core::scene::usd::load(&path)
-            .map_err(|e| Fail::new(FragtexStatus::FragtexErrDecode, e))?;
-        let warnings = scene
-            .warnings
-            .iter()
-            .map(|w| CString::new(w.replace('\0', "?")).unwrap_or_default())
-            .collect();
-        let handle = Box::into_raw(Box::new(FragtexScene { scene, warnings }));
-        // SAFETY: checked above.
-        unsafe { out_scene.write(handle) };
-        Ok(())
-    })
-}
-
-/// Release a scene. NULL is a no-op. It must not be in use by another
-/// thread, nor used after this call.
-///
-/// # Safety
-/// `scene` is NULL or a scene from `fragtex_scene_from_file` not freed yet.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fragtex_scene_free(scene: *mut FragtexScene) {
-    if scene.is_null() {
-        return;
-    }
-    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        // SAFETY: a non-NULL scene came from Box::into_raw in
-        // fragtex_scene_from_file and is freed once, per the contract.
-        drop(unsafe { Box::from_raw(scene) });
-    }));
-}
-
-/// The image size a render with `width = height = 0` uses: the scene's
-/// `RenderSettings.resolution`, else 512 wide at the camera aperture's
-/// aspect.
-///
-/// # Safety
-/// `scene` NULL or live; `out_width`, `out_height` NULL or writable.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fragtex_scene_image_size(
-    scene: *const FragtexScene,
-    out_width: *mut u32,
-    out_height: *mut u32,
-) -> FragtexStatus {
-    guard(|| {
-        // SAFETY: forwarded contract.
-        let s = unsafe { scene_ref(scene)? };
-        // SAFETY: forwarded contract.
-        unsafe { write_size(s.scene.image_size(None, None), out_width, out_height) }
-    })
-}
-
-/// Write a `(width, height)` pair through two checked pointers.
-///
-/// # Safety
-/// Both NULL or writable.
-unsafe fn write_size(
-    (w, h): (u32, u32),
-    out_width: *mut u32,
-    out_height: *mut u32,
-) -> Result<(), Fail> {
-    if out_width.is_null() {
-        return Err(null("out_width"));
-    }
-    if out_height.is_null() {
-        return Err(null("out_height"));
-    }
-    convert::check_aligned(out_width, "out_width")?;
-    convert::check_aligned(out_height, "out_height")?;
-    // SAFETY: non-NULL, aligned, writable per the contract.
-    unsafe {
-        out_width.write(w);
-        out_height.write(h);
-    }
-    Ok(())
-}
-
-/// Number of warnings the loader gave for this scene (things it skipped or
-/// approximated, each naming its prim).
-///
-/// # Safety
-/// `scene` NULL or live; `out_count` NULL or writable.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fragtex_scene_warning_count(
-    scene: *const FragtexScene,
-    out_count: *mut u32,
-) -> FragtexStatus {
-    guard(|| {
-        // SAFETY: forwarded contract.
-        let s = unsafe { scene_ref(scene)? };
-        if out_count.is_null() {
-            return Err(null("out_count"));
-        }
-        convert::check_aligned(out_count, "out_count")?;
-        let n = u32::try_from(s.warnings.len()).unwrap_or(u32::MAX);
-        // SAFETY: non-NULL, aligned, writable per the contract.
-        unsafe { out_count.write(n) };
-        Ok(())
-    })
-}
-
-/// Warning `index` (0-based, below `fragtex_scene_warning_count`) of the
-/// scene loader. `*out_message` is a NUL-terminated string owned by the
-/// scene, valid until `fragtex_scene_free`; never free it. An index out of
-/// range gives `FRAGTEX_ERR_INVALID_ARGUMENT` and sets it to NULL.
-///
-/// # Safety
-/// `scene` NULL or live; `out_message` NULL or writable.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fragtex_scene_warning(
-    scene: *const FragtexScene,
-    index: u32,
-    out_message: *mut *const c_char,
-) -> FragtexStatus {
-    guard(|| {
-        if out_message.is_null() {
-            return Err(null("out_message"));
-        }
-        convert::check_aligned(out_message, "out_message")?;
-        // SAFETY: non-NULL, aligned, writable per the contract.
-        unsafe { out_message.write(std::ptr::null()) };
-        // SAFETY: forwarded contract.
-        let s = unsafe { scene_ref(scene)? };
-        let w = s.warnings.get(index as usize).ok_or_else(|| {
-            Fail::invalid(format!(
-                "warning {index}: the scene has {}",
-                s.warnings.len()
-            ))
-        })?;
-        // SAFETY: as above; the string lives as long as the scene.
-        unsafe { out_message.write(w.as_ptr()) };
-        Ok(())
-    })
 }
 
 /// The default render options (scene image size, fragment filter, delta
@@ -571,7 +350,7 @@ pub unsafe extern "C" fn fragtex_render_options_default(
         if out.is_null() {
             return Err(null("out"));
         }
-        convert::check_aligned(out, "out")?;
+        check_aligned(out, "out")?;
         // SAFETY: non-NULL, aligned, writable per the contract.
         unsafe { out.write(default_render_options()) };
         Ok(())
@@ -596,7 +375,7 @@ pub unsafe extern "C" fn fragtex_render_output_size(
         // SAFETY: forwarded contract.
         let s = unsafe { scene_ref(scene)? };
         // SAFETY: forwarded contract.
-        let opts = unsafe { render_options(&s.scene, options)? };
+        let opts = unsafe { render_options(s, options)? };
         // SAFETY: forwarded contract.
         unsafe { write_size(output_size(&opts), out_width, out_height) }
     })
@@ -633,11 +412,11 @@ pub unsafe extern "C" fn fragtex_render(
         // SAFETY: forwarded contract.
         let s = unsafe { scene_ref(scene)? };
         // SAFETY: forwarded contract.
-        let opts = unsafe { render_options(&s.scene, options)? };
+        let opts = unsafe { render_options(s, options)? };
         if out_rgba.is_null() {
             return Err(null("out_rgba"));
         }
-        convert::check_aligned(out_rgba, "out_rgba")?;
+        check_aligned(out_rgba, "out_rgba")?;
         let (w, h) = output_size(&opts);
         let need = (w as usize)
             .checked_mul(h as usize)
@@ -655,7 +434,7 @@ pub unsafe extern "C" fn fragtex_render(
         // SAFETY: forwarded contract.
         let size = unsafe { render_stats_size(out_stats)? };
         // SAFETY: forwarded contract, size from render_stats_size.
-        let img = unsafe { run(&s.scene, &opts, out_stats, size)? };
+        let img = unsafe { run(s, &opts, out_stats, size)? };
         for (o, p) in out.chunks_exact_mut(4).zip(&img.pixels) {
             o.copy_from_slice(p);
         }
@@ -686,12 +465,12 @@ pub unsafe extern "C" fn fragtex_render_to_file(
         let path = unsafe { path_arg(path, "path")? };
         check_image_path(&path, 8)?;
         // SAFETY: forwarded contract.
-        let opts = unsafe { render_options(&s.scene, options)? };
+        let opts = unsafe { render_options(s, options)? };
         // SAFETY: forwarded contract.
         let size = unsafe { render_stats_size(out_stats)? };
         // SAFETY: forwarded contract, size from render_stats_size.
-        let img = unsafe { run(&s.scene, &opts, out_stats, size)? };
-        fragtex_core::output::write_image(&img.pixels, img.width, img.height, &path, 8)
+        let img = unsafe { run(s, &opts, out_stats, size)? };
+        fragtex_render::output::write_image(&img.pixels, img.width, img.height, &path, 8)
             .map_err(|e| Fail::new(FragtexStatus::FragtexErrIo, e))
     })
 }
@@ -742,7 +521,7 @@ pub unsafe extern "C" fn fragtex_image_write(
         if rgba.is_null() {
             return Err(null("rgba"));
         }
-        convert::check_aligned(rgba, "rgba")?;
+        check_aligned(rgba, "rgba")?;
         if width == 0 || height == 0 || width > MAX_RENDER_SIDE || height > MAX_RENDER_SIDE {
             return Err(Fail::bad_size(format!(
                 "image {width}x{height}: each side must be 1..={MAX_RENDER_SIDE}"
@@ -753,7 +532,7 @@ pub unsafe extern "C" fn fragtex_image_write(
         // contract ([f32; 4] has the alignment of f32); n * 16 bytes <=
         // 2^36 fits isize on 64-bit targets.
         let px = unsafe { std::slice::from_raw_parts(rgba.cast::<[f32; 4]>(), n) };
-        fragtex_core::output::write_image(px, width, height, &path, png_bits as u8)
+        fragtex_render::output::write_image(px, width, height, &path, png_bits as u8)
             .map_err(|e| Fail::new(FragtexStatus::FragtexErrIo, e))
     })
 }

@@ -129,7 +129,7 @@ fn versioned_options() {
         extra: u64,
     }
     let mut b = Bigger {
-        o: convert::default_filter_options(),
+        o: lookup::default_filter_options(),
         extra: 0,
     };
     b.o.struct_size = size_of::<Bigger>() as u32;
@@ -170,7 +170,7 @@ fn colour_layouts() {
 
 #[test]
 fn panics_become_statuses() {
-    let st = guard(|| panic!("boom"));
+    let st = panic::guard(|| panic!("boom"));
     assert_eq!(st, FragtexStatus::FragtexErrPanic);
     assert!(last_error().contains("boom"), "{}", last_error());
     // SAFETY: status_name returns static strings.

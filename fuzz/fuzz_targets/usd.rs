@@ -1,7 +1,7 @@
-//! Fuzz target `usd`: see `fuzz/targets.rs`.
+//! Fuzz target `usd`: see `fuzz/usd_target.rs`.
 #![no_main]
 
-#[path = "../targets.rs"]
+#[path = "../usd_target.rs"]
 mod targets;
 
 libfuzzer_sys::fuzz_target!(

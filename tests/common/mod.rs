@@ -1,7 +1,7 @@
 //! Textures and helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use fragtex::Tree;
+use fragtex::Texture;
 
 // The grey and photo-like textures are the bench's and the accuracy table's
 // own, so every figure in docs/ and every test uses one definition.
@@ -10,7 +10,7 @@ mod shared;
 pub use shared::{grey, photo};
 
 /// The horizon scene's checker: 1024^2, squares of 128 texels, texel (0,0) white.
-pub fn checker_1024() -> Tree {
+pub fn checker_1024() -> Texture {
     grey(1024, 1024, |s, t| {
         if ((s >> 7) + (t >> 7)) % 2 == 0 {
             1.0

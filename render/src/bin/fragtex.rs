@@ -1,0 +1,606 @@
+//! `fragtex`: render USD scenes with the fragment texture filter, or show
+//! what the scene loader understood.
+//!
+//! ```text
+//! fragtex render SCENE -o OUT.{png,exr} [--width W --height H --delta D
+//!     --filter fragment|mip|bilinear|point|supersample:N
+//!     --region X0 Y0 X1 Y1 --threads T --stats FILE.json --quiet]
+//! fragtex inspect SCENE --json
+//! fragtex pack INPUT -o OUT.ftree [--depth N --raw|--srgb]
+//! fragtex inspect FILE.ftree
+//! fragtex study [--quick] [--out docs/study] [--doc docs/study.md] ...
+//! ```
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use fragtex_render::camera::Camera;
+use fragtex_render::frame::{Filter, Image, RenderOptions, render};
+use fragtex_render::scene::{LightKind, Scene, Shape};
+use serde_json::{Value, json};
+
+#[derive(Parser)]
+#[command(
+    name = "fragtex",
+    version,
+    about = "Anti-aliased texture lookup by the fragment method: a corner-ray renderer for USD scenes"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Render a USD scene (.usda, .usdc, .usdz) to PNG (sRGB) or EXR (linear).
+    Render {
+        scene: PathBuf,
+        /// Output image: .png (sRGB-encoded) or .exr (linear float RGBA).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Image width (default: the scene's RenderSettings, else 512).
+        #[arg(long)]
+        width: Option<u32>,
+        /// Image height (default: the scene's RenderSettings, else from the
+        /// camera aperture aspect).
+        #[arg(long)]
+        height: Option<u32>,
+        /// Relative accuracy of the fragment cover.
+        #[arg(long, default_value_t = 0.05)]
+        delta: f64,
+        /// fragment | mip | bilinear | point | supersample:N
+        #[arg(long, default_value = "fragment")]
+        filter: Filter,
+        /// Crop window X0 Y0 X1 Y1 (pixels, X1/Y1 exclusive); the output is
+        /// the window only.
+        #[arg(long, num_args = 4, value_names = ["X0", "Y0", "X1", "Y1"])]
+        region: Option<Vec<u32>>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Deepest 2x2 subdivision of pixels that are not one quad.
+        #[arg(long, default_value_t = 3)]
+        max_depth: u32,
+        /// filter_footprint work budget per pixel quad (see the library docs).
+        #[arg(long, default_value_t = fragtex_render::frame::DEFAULT_RENDER_BUDGET)]
+        budget: u32,
+        /// PNG bits per channel: 8 or 16.
+        #[arg(long, default_value_t = 8)]
+        png_bits: u8,
+        /// Write render statistics as JSON.
+        #[arg(long)]
+        stats: Option<PathBuf>,
+        /// No progress bar, no warnings, no summary.
+        #[arg(short, long)]
+        quiet: bool,
+    },
+    /// What accuracy costs in time: render references and every method of
+    /// the comparison, write docs/study/results.csv, tables and plots
+    /// (see `fragtex_render::study`; `scripts/study.sh` builds the external hosts).
+    Study(StudyArgs),
+    /// Build a texture's tree (PNG, JPEG, EXR, SVG) and write it as a packed
+    /// .ftree file, which renders and the C ABI open in place (memory-mapped).
+    Pack {
+        input: PathBuf,
+        /// Output packed tree (.ftree).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Sampling depth of an SVG texture (raster trees reach every texel).
+        #[arg(long)]
+        depth: Option<u8>,
+        /// Integer samples are linear data, not sRGB.
+        #[arg(long, conflicts_with = "srgb")]
+        raw: bool,
+        /// Integer samples are sRGB-encoded (the default).
+        #[arg(long)]
+        srgb: bool,
+    },
+    /// Print what the scene loader understood, in world space; for a .ftree
+    /// file, its header, counts and validation result (non-zero exit if bad).
+    Inspect {
+        scene: PathBuf,
+        /// JSON output (the only format).
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(clap::Args)]
+struct StudyArgs {
+    /// Reduced settings (128x96 horizon, 2 textures, fewer sweeps).
+    #[arg(long)]
+    quick: bool,
+    /// Output directory.
+    #[arg(long, default_value = "docs/study")]
+    out: PathBuf,
+    /// Markdown file whose generated section is replaced.
+    #[arg(long, default_value = "docs/study.md")]
+    doc: PathBuf,
+    /// Don't touch the Markdown file.
+    #[arg(long)]
+    no_doc: bool,
+    /// Directory of horizon.usda and objects.usda.
+    #[arg(long, default_value = "examples/scenes")]
+    scenes: PathBuf,
+    /// Threads of every timed method.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Reference strata per side.
+    #[arg(long, default_value_t = 64)]
+    ref_n: u32,
+    /// Horizon image width and height (default 512x384, quick 128x96).
+    #[arg(long, num_args = 2, value_names = ["W", "H"])]
+    size: Option<Vec<u32>>,
+    /// Textures: checker, checker_svg, zoneplate, photo (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    textures: Option<Vec<String>>,
+    /// The examples/oiio_host executable (skipped if not given).
+    #[arg(long)]
+    oiio_host: Option<PathBuf>,
+    /// The povray executable (default: `povray` if on PATH).
+    #[arg(long)]
+    povray: Option<PathBuf>,
+    /// Skip POV-Ray.
+    #[arg(long)]
+    no_povray: bool,
+    #[arg(long)]
+    no_objects: bool,
+    #[arg(long)]
+    no_memory: bool,
+    #[arg(long)]
+    no_scaling: bool,
+}
+
+fn study(a: StudyArgs) -> Result<(), String> {
+    use fragtex_render::study::{StudyOptions, textures::StudyTexture};
+    let mut o = if a.quick {
+        StudyOptions::quick(a.out)
+    } else {
+        StudyOptions::full(a.out)
+    };
+    o.command = std::env::args().collect::<Vec<_>>().join(" ");
+    o.doc = (!a.no_doc).then_some(a.doc);
+    o.scenes = a.scenes;
+    o.threads = a.threads.max(1);
+    o.ref_n = a.ref_n.max(1);
+    if let Some(s) = a.size {
+        (o.width, o.height) = (s[0].max(8), s[1].max(8));
+    }
+    if let Some(t) = a.textures {
+        o.textures = t
+            .iter()
+            .map(|s| StudyTexture::from_slug(s).ok_or_else(|| format!("unknown texture {s:?}")))
+            .collect::<Result<_, _>>()?;
+    }
+    o.oiio_host = a.oiio_host;
+    o.povray = match a.povray {
+        _ if a.no_povray => None,
+        Some(p) => Some(p),
+        None => std::env::var_os("PATH").and_then(|path| {
+            std::env::split_paths(&path)
+                .map(|d| d.join("povray"))
+                .find(|p| p.is_file())
+        }),
+    };
+    o.objects = !a.no_objects;
+    o.memory = !a.no_memory;
+    o.scaling = !a.no_scaling;
+    let s = fragtex_render::study::run(&o)?;
+    eprintln!(
+        "study: {} frames judged in {:.0} s; wrote {}/results.csv",
+        s.rows.len(),
+        s.seconds,
+        o.out.display()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("fragtex: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn image_size(scene: &Scene, w: Option<u32>, h: Option<u32>) -> (u32, u32) {
+    scene.image_size(w, h)
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.cmd {
+        Cmd::Study(a) => study(a),
+        Cmd::Pack {
+            input,
+            output,
+            depth,
+            raw,
+            srgb: _,
+        } => pack(&input, &output, depth, raw),
+        Cmd::Inspect { scene, json: _ } if fragtex::packed::is_packed_path(&scene) => {
+            inspect_packed(&scene)
+        }
+        Cmd::Inspect { scene, json: _ } => {
+            let s = fragtex_render::scene::usd::load(&scene)?;
+            let v = inspect(&s)?;
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+            );
+            Ok(())
+        }
+        Cmd::Render {
+            scene,
+            output,
+            width,
+            height,
+            delta,
+            filter,
+            region,
+            threads,
+            max_depth,
+            budget,
+            png_bits,
+            stats,
+            quiet,
+        } => {
+            let ext = output
+                .extension()
+                .and_then(|e| e.to_str())
+                .unwrap_or("")
+                .to_ascii_lowercase();
+            if ext != "png" && ext != "exr" {
+                return Err(format!("{}: output must be .png or .exr", output.display()));
+            }
+            if png_bits != 8 && png_bits != 16 {
+                return Err(format!("--png-bits must be 8 or 16, got {png_bits}"));
+            }
+            let t_load = std::time::Instant::now();
+            let s = fragtex_render::scene::usd::load(&scene)?;
+            let load_s = t_load.elapsed().as_secs_f64();
+            if !quiet {
+                for w in &s.warnings {
+                    eprintln!("fragtex: warning: {w}");
+                }
+            }
+            let (w, h) = image_size(&s, width, height);
+            let opts = RenderOptions {
+                width: w,
+                height: h,
+                delta,
+                filter,
+                region: region.map(|r| [r[0], r[1], r[2], r[3]]),
+                max_depth: max_depth.min(8),
+                threads,
+                seed: 1,
+                budget,
+            };
+            let rows = opts.region.map_or(h, |r| r[3].saturating_sub(r[1]));
+            let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+                let b = indicatif::ProgressBar::new(u64::from(rows));
+                b.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{bar:40} {pos}/{len} rows {elapsed}/{eta}",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                b
+            });
+            let tick = || {
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
+            };
+            let (img, mut st) = render(&s, &opts, Some(&tick))?;
+            if let Some(b) = bar {
+                b.finish_and_clear();
+            }
+            let t_write = std::time::Instant::now();
+            write_image(&img, &output, png_bits)?;
+            let write_s = t_write.elapsed().as_secs_f64();
+            if let Some(p) = stats {
+                let mut v = serde_json::to_value(&st).map_err(|e| e.to_string())?;
+                v["time_s"]["load_scene"] = json!(load_s);
+                v["time_s"]["write_image"] = json!(write_s);
+                v["scene"] = json!(scene.display().to_string());
+                v["output"] = json!(output.display().to_string());
+                v["peak_rss_bytes"] = json!(peak_rss_bytes());
+                std::fs::write(
+                    &p,
+                    serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?,
+                )
+                .map_err(|e| format!("{}: {e}", p.display()))?;
+            }
+            if !quiet {
+                for w in st.warnings.iter().skip(s.warnings.len()) {
+                    eprintln!("fragtex: warning: {w}");
+                }
+                st.warnings.clear();
+                eprintln!(
+                    "fragtex: {}x{} {} in {:.3} s ({} corner + {} subdivision + {} sample + {} shadow rays, {} lookups, {:.1} fragments/lookup, {} pixels subdivided) -> {}",
+                    img.width,
+                    img.height,
+                    st.filter,
+                    st.time_s.total,
+                    st.rays.corner,
+                    st.rays.subdivision,
+                    st.rays.sample,
+                    st.rays.shadow,
+                    st.lookups,
+                    st.mean_fragments,
+                    st.pixels_subdivided,
+                    output.display()
+                );
+            }
+            Ok(())
+        }
+    }
+}
+
+fn write_image(img: &Image, path: &Path, bits: u8) -> Result<(), String> {
+    fragtex_render::output::write_image(&img.pixels, img.width, img.height, path, bits)
+}
+
+/// Peak resident set of this process (`VmHWM` in /proc/self/status), bytes;
+/// `None` where the kernel does not report it.
+fn peak_rss_bytes() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+fn pack(input: &Path, output: &Path, depth: Option<u8>, raw: bool) -> Result<(), String> {
+    use fragtex::packed::{self, Encoding};
+    let ext = input
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    if !packed::is_packed_path(output) {
+        return Err(format!("{}: output must be .ftree", output.display()));
+    }
+    if depth.is_some() && ext != "svg" {
+        return Err("--depth applies to SVG input only (raster trees reach every texel)".into());
+    }
+    let space = if raw {
+        fragtex::ColourSpace::Linear
+    } else {
+        fragtex::ColourSpace::Srgb
+    };
+    let encoding = match ext.as_str() {
+        "exr" => Encoding::Float,
+        _ if raw => Encoding::Linear,
+        _ => Encoding::Srgb,
+    };
+    let t0 = std::time::Instant::now();
+    let opts = fragtex::load::LoadOptions {
+        colour_space: space,
+        vector_depth: depth,
+    };
+    let tree = fragtex::load::load_texture(input, &opts, None)
+        .map_err(|e| e.to_string())?
+        .into_tree();
+    packed::save(&tree, encoding, output).map_err(|e| e.to_string())?;
+    eprintln!(
+        "fragtex: {} x {}, {} channels, {} nodes, {} bytes in {:.2} s -> {}",
+        tree.width(),
+        tree.height(),
+        tree.channels(),
+        tree.node_count(),
+        packed::HEADER_SIZE + tree.node_bytes().len(),
+        t0.elapsed().as_secs_f64(),
+        output.display()
+    );
+    Ok(())
+}
+
+/// Header, counts and validation of a packed tree, as JSON on stdout; a bad
+/// file still prints what its header says, then fails with the reason.
+fn inspect_packed(path: &Path) -> Result<(), String> {
+    use fragtex::packed::{self, HEADER_SIZE, Header};
+    let mut head = Vec::with_capacity(HEADER_SIZE);
+    let file_len = {
+        use std::io::Read;
+        let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let len = f
+            .metadata()
+            .map_err(|e| format!("{}: {e}", path.display()))?
+            .len();
+        f.take(HEADER_SIZE as u64)
+            .read_to_end(&mut head)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        len
+    };
+    let header = Header::parse(&head, file_len).map_err(|r| format!("{}: {r}", path.display()))?;
+    let mut v = json!({
+        "file": path.display().to_string(),
+        "file_bytes": file_len,
+        "version": format!("{}.{}", header.version_major, header.version_minor),
+        "channels": header.channels,
+        "width": header.width,
+        "height": header.height,
+        "depth": header.depth,
+        "source": format!("{:?}", header.source).to_lowercase(),
+        "encoding": header.encoding.name(),
+        "flags": header.flags,
+        "record_bytes": header.record_size,
+        "node_count": header.node_count,
+        "node_bytes": header.node_count * u64::from(header.record_size),
+        "node_crc32": format!("{:08x}", header.node_crc),
+    });
+    let t0 = std::time::Instant::now();
+    let result = packed::open(path);
+    v["validate_s"] = json!(t0.elapsed().as_secs_f64());
+    match result {
+        Ok(tree) => {
+            let leaves = tree.leaf_count();
+            let mixed = (tree.node_count() - 1) / 4;
+            v["valid"] = json!(true);
+            v["mixed_nodes"] = json!(mixed);
+            v["leaves"] = json!(leaves);
+            v["empty_nodes"] = json!(tree.node_count() - mixed - leaves);
+            v["mean"] = json!(&tree.mean()[..usize::from(tree.channels())]);
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+            );
+            Ok(())
+        }
+        Err(e) => {
+            v["valid"] = json!(false);
+            v["error"] = json!(e.to_string());
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+            );
+            Err(e.to_string())
+        }
+    }
+}
+
+fn v3(v: glam::DVec3) -> Value {
+    json!([v.x, v.y, v.z])
+}
+
+/// The loader's understanding, world space. Matrices are given in USD's
+/// row-vector layout (`rows[3]` is the translation), like
+/// `Gf.Matrix4d` from `ComputeLocalToWorldTransform`.
+fn inspect(s: &Scene) -> Result<Value, String> {
+    let mut prims = Vec::new();
+    for p in &s.prims {
+        let m = p.to_world;
+        let mut o = json!({
+            "path": p.path,
+            "type": p.shape.type_name(),
+            "world_transform": m.to_cols_array_2d(),
+            "mapping": p.mapping,
+            "material": {
+                "path": p.material.path,
+                "diffuse": p.material.diffuse,
+            },
+        });
+        match &p.shape {
+            Shape::Mesh(mesh) => {
+                o["points_world"] = json!(
+                    mesh.points
+                        .iter()
+                        .map(|q| v3(m.transform_point3(*q)))
+                        .collect::<Vec<_>>()
+                );
+                o["triangles"] = json!(mesh.triangles.len());
+                let mut charts = mesh.charts.clone();
+                charts.sort_unstable();
+                charts.dedup();
+                o["charts"] = json!(charts.len());
+                if let Some((interp, vals)) = &mesh.st_flat {
+                    o["st"] = json!({
+                        "interpolation": interp,
+                        "values": vals.iter().map(|v| [v.x, v.y]).collect::<Vec<_>>(),
+                    });
+                }
+            }
+            Shape::Sphere { radius } => {
+                o["radius"] = json!(radius);
+                o["centre_world"] = v3(m.transform_point3(glam::DVec3::ZERO));
+            }
+            Shape::Cylinder {
+                radius,
+                height,
+                axis,
+            } => {
+                o["radius"] = json!(radius);
+                o["height"] = json!(height);
+                o["axis"] = json!(axis);
+            }
+            Shape::Plane {
+                width,
+                length,
+                axis,
+                infinite,
+            } => {
+                o["width"] = json!(width);
+                o["length"] = json!(length);
+                o["axis"] = json!(axis);
+                o["infinite"] = json!(infinite);
+            }
+        }
+        if let Some(t) = &p.material.texture {
+            o["material"]["texture"] = json!({
+                "shader": t.shader,
+                "file": t.authored,
+                "resolved": t.file.display().to_string(),
+                "exists": t.file.exists(),
+                "wrap": [wrap_name(t.wrap[0]), wrap_name(t.wrap[1])],
+                "fallback": t.fallback,
+                "scale": t.scale,
+                "bias": t.bias,
+                "colour_space": format!("{:?}", t.colour_space),
+                "varname": t.varname,
+                "transform2d": t.transform,
+            });
+        }
+        prims.push(o);
+    }
+    let c = &s.camera;
+    let (w, h) = image_size(s, None, None);
+    let cam = Camera::from_usd(c, w, h)?;
+    let lights: Vec<Value> = s
+        .lights
+        .iter()
+        .map(|l| {
+            let mut o = json!({"path": l.path, "radiance": l.radiance, "shadows": l.shadows});
+            match l.kind {
+                LightKind::Distant { to_light } => {
+                    o["type"] = json!("DistantLight");
+                    o["to_light"] = v3(to_light);
+                }
+                LightKind::Sphere { position, radius } => {
+                    o["type"] = json!("SphereLight");
+                    o["position"] = v3(position);
+                    o["radius"] = json!(radius);
+                }
+            }
+            o
+        })
+        .collect();
+    Ok(json!({
+        "source": s.source.display().to_string(),
+        "prims": prims,
+        "camera": {
+            "path": c.path,
+            "world_transform": c.to_world.to_cols_array_2d(),
+            "focal_length": c.focal_length,
+            "horizontal_aperture": c.horizontal_aperture,
+            "vertical_aperture": c.vertical_aperture,
+            "horizontal_aperture_offset": c.horizontal_aperture_offset,
+            "vertical_aperture_offset": c.vertical_aperture_offset,
+            "clipping_range": c.clipping_range,
+            "projection": format!("{:?}", c.projection).to_lowercase(),
+            "resolution": [w, h],
+            "eye": v3(cam.eye),
+            "forward": v3(cam.forward),
+            "right": v3(cam.right),
+            "up": v3(cam.up),
+            "tan_half_fov": [cam.tan_half_w, cam.tan_half_h],
+            "fov_deg": cam.fov_deg(),
+        },
+        "lights": lights,
+        "effects": {"shading": s.is_lit(), "shadows": s.lights.iter().any(|l| l.shadows)},
+        "warnings": s.warnings,
+    }))
+}
+
+fn wrap_name(w: fragtex::Wrap) -> &'static str {
+    match w {
+        fragtex::Wrap::Repeat => "repeat",
+        fragtex::Wrap::Clamp => "clamp",
+        fragtex::Wrap::Mirror => "mirror",
+        fragtex::Wrap::Black => "black",
+    }
+}

@@ -1,0 +1,100 @@
+//! The study (`fragtex study`) in a reduced form: a small horizon image, the
+//! checker and the zoneplate, a few settings. Checks the structure of what it writes and
+//! its sanity: the reference's self-error is below the smallest error it
+//! judges, and each method's error falls as its effort rises. The full
+//! study is a command (`scripts/study.sh`), not a test.
+
+use std::path::Path;
+
+use fragtex_render::study::{StudyOptions, metrics, run, textures::StudyTexture};
+
+#[test]
+fn reduced_study_is_sane() {
+    let out = std::env::temp_dir().join(format!("fragtex-study-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut o = StudyOptions::quick(out.clone());
+    o.scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/scenes");
+    o.width = 64;
+    o.height = 48;
+    o.textures = vec![StudyTexture::Checker, StudyTexture::Zoneplate];
+    o.deltas = vec![1.0, 0.2, 0.05];
+    o.ss = vec![1, 2, 4];
+    o.pov.clear();
+    o.objects = false;
+    o.memory = false;
+    o.scaling = false;
+    o.min_time = 0.0;
+    o.verbose = false;
+    let s = run(&o).expect("study runs");
+
+    // structure: one row per method setting, the files it promises
+    let families = [
+        "fragtex",
+        "supersample-point",
+        "supersample-bilinear",
+        "mip-trilinear",
+        "ewa",
+    ];
+    assert_eq!(s.rows.len(), 2 * (3 + 2 * 3 + 2));
+    for f in families {
+        assert!(s.rows.iter().any(|r| r.method == f), "no {f} row");
+    }
+    assert_eq!(s.references.len(), 2);
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    assert!(csv.starts_with("scene,texture,method,setting,"));
+    assert_eq!(csv.lines().count(), 1 + s.rows.len());
+    for t in ["checker", "zoneplate"] {
+        assert!(out.join(format!("error_time_horizon_{t}.svg")).exists());
+        assert!(out.join(format!("crops_{t}.png")).exists());
+    }
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(md.contains("| fragtex | delta=0.05 |"), "{md}");
+
+    // sanity: every figure finite and in range, frame times measured
+    for r in &s.rows {
+        for e in [r.rmse_all, r.rmse_below, r.rmse_near] {
+            assert!(e.is_finite() && (0.0..=1.0).contains(&e), "{r:?}");
+        }
+        assert!(r.frame_s > 0.0, "{r:?}");
+    }
+    // the reference is 64 x 64 strata and its self-error is below the
+    // smallest error it judges, over the same pixels, on the checker. (On
+    // the zoneplate fragtex's error at small delta is as small as the
+    // reference's own noise: the study reports it net of that noise.)
+    let rf = &s.references[0];
+    assert_eq!((rf.texture.as_str(), rf.n), ("checker", 64));
+    let checker = || s.rows.iter().filter(|r| r.texture == "checker");
+    let min_below = checker()
+        .map(|r| r.rmse_below)
+        .fold(f64::INFINITY, f64::min);
+    let min_near = checker().map(|r| r.rmse_near).fold(f64::INFINITY, f64::min);
+    assert!(
+        rf.self_below < min_below,
+        "self-error {} vs {min_below}",
+        rf.self_below
+    );
+    assert!(
+        rf.self_near < min_near,
+        "self-error {} vs {min_near}",
+        rf.self_near
+    );
+    // each method's error falls as its effort rises (fragtex on the
+    // zoneplate: on the checker it is exact at every delta)
+    for (t, f) in [
+        ("zoneplate", "fragtex"),
+        ("checker", "supersample-point"),
+        ("checker", "supersample-bilinear"),
+        ("zoneplate", "supersample-point"),
+        ("zoneplate", "supersample-bilinear"),
+    ] {
+        let mut rows: Vec<_> = s
+            .rows
+            .iter()
+            .filter(|r| r.method == f && r.texture == t)
+            .collect();
+        rows.sort_by(|a, b| a.effort.total_cmp(&b.effort));
+        let errs: Vec<f64> = rows.iter().map(|r| r.rmse_below).collect();
+        assert!(metrics::falls_with_effort(&errs, 0.02), "{t} {f}: {errs:?}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -1,0 +1,231 @@
+//! Fragments by the paper's strip construction (the reference mode).
+//!
+//! At level `k`, the lines `s = i 2^-k` (one family) or `t = i 2^-k` (the
+//! other) cut the plane into strips. For one family, the footprint's
+//! vertices and the points where its sides cross the family's lines are
+//! grouped by strip; the smallest axis-aligned rectangle around each group is
+//! a fragment. That gives the set **GX** (strips across `s`, bounded by lines
+//! of constant `s`) and **GZ** (strips across `t`); the set of smaller total
+//! area is kept (algorithm steps 3-8).
+//!
+//! Why this covers the footprint without overlap: inside a strip, the
+//! extremes of the footprint's part lie at its vertices in the strip or where
+//! its sides meet the strip's lines, so the group's rectangle contains that
+//! part (rule 1); rectangles of different strips share at most a line
+//! (rule 2).
+//!
+//! Bound: in a strip of width `l`, the rectangle exceeds the part by at most
+//! `l` times the distance the outline travels across the strip's direction
+//! inside it, so the excess of family GX is at most `l Σ|Δt|` and of GZ
+//! `l Σ|Δs|`, summed over the outline's sides. For a convex quad of bounding
+//! box `w x h` these sums are `2h` and `2w`, and `min(2w, 2h) <= w + h <= P/2`,
+//! so the kept set has `excess / S <= l P / (2 S)`: estimate (8) itself is a
+//! bound. For non-convex or bow-tie quads `min(Σ|Δs|, Σ|Δt|) <= P / sqrt 2`,
+//! so the bound is `sqrt 2` times (8).
+//!
+//! Coordinates: rectangles are in the footprint's local frame; the grid lines
+//! are placed in absolute coordinates through its [`Origin`].
+
+use crate::lookup::level::side;
+use crate::lookup::quad::{Footprint, Origin};
+use crate::polygon::Rect;
+
+/// Which family of strips a fragment set was cut by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Family {
+    /// Strips between lines of constant `s` (the paper's GX).
+    Gx,
+    /// Strips between lines of constant `t` (the paper's GZ).
+    Gz,
+}
+
+impl Family {
+    fn axis(self) -> usize {
+        match self {
+            Family::Gx => 0,
+            Family::Gz => 1,
+        }
+    }
+}
+
+/// Offset to add to a local coordinate on `axis` so that level-`k` grid
+/// lines fall on multiples of `l(k)`: the tile fraction, plus for `k < 0`
+/// the tile index modulo the super-square size.
+pub fn grid_offset(origin: &Origin, axis: usize, k: i32) -> f64 {
+    let mut off = origin.frac[axis];
+    if k < 0 {
+        let m = (-k).min(62) as u32;
+        off += origin.tile[axis].rem_euclid(1i64 << m) as f64;
+    }
+    off
+}
+
+/// Number of strips of `family` at level `k` the footprint spans.
+pub fn strip_count(fp: &Footprint, family: Family, k: i32) -> f64 {
+    let a = family.axis();
+    let l = side(k);
+    let off = grid_offset(&fp.origin, a, k);
+    let (lo, hi) = if a == 0 {
+        (fp.bbox.x0, fp.bbox.x1)
+    } else {
+        (fp.bbox.y0, fp.bbox.y1)
+    };
+    ((hi + off) / l).floor() - ((lo + off) / l).floor() + 1.0
+}
+
+/// The fragments of one family at level `k`. The caller keeps
+/// [`strip_count`] within its budget.
+pub fn strips(fp: &Footprint, family: Family, k: i32) -> Vec<Rect> {
+    let a = family.axis();
+    let b = 1 - a;
+    let l = side(k);
+    let off = grid_offset(&fp.origin, a, k);
+    let lo = if a == 0 { fp.bbox.x0 } else { fp.bbox.y0 };
+    let first = ((lo + off) / l).floor();
+    let n = strip_count(fp, family, k).max(0.0) as usize;
+    // per strip: [min along a, max along a, min along b, max along b]
+    let mut acc = vec![
+        [
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY
+        ];
+        n
+    ];
+    let strip_of =
+        |x: f64| -> usize { ((((x + off) / l).floor() - first).max(0.0) as usize).min(n - 1) };
+    let line = |j: usize| (first + j as f64) * l - off;
+    let mut add = |j: usize, p: [f64; 2]| {
+        let e = &mut acc[j];
+        e[0] = e[0].min(p[a]);
+        e[1] = e[1].max(p[a]);
+        e[2] = e[2].min(p[b]);
+        e[3] = e[3].max(p[b]);
+    };
+    for poly in fp.polys() {
+        let pts = poly.points();
+        for i in 0..pts.len() {
+            let (mut p, mut q) = (pts[i], pts[(i + 1) % pts.len()]);
+            if p[a] > q[a] {
+                std::mem::swap(&mut p, &mut q);
+            }
+            let (jp, jq) = (strip_of(p[a]), strip_of(q[a]));
+            if jp == jq {
+                add(jp, p);
+                add(jp, q);
+                continue;
+            }
+            // the side crosses lines jp+1 ..= jq: each crossing point ends
+            // the side's piece in one strip and starts it in the next
+            let slope = (q[b] - p[b]) / (q[a] - p[a]);
+            add(jp, p);
+            for j in jp + 1..=jq {
+                let x = line(j);
+                let mut c = [0.0; 2];
+                c[a] = x;
+                c[b] = p[b] + (x - p[a]) * slope;
+                add(j - 1, c);
+                add(j, c);
+            }
+            add(jq, q);
+        }
+    }
+    acc.into_iter()
+        .filter(|e| e[1] > e[0] && e[3] > e[2])
+        .map(|e| {
+            if a == 0 {
+                Rect {
+                    x0: e[0],
+                    x1: e[1],
+                    y0: e[2],
+                    y1: e[3],
+                }
+            } else {
+                Rect {
+                    x0: e[2],
+                    x1: e[3],
+                    y0: e[0],
+                    y1: e[1],
+                }
+            }
+        })
+        .collect()
+}
+
+/// Total area of a fragment set.
+pub fn total_area(frags: &[Rect]) -> f64 {
+    frags.iter().map(Rect::area).sum()
+}
+
+/// Steps 3-8: both families at level `k` (a family whose strip count exceeds
+/// `budget` is skipped), keeping the one of smaller total area. `None` when
+/// both exceed the budget.
+pub fn fragments(fp: &Footprint, k: i32, budget: u32) -> Option<(Family, Vec<Rect>)> {
+    let mut best: Option<(Family, Vec<Rect>, f64)> = None;
+    for family in [Family::Gx, Family::Gz] {
+        if strip_count(fp, family, k) > f64::from(budget) {
+            continue;
+        }
+        let f = strips(fp, family, k);
+        let area = total_area(&f);
+        if best.as_ref().is_none_or(|b| area < b.2) {
+            best = Some((family, f, area));
+        }
+    }
+    best.map(|(fam, f, _)| (fam, f))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Worked example. A diamond with corners (0.5, 0), (1, 0.5), (0.5, 1),
+    /// (0, 0.5) (tile units; area 0.5, perimeter 2 sqrt 2). At level 1
+    /// (strips of width 1/2): GX has two strips [0, 0.5] and [0.5, 1], each
+    /// with points spanning t in [0, 1], so two rectangles 0.5 x 1 of total
+    /// area 1; GZ likewise. The ratio is 1 / 0.5 = 2. At level 2, GX strips
+    /// [0, .25], [.25, .5], ...: t-extents 0.5, 1, 1, 0.5 (the outer strips
+    /// hold the points (0, .5), (.25, .25), (.25, .75)), total area
+    /// 0.25 * 3 = 0.75, ratio 1.5.
+    #[test]
+    fn diamond_worked_example() {
+        let q = [[0.5, 0.0], [1.0, 0.5], [0.5, 1.0], [0.0, 0.5]];
+        let fp = Footprint::new(&q).unwrap();
+        let (_, f1) = fragments(&fp, 1, 100).unwrap();
+        assert_eq!(f1.len(), 2);
+        assert!((total_area(&f1) - 1.0).abs() < 1e-15);
+        let (_, f2) = fragments(&fp, 2, 100).unwrap();
+        assert_eq!(f2.len(), 4);
+        assert!((total_area(&f2) - 0.75).abs() < 1e-15);
+    }
+
+    /// GX vs GZ: a rectangle 1 wide (s) and 0.1 tall (t), rotated slightly,
+    /// cut at level 3 (l = 1/8). Strips across s (GX) follow the long sides,
+    /// whose slant wastes little in each narrow strip; strips across t (GZ)
+    /// are 1/8 tall, taller than the whole footprint's thickness, and each
+    /// rectangle spans the full length: GX must win.
+    #[test]
+    fn keeps_the_family_of_smaller_area() {
+        let (c, s) = (0.05f64.cos(), 0.05f64.sin());
+        let rot = |x: f64, y: f64| [0.1 + c * x - s * y, 0.3 + s * x + c * y];
+        let q = [rot(0.0, 0.0), rot(1.0, 0.0), rot(1.0, 0.1), rot(0.0, 0.1)];
+        let fp = Footprint::new(&q).unwrap();
+        let gx = total_area(&strips(&fp, Family::Gx, 3));
+        let gz = total_area(&strips(&fp, Family::Gz, 3));
+        assert!(gx < gz, "{gx} {gz}");
+        assert_eq!(fragments(&fp, 3, 100).unwrap().0, Family::Gx);
+    }
+
+    #[test]
+    fn huge_levels_below_zero_align_to_super_squares() {
+        // tile 5, frac 0: at k = -2 lines are at multiples of 4 tiles, so a
+        // footprint from 5 to 13 spans strips [4,8), [8,12), [12,16)
+        let q = [[5.0, 0.0], [13.0, 0.0], [13.0, 1.0], [5.0, 1.0]];
+        let fp = Footprint::new(&q).unwrap();
+        assert_eq!(strip_count(&fp, Family::Gx, -2), 3.0);
+        let f = strips(&fp, Family::Gx, -2);
+        assert_eq!(f.len(), 3);
+        assert!((total_area(&f) - 8.0).abs() < 1e-12);
+    }
+}

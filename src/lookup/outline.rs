@@ -1,0 +1,438 @@
+//! The outline integrator: the level-`g` squares' integral over a
+//! footprint, computed along its outline from [`PrefixTables`].
+//!
+//! # What is computed
+//! The descent ([`crate::lookup::descent`]) returns
+//!
+//! ```text
+//! Σ over level-g squares Q of  mean(Q) · area(footprint ∩ Q)
+//! ```
+//!
+//! (uniform leaves above `g` standing for all their level-`g` squares). That
+//! is the integral over the footprint of `f_g`, the texture replaced by its
+//! level-`g` means: a piecewise-constant function on the level-`g` grid. This
+//! module computes the same number another way. Cut the footprint into
+//! horizontal strips one level-`g` row high: the method's GX strips, with
+//! their ends exactly on the outline instead of rounded out to whole squares
+//! (so the area ratio is exactly 1). Along row `r`, with the row prefix
+//! integrals `F_r` and `G_r` of [`PrefixTables`], by Green's theorem, for a
+//! counter-clockwise polygon `P`, `∫∫_P f_g = ∮_∂P F_r(s) dt`. On an edge
+//! piece inside one row, from `(s_a, t_a)` to `(s_b, t_b)`, `s` is linear in
+//! `t`, so
+//!
+//! ```text
+//! ∫ F_r(s(t)) dt = (t_b - t_a) · (G_r(s_b) - G_r(s_a)) / (s_b - s_a)
+//! ```
+//!
+//! exactly. A strip's cost is therefore O(1) however many squares it spans,
+//! and a footprint costs O(rows its outline crosses), not O(squares it
+//! touches). Uniform regions give no saving here (the descent's advantage),
+//! but no clipping is done at all (its cost).
+//!
+//! # Space and units
+//! Points are in the footprint's local frame, tile units. Beyond the unit
+//! tile the tables' functions continue over the tiled plane (repeat, or
+//! mirror with reflected odd tiles), relative to the footprint's own origin
+//! tile, so values stay small however far the footprint lies from the
+//! origin.
+//!
+//! # Precision
+//! In f64: the `G` difference divided by `s_b - s_a` is used only when the
+//! piece spans at least one column (so the division amplifies rounding by at
+//! most `1 / column width` relative to `G`'s own magnitude); shorter pieces
+//! cross at most one column edge and are integrated cell by cell with the
+//! exact midpoint rule (`F` is linear inside a cell). The caller keeps
+//! footprints narrower than [`MIN_EXTENT`] and wider than [`MAX_TILES`]
+//! on the descent ([`crate::lookup::adaptive`]).
+
+use crate::lookup::fragment::Family;
+use crate::lookup::quad::Footprint;
+use crate::lookup::wrap::Wrap;
+use crate::polygon::Pt;
+use crate::texture::prefix_tables::{PrefixTables, Strips};
+
+/// Footprints narrower than this (tile units, on either axis) are left to
+/// the descent: their outline integral would cancel most of its digits.
+pub const MIN_EXTENT: f64 = 1e-6;
+
+/// Footprints wider than this many tiles are left to the descent, which
+/// takes whole tiles (and `2^m x 2^m` blocks of them) at once.
+pub const MAX_TILES: f64 = 64.0;
+
+/// What one outline integration gathered.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Outline {
+    /// `Σ colour × area × weight`, per channel.
+    pub sum: [f64; 4],
+    /// Row strips (the footprint's fragments at level `g`).
+    pub strips: u32,
+    /// Strip pieces in distinct tiles along `s` (daughter fragments).
+    pub daughters: u64,
+    /// Edge pieces evaluated (the cost).
+    pub steps: u32,
+    /// The family of the last footprint integrated.
+    pub family: Option<Family>,
+}
+
+/// `x.floor()` for the plane coordinates here (`|x| <= MAX_TILES + 2`,
+/// finite): a truncating cast and one compare, where `f64::floor` is a libm
+/// call on the x86-64 baseline (no SSE4.1 `roundsd`), a tenth of a step's
+/// time.
+#[inline]
+fn floor(x: f64) -> f64 {
+    let t = (x as i64) as f64;
+    if t > x { t - 1.0 } else { t }
+}
+
+/// One level's evaluation context for a footprint.
+///
+/// Axes are the strips' own: `[along, across]` (`[s, t]` for rows, `[t, s]`
+/// for columns), and so are the points passed in.
+struct Eval<'a> {
+    st: &'a Strips,
+    ch: usize,
+    /// Mirror, and the origin tile's parity, per axis `[along, across]`.
+    mirror: [bool; 2],
+    odd: [bool; 2],
+}
+
+impl Eval<'_> {
+    /// Whether plane tile `m` (relative to the origin tile) on `axis` is
+    /// reflected.
+    #[inline]
+    fn reflected(&self, axis: usize, m: i64) -> bool {
+        self.mirror[axis] && (self.odd[axis] ^ (m.rem_euclid(2) == 1))
+    }
+
+    /// Reflected tiles among `[min(0, m), max(0, m))`, signed like `m`.
+    #[inline]
+    fn reflected_before(&self, m: i64) -> f64 {
+        if !self.mirror[0] {
+            return 0.0;
+        }
+        let odd_in = |x: i64| x.div_euclid(2); // odd integers in [0, x), signed
+        let odd = (odd_in(m) - odd_in(0)) as f64; // signed count of odd i
+        // absolute tile = origin + i: reflected when that is odd
+        if self.odd[0] { m as f64 - odd } else { odd }
+    }
+
+    /// `[F, G]` inside the unit tile at texture coordinate `u` in `[0, 1]`,
+    /// row `r`, for every channel.
+    #[inline]
+    fn unit(&self, r: usize, u: f64) -> ([f64; 4], [f64; 4]) {
+        let x = &self.st.along;
+        let j = x.cell(u);
+        let e0 = x.edges[j];
+        let w = x.edges[j + 1] - e0;
+        let d = u - e0;
+        let (i0, i1) = (self.st.index(r, j), self.st.index(r, j + 1));
+        let (mut f, mut g) = ([0.0; 4], [0.0; 4]);
+        for c in 0..self.ch {
+            let [f0, g0] = self.st.fg[i0 + c];
+            let f1 = self.st.fg[i1 + c][0];
+            let v = (f1 - f0) / w;
+            f[c] = f0 + v * d;
+            g[c] = g0 + d * (f0 + 0.5 * v * d);
+        }
+        (f, g)
+    }
+
+    /// `[F, G]` at plane coordinate `sigma` (tile units from the origin
+    /// tile's left edge), row `r`.
+    fn plane(&self, r: usize, sigma: f64) -> ([f64; 4], [f64; 4]) {
+        let last = r * self.ch;
+        let mf = floor(sigma);
+        let m = mf as i64;
+        let u = sigma - mf;
+        let refl = self.reflected(0, m);
+        let (fu, gu) = if refl {
+            self.unit(r, 1.0 - u)
+        } else {
+            self.unit(r, u)
+        };
+        let nref = self.reflected_before(m);
+        let (mut f, mut g) = ([0.0; 4], [0.0; 4]);
+        for c in 0..self.ch {
+            let [t, g1] = self.st.total[last + c];
+            let gm = t * mf * (mf - 1.0) * 0.5 + mf * g1 + nref * (t - 2.0 * g1);
+            if refl {
+                f[c] = mf * t + t - fu[c];
+                g[c] = gm + mf * t * u + t * u - (g1 - gu[c]);
+            } else {
+                f[c] = mf * t + fu[c];
+                g[c] = gm + mf * t * u + gu[c];
+            }
+        }
+        (f, g)
+    }
+
+    /// Left edge (plane coordinate) of the cell holding `sigma`.
+    fn cell_left(&self, sigma: f64) -> f64 {
+        let mf = floor(sigma);
+        let u = sigma - mf;
+        let x = &self.st.along;
+        if self.reflected(0, mf as i64) {
+            let j = x.cell(1.0 - u);
+            mf + 1.0 - x.edges[j + 1]
+        } else {
+            mf + x.edges[x.cell(u)]
+        }
+    }
+
+    /// Mean of `F` over `[sa, sb]` along row `r`, per channel.
+    fn mean_f(&self, r: usize, sa: f64, sb: f64) -> [f64; 4] {
+        let d = sb - sa;
+        let mut out = [0.0; 4];
+        if d.abs() >= self.st.along.min_width {
+            let (_, ga) = self.plane(r, sa);
+            let (_, gb) = self.plane(r, sb);
+            for c in 0..self.ch {
+                out[c] = (gb[c] - ga[c]) / d;
+            }
+            return out;
+        }
+        let (lo, hi) = if sa <= sb { (sa, sb) } else { (sb, sa) };
+        let b = self.cell_left(hi);
+        if b > lo && b < hi {
+            // one column edge inside: F is linear on each side of it
+            let (f1, _) = self.plane(r, 0.5 * (lo + b));
+            let (f2, _) = self.plane(r, 0.5 * (b + hi));
+            let (w1, w2) = (b - lo, hi - b);
+            for c in 0..self.ch {
+                out[c] = (w1 * f1[c] + w2 * f2[c]) / (w1 + w2);
+            }
+        } else {
+            out = self.plane(r, 0.5 * (lo + hi)).0;
+        }
+        out
+    }
+
+    /// Row edges (plane-relative, within tile `mt`) of band `i`: band `i`
+    /// counts from the tile's low `t` side, reflected tiles included.
+    #[inline]
+    fn band(&self, mt: i64, i: usize) -> (f64, f64, usize) {
+        let y = &self.st.across;
+        let ny = y.cells();
+        let m = mt as f64;
+        if self.reflected(1, mt) {
+            let r = ny - 1 - i;
+            (m + 1.0 - y.edges[r + 1], m + 1.0 - y.edges[r], r)
+        } else {
+            (m + y.edges[i], m + y.edges[i + 1], i)
+        }
+    }
+
+    /// The band holding plane coordinate `tau`.
+    #[inline]
+    fn band_of(&self, tau: f64) -> (i64, usize) {
+        let mf = floor(tau);
+        let mt = mf as i64;
+        let v = tau - mf;
+        let y = &self.st.across;
+        if self.reflected(1, mt) {
+            (mt, y.cells() - 1 - y.cell(1.0 - v))
+        } else {
+            (mt, y.cell(v))
+        }
+    }
+
+    /// `∫ F dt` along the edge `p -> q` (plane coordinates).
+    fn edge(&self, p: Pt, q: Pt, acc: &mut Outline) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        let dt = q[1] - p[1];
+        if dt == 0.0 {
+            return out;
+        }
+        let (lo, hi, sign) = if dt > 0.0 {
+            (p[1], q[1], 1.0)
+        } else {
+            (q[1], p[1], -1.0)
+        };
+        let slope = (q[0] - p[0]) / dt;
+        let at = |t: f64| p[0] + (t - p[1]) * slope;
+        let ny = self.st.across.cells();
+        let (mut mt, mut i) = self.band_of(lo);
+        loop {
+            let (b0, b1, r) = self.band(mt, i);
+            let (ta, tb) = (b0.max(lo), b1.min(hi));
+            if tb > ta {
+                acc.steps = acc.steps.saturating_add(1);
+                let m = self.mean_f(r, at(ta), at(tb));
+                for c in 0..self.ch {
+                    out[c] += sign * (tb - ta) * m[c];
+                }
+            }
+            if b1 >= hi {
+                break;
+            }
+            i += 1;
+            if i == ny {
+                i = 0;
+                mt += 1;
+            }
+        }
+        out
+    }
+}
+
+/// Integrate `f_g` over the footprint along its outline with strips of
+/// `family`, adding `weight × Σ colour × area` to `acc`. `wrap` is per axis
+/// `[s, t]`; only mirror vs anything else matters (clamp and black must
+/// have been reduced to a tiled plane by [`crate::lookup::wrap::pieces`], whose
+/// pieces lie in one tile). The caller picks `family` with [`family`].
+pub fn integrate(
+    tables: &PrefixTables,
+    g: usize,
+    family: Family,
+    fp: &Footprint,
+    wrap: [Wrap; 2],
+    weight: f64,
+    acc: &mut Outline,
+) {
+    let lv = &tables.levels[g];
+    // strips' own axes: rows run along s, columns along t; swapping the
+    // axes reverses the outline's orientation, hence the sign
+    let (st, ax, sign) = match family {
+        Family::Gz => (&lv.rows, [0, 1], 1.0),
+        Family::Gx => (&lv.cols, [1, 0], -1.0),
+    };
+    let ev = Eval {
+        st,
+        ch: tables.channels,
+        mirror: ax.map(|a| wrap[a] == Wrap::Mirror),
+        odd: ax.map(|a| fp.origin.tile[a].rem_euclid(2) == 1),
+    };
+    let frac = ax.map(|a| fp.origin.frac[a]);
+    let n_across = st.across.cells() as i64;
+    let mut sum = [0.0; 4];
+    for poly in fp.polys() {
+        let pts = poly.points();
+        let (mut tmin, mut tmax) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
+        let own = |p: &Pt| [p[ax[0]] + frac[0], p[ax[1]] + frac[1]];
+        for (k, p) in pts.iter().enumerate() {
+            let a = own(p);
+            let b = own(&pts[(k + 1) % pts.len()]);
+            (tmin, tmax) = (tmin.min(a[1]), tmax.max(a[1]));
+            (smin, smax) = (smin.min(a[0]), smax.max(a[0]));
+            let e = ev.edge(a, b, acc);
+            for c in 0..ev.ch {
+                sum[c] += e[c];
+            }
+        }
+        let (m0, i0) = ev.band_of(tmin);
+        let (m1, i1) = ev.band_of(tmax);
+        let strips = (m1 - m0) * n_across + i1 as i64 - i0 as i64 + 1;
+        let tiles = smax.floor() - smin.floor() + 1.0;
+        acc.strips = acc
+            .strips
+            .saturating_add(strips.clamp(0, u32::MAX as i64) as u32);
+        acc.daughters = acc
+            .daughters
+            .saturating_add((strips as f64 * tiles).min(u64::MAX as f64) as u64);
+    }
+    for (a, v) in acc.sum.iter_mut().zip(sum) {
+        *a += sign * weight * v;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::texture::Texture;
+    use crate::texture::raster::{Texels, build_tree};
+    use crate::texture::tree::Tree;
+
+    fn tree(w: u32, h: u32) -> Tree {
+        let mut v = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let a = ((x * 7 + y * 13) % 11) as f32 / 10.0;
+                v.extend([a, 1.0 - a, 0.5 * a]);
+            }
+        }
+        build_tree(
+            &Texels::from_linear_premultiplied(v, w, h, 3).unwrap(),
+            None,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn fast_floor_is_floor() {
+        for x in [
+            -70.5, -3.0, -2.999, -1e-300, -0.0, 0.0, 1e-300, 0.5, 1.0, 2.75, 66.0,
+        ] {
+            assert_eq!(floor(x), x.floor(), "{x}");
+        }
+    }
+
+    #[test]
+    fn mirror_reflected_tile_counts() {
+        let lv = PrefixTables::build(&tree(2, 2), usize::MAX).unwrap();
+        for odd in [false, true] {
+            let ev = Eval {
+                st: &lv.levels[0].rows,
+                ch: 3,
+                mirror: [true, true],
+                odd: [odd, odd],
+            };
+            for m in -5i64..6 {
+                let (lo, hi) = (m.min(0), m.max(0));
+                let n = (lo..hi).filter(|&i| ev.reflected(0, i)).count() as f64;
+                let want = if m < 0 { -n } else { n };
+                assert_eq!(ev.reflected_before(m), want, "m {m} odd {odd}");
+            }
+        }
+    }
+
+    /// The outline integral equals the descent's (same level-g means, same
+    /// exact coverage) for every wrap mode, level, size and position.
+    #[test]
+    fn outline_matches_descent() {
+        use crate::lookup::filter::{FilterOptions, Mode, filter_footprint};
+        use crate::yardstick::reference::SplitMix;
+        let trees = [tree(16, 16), tree(13, 7)];
+        let mut rng = SplitMix(7);
+        let wraps = [Wrap::Repeat, Wrap::Mirror, Wrap::Clamp, Wrap::Black];
+        let mut outlined = 0;
+        let mut families = [0, 0];
+        for n in 0..4000 {
+            let t = Texture::new(trees[n % 2].clone()).with_prefix_tables(usize::MAX);
+            let far = [0.0, 3.0, -7.0, 1e7][n % 4];
+            let c = [far + 4.0 * rng.next_f64() - 2.0, 4.0 * rng.next_f64() - 2.0];
+            let size = [0.02, 0.3, 1.5][n % 3];
+            let q: crate::Quad = std::array::from_fn(|i| {
+                let a = i as f64 * std::f64::consts::FRAC_PI_2 + 0.3 * rng.next_f64();
+                let r = size * (0.2 + rng.next_f64());
+                [
+                    c[0] + r * a.cos(),
+                    c[1] + r * (1.0 + 3.0 * rng.next_f64()) * a.sin(),
+                ]
+            });
+            let wrap = [wraps[n % 4], wraps[(n / 4) % 4]];
+            let delta = [0.5, 0.05, 0.001][n % 3];
+            let o = |mode| FilterOptions {
+                wrap,
+                mode,
+                ..FilterOptions::default()
+            };
+            let a = filter_footprint(&q, &t, delta, &o(Mode::Adaptive)).unwrap();
+            let d = filter_footprint(&q, &t, delta, &o(Mode::Descent)).unwrap();
+            outlined += usize::from(a.outline_steps > 0);
+            families[usize::from(a.family == Some(Family::Gx))] += usize::from(a.outline_steps > 0);
+            for c in 0..3 {
+                let err = (a.colour[c] - d.colour[c]).abs();
+                assert!(
+                    err < 1e-6,
+                    "{n}: {q:?} {wrap:?} delta {delta}: {a:?} vs {d:?}"
+                );
+            }
+        }
+        assert!(outlined > 2000, "outline path taken {outlined} times");
+        assert!(
+            families[0] > 500 && families[1] > 500,
+            "rows, columns: {families:?}"
+        );
+    }
+}
