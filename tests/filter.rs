@@ -488,6 +488,76 @@ fn hard_case_non_finite_inputs_are_errors() {
     assert!(filter_footprint(&good, &t, 0.05, &zero).is_err());
 }
 
+/// Corners mixing ordinary values with subnormal, tiny and near-integer
+/// ones (fuzzing's `nan-mirror-clamp-subnormal-slope`: an edge whose `dt`
+/// is subnormal made its slope infinite and the outline NaN): every mode,
+/// wrap and magnification on grey, RGBA and vector textures stays finite and
+/// within the texels' range, or is an error.
+#[test]
+fn hard_case_subnormal_and_tiny_coordinates_stay_in_range() {
+    let vals = [
+        0.0,
+        0.3,
+        -0.3,
+        4.19e-310,
+        -4.19e-310,
+        5e-324,
+        1e-300,
+        -1e-300,
+        1e-200,
+        1e-30,
+        1e-12,
+        0.300_000_016_763_806_33,
+        14.6,
+        -14.6,
+        1.0,
+        0.999_999_999_999_999_9,
+        0.5,
+        2.0,
+        -1.0,
+        1e-7,
+    ];
+    let grey: Vec<f32> = (0..13 * 9).map(|i| ((i * 7) % 11) as f32 / 10.0).collect();
+    let rgba: Vec<f32> = (0..4 * 5 * 4).map(|i| ((i * 5) % 9) as f32 / 8.0).collect();
+    let vector = VectorTexture::checker(3, [1.0, 1.0, 0.0, 0.0], [0.0; 4], 2)
+        .with_polygon(&[[0.1, 0.1], [0.8, 0.3], [0.4, 0.9]], [0.25, 0.5, 0.0, 0.0]);
+    let textures = [
+        build_texture(&Texels::from_f32(&grey, 13, 9, 1, 13).unwrap(), None).unwrap(),
+        build_texture(&Texels::from_f32(&rgba, 4, 5, 4, 16).unwrap(), None).unwrap(),
+        Texture::new(build_vector_tree(&vector, 6, None).unwrap()),
+    ];
+    let wraps = [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror, Wrap::Black];
+    let mut rng = fragtex::yardstick::reference::SplitMix(0x9e37_79b9_7f4a_7c15);
+    let mut pick = |n: usize| (rng.next_u64() % n as u64) as usize;
+    let mut looked = 0;
+    for _ in 0..1000 {
+        let q: Quad = std::array::from_fn(|_| [vals[pick(vals.len())], vals[pick(vals.len())]]);
+        let delta = [1.5e-47, 0.05, 1e-10][pick(3)];
+        let tex = &textures[pick(3)];
+        let wrap = [wraps[pick(4)], wraps[pick(4)]];
+        for mode in [Mode::Adaptive, Mode::Descent, Mode::Strips] {
+            for magnification in [Magnification::Box, Magnification::Bilinear] {
+                let o = FilterOptions {
+                    wrap,
+                    mode,
+                    magnification,
+                    ..FilterOptions::default()
+                };
+                if let Ok(f) = filter_footprint(&q, tex, delta, &o) {
+                    looked += 1;
+                    assert!(
+                        f.colour
+                            .iter()
+                            .all(|c| c.is_finite() && (-1e-3..=1.0 + 1e-3).contains(c)),
+                        "{q:?} delta {delta:e} {o:?}: {f:?}"
+                    );
+                }
+            }
+        }
+    }
+    assert!(looked > 2_500, "{looked} lookups succeeded");
+}
+
 #[test]
 fn hard_case_grazing_sliver_is_bounded_and_flagged() {
     // a horizon-like sliver: 3 texels wide, 40 tiles long, at a tiny delta;

@@ -118,13 +118,15 @@ pub fn strips(fp: &Footprint, family: Family, k: i32) -> Vec<Rect> {
             }
             // the side crosses lines jp+1 ..= jq: each crossing point ends
             // the side's piece in one strip and starts it in the next
-            let slope = (q[b] - p[b]) / (q[a] - p[a]);
+            // the crossing by the edge parameter, not a slope: db / da
+            // overflows when da is subnormal (or below |db| / f64::MAX)
+            let (da, db) = (q[a] - p[a], q[b] - p[b]);
             add(jp, p);
             for j in jp + 1..=jq {
                 let x = line(j);
                 let mut c = [0.0; 2];
                 c[a] = x;
-                c[b] = p[b] + (x - p[a]) * slope;
+                c[b] = p[b] + db * ((x - p[a]) / da).clamp(0.0, 1.0);
                 add(j - 1, c);
                 add(j, c);
             }

@@ -248,8 +248,20 @@ impl Eval<'_> {
         } else {
             (q[1], p[1], -1.0)
         };
-        let slope = (q[0] - p[0]) / dt;
-        let at = |t: f64| p[0] + (t - p[1]) * slope;
+        // s at t by the edge parameter (t - p_t) / dt in [0, 1], not by a
+        // slope ds / dt: that overflows to infinity when dt is subnormal
+        // (or below |ds| / f64::MAX), and (t - p_t) * slope is then
+        // 0 * inf = NaN at the edge's own end
+        let ds = q[0] - p[0];
+        let at = |t: f64| {
+            if t == p[1] {
+                p[0]
+            } else if t == q[1] {
+                q[0]
+            } else {
+                p[0] + ds * ((t - p[1]) / dt).clamp(0.0, 1.0)
+            }
+        };
         let ny = self.st.across.cells();
         let (mut mt, mut i) = self.band_of(lo);
         loop {
