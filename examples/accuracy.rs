@@ -35,7 +35,7 @@ use rayon::prelude::*;
 
 #[path = "../benches/common/mod.rs"]
 mod common;
-use common::{Class, DELTAS, photo, vector_texture};
+use common::{Class, DELTAS, ROW0, horizon_quads, photo, vector_texture};
 
 use fragtex::texture::colour::ColourSpace;
 use fragtex::texture::vector::{self, VectorTexture};
@@ -476,90 +476,6 @@ fn run_classes(tex: &ClassTexture, n: usize, cells: &mut Vec<Cell>, yards: &mut 
 
 // ---------------------------------------------------------------------------
 // Part 2: the horizon scene
-
-const HW: usize = 512;
-const HH: usize = 384;
-/// First pixel row whose four corners are all below the horizon.
-const ROW0: usize = 109;
-
-type V3 = [f64; 3];
-
-fn normalize(v: V3) -> V3 {
-    let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-    [v[0] / l, v[1] / l, v[2] / l]
-}
-
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-/// Texture coordinates `(u, v)` where the ray through image point `(x, y)`
-/// hits the plane `y = 0` (horizon.md), `None` at or above the horizon.
-struct Camera {
-    f: V3,
-    r: V3,
-    up: V3,
-    at: f64,
-    t: f64,
-}
-
-impl Camera {
-    fn new() -> Camera {
-        let f = normalize([0.0, -0.25, 1.0]);
-        let r = normalize(cross(f, [0.0, 1.0, 0.0]));
-        let up = cross(r, f);
-        let t = (30.0f64).to_radians().tan();
-        let a = HW as f64 / HH as f64;
-        Camera {
-            f,
-            r,
-            up,
-            at: a * t,
-            t,
-        }
-    }
-
-    fn uv(&self, x: f64, y: f64) -> Option<[f64; 2]> {
-        let a = (2.0 * x / HW as f64 - 1.0) * self.at;
-        let b = (1.0 - 2.0 * y / HH as f64) * self.t;
-        let d: V3 = [0, 1, 2].map(|i| self.f[i] + a * self.r[i] + b * self.up[i]);
-        if d[1] >= 0.0 {
-            return None;
-        }
-        let t = -1.0 / d[1];
-        // E = (0, 1, 0): P.x = t D.x, P.z = t D.z
-        Some([t * d[0] / 4.0, t * d[2] / 4.0])
-    }
-}
-
-/// Pixel quads of every `step`-th row of `ROW0..HH` (every column),
-/// row-major, with their pixel `(i, j)`.
-fn horizon_quads(step: usize) -> (Vec<Quad>, Vec<(usize, usize)>) {
-    let cam = Camera::new();
-    let nr = HH - ROW0 + 1;
-    let mut grid = vec![[0.0; 2]; (HW + 1) * nr];
-    for jj in 0..nr {
-        for i in 0..=HW {
-            grid[jj * (HW + 1) + i] = cam
-                .uv(i as f64, (ROW0 + jj) as f64)
-                .expect("corner below the horizon");
-        }
-    }
-    let g = |i: usize, jj: usize| grid[jj * (HW + 1) + i];
-    let mut out = Vec::new();
-    let mut px = Vec::new();
-    for jj in (0..nr - 1).step_by(step) {
-        for i in 0..HW {
-            out.push([g(i, jj), g(i + 1, jj), g(i + 1, jj + 1), g(i, jj + 1)]);
-            px.push((i, ROW0 + jj));
-        }
-    }
-    (out, px)
-}
 
 struct HorizonCell {
     texture: &'static str,

@@ -11,8 +11,9 @@
 //!
 //! The `.ftree` route builds the tree straight from the texel function
 //! (`raster::build_tree_from_fn`, linear `code / 255` like `fragtex pack
-//! --raw` of the PNG), so the texels are never held in memory; the result is
-//! byte-identical to `fragtex pack --raw OUT.png -o OUT.ftree`.
+//! --raw` of the PNG), so the texels are never held in memory, then its
+//! prefix tables; the result is byte-identical to `fragtex pack --raw
+//! OUT.png -o OUT.ftree`.
 
 use std::path::PathBuf;
 
@@ -46,11 +47,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             |x, y| [f32::from(code(x, y, n)) / 255.0, 0.0, 0.0, 0.0],
             None,
         )?;
-        fragtex::packed::save(&tree, fragtex::packed::Encoding::Linear, &out)?;
+        let texture = fragtex::Texture::new(tree)
+            .with_prefix_tables(fragtex::texture::prefix_tables::DEFAULT_PREFIX_BYTES);
+        fragtex::packed::save(&texture, fragtex::packed::Encoding::Linear, &out)?;
         eprintln!(
-            "{n} x {n}: {} nodes, {} node bytes in {:.1} s -> {}",
-            tree.node_count(),
-            tree.node_bytes().len(),
+            "{n} x {n}: {} layout, {} bytes (tree and tables) in {:.1} s -> {}",
+            if texture.tree().is_dense() {
+                "dense"
+            } else {
+                "record"
+            },
+            texture.bytes(),
             t0.elapsed().as_secs_f64(),
             out.display()
         );

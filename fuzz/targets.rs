@@ -38,18 +38,30 @@ fn probe(tree: &Texture) {
 /// same bytes (but for the minor version, which readers ignore and the
 /// writer sets to its own, and so the header checksum).
 pub fn packed(data: &[u8]) {
-    let Ok((tree, header)) = packed::from_bytes(data, Path::new("fuzz.ftree")) else {
+    let Ok((texture, header)) = packed::from_bytes(data, Path::new("fuzz.ftree")) else {
         return;
     };
     let mut again = Vec::with_capacity(data.len());
-    packed::write(&tree, header.encoding, &mut again).expect("write to memory");
+    if header.version_major == 1 {
+        packed::write_v1(texture.tree(), header.encoding, &mut again)
+    } else {
+        packed::write(&texture, header.encoding, &mut again)
+    }
+    .expect("write to memory");
     let mut want = data.to_vec();
-    want[10..12].copy_from_slice(&packed::VERSION_MINOR.to_le_bytes());
+    // the version-1 writer writes minor version 0
+    let minor = if header.version_major == 1 {
+        0
+    } else {
+        packed::VERSION_MINOR
+    };
+    want[10..12].copy_from_slice(&minor.to_le_bytes());
     let crc = crc32fast::hash(&want[..60]);
     want[60..64].copy_from_slice(&crc.to_le_bytes());
     assert_eq!(again, want, "accepted file does not round-trip");
+    let tree = texture.tree();
     assert_eq!(tree.nodes().len(), tree.node_count());
-    probe(&Texture::new(tree));
+    probe(&texture);
 }
 
 /// Small trees of each kind for the filter target, built once. Values lie

@@ -1,6 +1,7 @@
-//! Packed tree files: lookups on a packed tree (mapped or read) equal the
-//! in-memory tree's bit for bit, and every kind of damaged or crafted file
-//! is an error, never a panic.
+//! Packed texture files: lookups on a packed texture (mapped or read)
+//! equal the in-memory texture's bit for bit, tables included; version 1
+//! files still open; and every kind of damaged or crafted file, of either
+//! version, is an error, never a panic.
 
 mod common;
 
@@ -21,9 +22,17 @@ fn scratch(name: &str) -> PathBuf {
     dir.join(name)
 }
 
+/// A version-1 file of `tree` (its records).
 fn bytes_of(tree: &Tree) -> Vec<u8> {
     let mut v = Vec::new();
-    packed::write(tree, Encoding::Linear, &mut v).unwrap();
+    packed::write_v1(tree, Encoding::Linear, &mut v).unwrap();
+    v
+}
+
+/// A version-2 file of `texture`.
+fn bytes_v2(texture: &Texture) -> Vec<u8> {
+    let mut v = Vec::new();
+    packed::write(texture, Encoding::Linear, &mut v).unwrap();
     v
 }
 
@@ -116,9 +125,9 @@ fn packed_lookups_equal_in_memory_lookups_bit_for_bit() {
     for (name, texture) in trees() {
         let tree = texture.tree();
         let path = scratch(&format!("{}.ftree", name.replace(' ', "_")));
-        packed::save(tree, Encoding::Srgb, &path).unwrap();
+        packed::save(&texture, Encoding::Srgb, &path).unwrap();
         let (mapped, h) = packed::open_with_header(&path).unwrap();
-        assert!(mapped.is_mapped(), "{name}");
+        assert!(mapped.tree().is_mapped(), "{name}");
         assert_eq!(
             (h.channels, h.width, h.height, h.depth, h.source),
             (
@@ -130,38 +139,39 @@ fn packed_lookups_equal_in_memory_lookups_bit_for_bit() {
             )
         );
         assert_eq!(h.encoding, Encoding::Srgb);
-        assert_eq!(h.node_count as usize, tree.node_count());
-        assert_eq!(mapped.node_bytes(), tree.node_bytes(), "{name}");
+        assert_eq!(h.is_dense(), tree.is_dense(), "{name}");
+        assert_eq!(h.has_tables(), texture.prefix_tables().is_some(), "{name}");
+        assert_eq!(mapped.tree().node_count(), tree.node_count(), "{name}");
+        assert_eq!(mapped.tree().records(), tree.records(), "{name}");
+        assert_eq!(mapped.bytes(), texture.bytes(), "{name}");
         let (read, _) = packed::read(&path).unwrap();
-        assert!(!read.is_mapped());
+        assert!(!read.tree().is_mapped());
         // load_texture dispatches on the extension
         let loaded = fragtex::load::load_texture(&path, &Default::default(), None).unwrap();
         assert!(loaded.tree().is_mapped());
-        // packed trees carry no prefix tables (building them would read the
-        // whole file); without tables the in-memory tree takes the same
-        // paths, and with the same tables attached so does the packed one
-        let (mapped, read) = (Texture::new(mapped), Texture::new(read));
-        let bare = texture.clone().with_prefix_tables(0);
-        same_lookups(&bare, &mapped, name);
-        same_lookups(&bare, &read, name);
-        assert!(mapped.prefix_tables().is_none() && read.prefix_tables().is_none());
-        assert!(loaded.prefix_tables().is_none());
-        let limit = fragtex::texture::prefix_tables::DEFAULT_PREFIX_BYTES;
-        same_lookups(
-            &texture.clone().with_prefix_tables(limit),
-            &mapped.clone().with_prefix_tables(limit),
-            name,
-        );
-        // a mapped tree saves back to the same bytes
+        // the tables travel with the tree: the same paths, the same bits
+        same_lookups(&texture, &mapped, name);
+        same_lookups(&texture, &read, name);
+        same_lookups(&texture, &loaded, name);
+        // a mapped texture saves back to the same bytes
         let again = scratch("again.ftree");
-        packed::save(mapped.tree(), Encoding::Srgb, &again).unwrap();
+        packed::save(&mapped, Encoding::Srgb, &again).unwrap();
         assert_eq!(
             std::fs::read(&again).unwrap(),
             std::fs::read(&path).unwrap()
         );
-        drop((mapped, loaded));
+        // version 1 files (records, no tables) still open, and look up as
+        // the same tree without tables does
+        let v1 = scratch("v1.ftree");
+        std::fs::write(&v1, bytes_of(tree)).unwrap();
+        let (old, h1) = packed::open_with_header(&v1).unwrap();
+        assert_eq!(h1.version_major, 1);
+        assert!(old.prefix_tables().is_none() && !old.tree().is_dense());
+        same_lookups(&Texture::new(tree.to_records().unwrap()), &old, name);
+        drop((mapped, loaded, old));
         std::fs::remove_file(&path).unwrap();
         std::fs::remove_file(&again).unwrap();
+        std::fs::remove_file(&v1).unwrap();
     }
 }
 
@@ -246,7 +256,7 @@ fn crafted_files_are_rejected_with_reasons() {
     };
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![
         ("magic", craft(&|b| b[0] = b'X'), "magic"),
-        ("version", craft(&|b| b[8] = 2), "version"),
+        ("version", craft(&|b| b[8] = 3), "version"),
         ("node offset", craft(&|b| put_u32(b, 12, 128)), "node array"),
         ("channels 0", craft(&|b| b[16] = 0), "channels"),
         ("channels 5", craft(&|b| b[16] = 5), "channels"),
@@ -398,7 +408,6 @@ fn random_resealed_damage_never_panics() {
         }
         reseal(&mut b);
         if let Ok((t, _)) = packed::from_bytes(&b, Path::new("r")) {
-            let t = Texture::new(t);
             accepted += 1;
             for _ in 0..4 {
                 let q = random_quad(&mut rng);
@@ -408,4 +417,215 @@ fn random_resealed_damage_never_panics() {
     }
     // bytes of the means are accepted when finite: the test reaches lookups
     assert!(accepted > 100, "{accepted}");
+}
+
+// ---------------------------------------------------------------------------
+// version 2: sections
+
+/// A small dense texture with tables (32 x 32 photo), and a record-layout
+/// one with tables over its copied means.
+fn v2_textures() -> Vec<(&'static str, Texture)> {
+    let dense = photo(32, 32);
+    assert!(dense.tree().is_dense() && dense.prefix_tables().is_some());
+    let records =
+        Texture::new(photo(9, 7).tree().to_records().unwrap()).with_prefix_tables(usize::MAX);
+    assert!(records.prefix_tables().is_some());
+    vec![("dense", dense), ("records with tables", records)]
+}
+
+#[test]
+fn v2_truncation_and_flipped_bits_are_errors() {
+    for (name, t) in v2_textures() {
+        let b = bytes_v2(&t);
+        assert!(packed::from_bytes(&b, Path::new("g")).is_ok(), "{name}");
+        for len in 0..b.len() {
+            expect_bad(&b[..len], &format!("{name}: truncated to {len}"));
+        }
+        let mut long = b.clone();
+        long.extend_from_slice(&[0; 64]);
+        expect_bad(&long, "trailing bytes");
+        for i in 0..b.len() {
+            for bit in [0, 5] {
+                let mut c = b.clone();
+                c[i] ^= 1 << bit;
+                // padding between sections is covered by no checksum: a flip
+                // there is harmless only if the reader also refuses it or
+                // reads the same texture
+                match packed::from_bytes(&c, Path::new("f")) {
+                    Err(Error::Decode { .. }) => {}
+                    Ok((u, _)) => {
+                        panic!("{name}: byte {i} bit {bit} accepted ({} bytes)", u.bytes())
+                    }
+                    Err(e) => panic!("{name}: {e}"),
+                }
+            }
+        }
+    }
+}
+
+/// Rewrite every checksum of a version-2 file (sections, section table,
+/// header) so crafted content reaches the content checks.
+fn reseal_v2(b: &mut [u8]) {
+    let n = (u32::from_le_bytes(b[32..36].try_into().unwrap()) as usize)
+        .min((b.len() - HEADER_SIZE) / 32);
+    for i in 0..n {
+        let e = HEADER_SIZE + 32 * i;
+        let off = u64::from_le_bytes(b[e + 8..e + 16].try_into().unwrap()) as usize;
+        let len = u64::from_le_bytes(b[e + 16..e + 24].try_into().unwrap()) as usize;
+        if off.checked_add(len).is_some_and(|end| end <= b.len()) {
+            let crc = crc32fast::hash(&b[off..off + len]);
+            b[e + 24..e + 28].copy_from_slice(&crc.to_le_bytes());
+        }
+    }
+    let crc = crc32fast::hash(&b[HEADER_SIZE..HEADER_SIZE + 32 * n]);
+    b[48..52].copy_from_slice(&crc.to_le_bytes());
+    let crc = crc32fast::hash(&b[..60]);
+    b[60..64].copy_from_slice(&crc.to_le_bytes());
+}
+
+/// Offset and length of section `i` (file order).
+fn section(b: &[u8], i: usize) -> (usize, usize) {
+    let e = HEADER_SIZE + 32 * i;
+    (
+        u64::from_le_bytes(b[e + 8..e + 16].try_into().unwrap()) as usize,
+        u64::from_le_bytes(b[e + 16..e + 24].try_into().unwrap()) as usize,
+    )
+}
+
+#[test]
+fn v2_crafted_files_are_rejected_with_reasons() {
+    let good = bytes_v2(&photo(32, 32));
+    // sections: means, leaves, tables
+    let (m, ml) = section(&good, 0);
+    let (l, ll) = section(&good, 1);
+    let (t, tl) = section(&good, 2);
+    let craft = |f: &dyn Fn(&mut Vec<u8>)| {
+        let mut b = good.clone();
+        f(&mut b);
+        reseal_v2(&mut b);
+        b
+    };
+    let put_u64 = |b: &mut [u8], at: usize, v: u64| b[at..at + 8].copy_from_slice(&v.to_le_bytes());
+    let put_f32 = |b: &mut [u8], at: usize, v: f32| b[at..at + 4].copy_from_slice(&v.to_le_bytes());
+    let entry = |i: usize| HEADER_SIZE + 32 * i;
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("version 3", craft(&|b| b[8] = 3), "version"),
+        ("unknown flag", craft(&|b| put_u32(b, 28, 0x10)), "flags"),
+        ("dense vector", craft(&|b| b[18] = 1), "vector"),
+        ("file length", craft(&|b| put_u64(b, 40, 12)), "header says"),
+        ("no sections", craft(&|b| put_u32(b, 32, 0)), "sections"),
+        (
+            "too many sections",
+            craft(&|b| put_u32(b, 32, 99)),
+            "sections",
+        ),
+        ("unknown kind", craft(&|b| put_u32(b, entry(0), 42)), "kind"),
+        ("two means", craft(&|b| put_u32(b, entry(1), 2)), "two"),
+        (
+            "unaligned",
+            craft(&|b| put_u64(b, entry(1) + 8, l as u64 + 4)),
+            "aligned",
+        ),
+        (
+            "overlap",
+            craft(&|b| put_u64(b, entry(1) + 8, m as u64)),
+            "order",
+        ),
+        (
+            "past the end",
+            craft(&|b| put_u64(b, entry(2) + 16, tl as u64 + 4096)),
+            "past the file",
+        ),
+        (
+            "means too short",
+            craft(&|b| put_u64(b, entry(0) + 16, ml as u64 - 4)),
+            "needs",
+        ),
+        (
+            "tables flag off",
+            craft(&|b| put_u32(b, 28, 2)),
+            "flags call for",
+        ),
+        (
+            "records flag",
+            craft(&|b| put_u32(b, 28, 4)),
+            "flags call for",
+        ),
+        (
+            "reserved entry bytes",
+            craft(&|b| b[entry(0) + 4] = 1),
+            "reserved",
+        ),
+        // content
+        (
+            "NaN mean",
+            craft(&|b| put_f32(b, m, f32::NAN)),
+            "not finite",
+        ),
+        (
+            "root mean changed",
+            craft(&|b| {
+                // the root is the first square of level 0: flat index 0
+                put_f32(b, m, 0.123_456);
+            }),
+            "disagrees with its children",
+        ),
+        // 1365 squares at 32 x 32, the last 5 of them texels in the last byte
+        (
+            "leaf bit cleared",
+            craft(&|b| b[l + ll - 1] = 0x0f),
+            "not a leaf",
+        ),
+        (
+            "bits past the squares",
+            craft(&|b| b[l + ll - 1] = 0x3f),
+            "past the last square",
+        ),
+        ("levels count", craft(&|b| put_u32(b, t, 99)), "levels"),
+        ("uniform share", craft(&|b| b[t + 8] ^= 1), "uniform share"),
+        (
+            "checkpoint changed",
+            craft(&|b| b[t + tl - 1] ^= 0x40),
+            "disagree",
+        ),
+    ];
+    for (what, bytes, want) in cases {
+        let reason = expect_bad(&bytes, what);
+        assert!(reason.contains(want), "{what}: {reason:?} lacks {want:?}");
+    }
+    // 60 x 60 pads its finest level to a 64 x 64 tile: the last stored
+    // square is padding
+    let odd = grey(60, 60, |x, y| ((x * 7 + y * 13) % 11) as f32 / 10.0);
+    assert!(odd.tree().is_dense());
+    let mut b = bytes_v2(&odd);
+    let (m, ml) = section(&b, 0);
+    put_f32(&mut b, m + ml - 4, 0.5);
+    reseal_v2(&mut b);
+    let reason = expect_bad(&b, "padding");
+    assert!(reason.contains("padding square"), "{reason}");
+}
+
+/// Random damage of version-2 files with every checksum rewritten:
+/// whatever the loader accepts is a texture every lookup handles.
+#[test]
+fn v2_random_resealed_damage_never_panics() {
+    let mut rng = SplitMix(7);
+    for (name, t) in v2_textures() {
+        let good = bytes_v2(&t);
+        for _ in 0..1500 {
+            let mut b = good.clone();
+            for _ in 0..1 + rng.next_u64() % 4 {
+                let i = (rng.next_u64() as usize) % b.len();
+                b[i] = rng.next_u64() as u8;
+            }
+            reseal_v2(&mut b);
+            if let Ok((t, _)) = packed::from_bytes(&b, Path::new("r")) {
+                for _ in 0..4 {
+                    let q = random_quad(&mut rng);
+                    let f = filter_footprint(&q, &t, 0.05, &FilterOptions::default()).unwrap();
+                    assert!(f.colour.iter().all(|c| c.is_finite()), "{name}");
+                }
+            }
+        }
+    }
 }

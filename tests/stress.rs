@@ -83,8 +83,8 @@ fn eight_threads_match_single_threaded_results() {
     hammer(Arc::new(tree.clone()), work.clone(), want.clone());
 
     let path = std::env::temp_dir().join(format!("fragtex-stress-{}.ftree", std::process::id()));
-    packed::save(tree.tree(), Encoding::Linear, &path).unwrap();
-    let mapped = Texture::new(packed::open(&path).unwrap());
+    packed::save(&tree, Encoding::Linear, &path).unwrap();
+    let mapped = packed::open(&path).unwrap();
     assert!(mapped.tree().is_mapped());
     hammer(Arc::new(mapped), work, want);
     std::fs::remove_file(&path).unwrap();

@@ -2,7 +2,7 @@
 
 use std::ffi::c_char;
 
-use fragtex_core::{Texture, packed};
+use fragtex_core::packed;
 
 use crate::error::FragtexStatus;
 use crate::panic::guard;
@@ -11,10 +11,11 @@ use crate::tree::{FragtexTree, emit, query, texture_ref};
 
 /// Open a packed tree file (`.ftree`, written by `fragtex pack` or
 /// `fragtex_tree_save_packed`) in place: the file is memory-mapped read-only
-/// and validated (header and node checksums, every child offset, counts)
-/// before use, then lookups read its nodes where they lie, so only the
-/// pages a lookup touches become resident and processes opening one file
-/// share its page cache. The file must not be modified or truncated while
+/// and validated (header and section checksums, the tree's structure and
+/// means, the prefix tables recomputed and compared) before use, then
+/// lookups read the tree and tables where they lie, so only the pages a
+/// lookup touches become resident and processes opening one file share its
+/// page cache. The file must not be modified or truncated while
 /// the tree is alive. A missing file gives `FRAGTEX_ERR_IO`; a truncated,
 /// corrupt or crafted one `FRAGTEX_ERR_DECODE` with the reason in
 /// `fragtex_last_error()`. (`fragtex_tree_from_file` also opens `.ftree`
@@ -34,12 +35,13 @@ pub unsafe extern "C" fn fragtex_tree_open_packed(
         let path = unsafe { path_arg(path, "path")? };
         let tree = packed::open(&path)?;
         // SAFETY: out_tree checked above.
-        unsafe { emit(out_tree, Texture::new(tree)) };
+        unsafe { emit(out_tree, tree) };
         Ok(())
     })
 }
 
-/// Write a tree to `path` in the packed format (created or replaced), for
+/// Write a tree (and its prefix tables, if it has them) to `path` in the
+/// packed format, version 2 (created or replaced), for
 /// `fragtex_tree_open_packed` to open later. A file that cannot be written
 /// gives `FRAGTEX_ERR_IO`.
 ///
@@ -55,7 +57,7 @@ pub unsafe extern "C" fn fragtex_tree_save_packed(
         let texture = unsafe { texture_ref(tree)? };
         // SAFETY: forwarded contract.
         let path = unsafe { path_arg(path, "path")? };
-        packed::save(texture.tree(), packed::Encoding::Unknown, &path)?;
+        packed::save(texture, packed::Encoding::Unknown, &path)?;
         Ok(())
     })
 }

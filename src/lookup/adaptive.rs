@@ -83,7 +83,7 @@ pub(crate) fn integrate(
         if let Some(t) = tables
             && let Some(fam) = family(fp, t, g)
         {
-            outline::integrate(t, g as usize, fam, fp, o.wrap, weight, line);
+            outline::integrate(t, tree, g as usize, fam, fp, o.wrap, weight, line);
             line.family = Some(fam);
             return;
         }

@@ -49,7 +49,8 @@ use crate::lookup::fragment::Family;
 use crate::lookup::quad::Footprint;
 use crate::lookup::wrap::Wrap;
 use crate::polygon::Pt;
-use crate::texture::prefix_tables::{PrefixTables, Strips};
+use crate::texture::prefix_tables::{Cells, PrefixTables, Strips};
+use crate::texture::tree::Tree;
 
 /// Footprints narrower than this (tile units, on either axis) are left to
 /// the descent: their outline integral would cancel most of its digits.
@@ -90,6 +91,8 @@ fn floor(x: f64) -> f64 {
 /// for columns), and so are the points passed in.
 struct Eval<'a> {
     st: &'a Strips,
+    /// The level's means, which the strips' checkpoints are completed from.
+    cells: Cells<'a>,
     ch: usize,
     /// Mirror, and the origin tile's parity, per axis `[along, across]`.
     mirror: [bool; 2],
@@ -122,17 +125,12 @@ impl Eval<'_> {
     fn unit(&self, r: usize, u: f64) -> ([f64; 4], [f64; 4]) {
         let x = &self.st.along;
         let j = x.cell(u);
-        let e0 = x.edges[j];
-        let w = x.edges[j + 1] - e0;
-        let d = u - e0;
-        let (i0, i1) = (self.st.index(r, j), self.st.index(r, j + 1));
+        let d = u - x.edges[j];
+        let (f0, g0, v) = self.st.at_edge(self.cells, r, j);
         let (mut f, mut g) = ([0.0; 4], [0.0; 4]);
         for c in 0..self.ch {
-            let [f0, g0] = self.st.fg[i0 + c];
-            let f1 = self.st.fg[i1 + c][0];
-            let v = (f1 - f0) / w;
-            f[c] = f0 + v * d;
-            g[c] = g0 + d * (f0 + 0.5 * v * d);
+            f[c] = f0[c] + v[c] * d;
+            g[c] = g0[c] + d * (f0[c] + 0.5 * v[c] * d);
         }
         (f, g)
     }
@@ -140,7 +138,6 @@ impl Eval<'_> {
     /// `[F, G]` at plane coordinate `sigma` (tile units from the origin
     /// tile's left edge), row `r`.
     fn plane(&self, r: usize, sigma: f64) -> ([f64; 4], [f64; 4]) {
-        let last = r * self.ch;
         let mf = floor(sigma);
         let m = mf as i64;
         let u = sigma - mf;
@@ -153,7 +150,7 @@ impl Eval<'_> {
         let nref = self.reflected_before(m);
         let (mut f, mut g) = ([0.0; 4], [0.0; 4]);
         for c in 0..self.ch {
-            let [t, g1] = self.st.total[last + c];
+            let [t, g1] = self.st.total(r, c);
             let gm = t * mf * (mf - 1.0) * 0.5 + mf * g1 + nref * (t - 2.0 * g1);
             if refl {
                 f[c] = mf * t + t - fu[c];
@@ -292,8 +289,10 @@ impl Eval<'_> {
 /// `[s, t]`; only mirror vs anything else matters (clamp and black must
 /// have been reduced to a tiled plane by [`crate::lookup::wrap::pieces`], whose
 /// pieces lie in one tile). The caller picks `family` with [`family`].
+#[allow(clippy::too_many_arguments)]
 pub fn integrate(
     tables: &PrefixTables,
+    tree: &Tree,
     g: usize,
     family: Family,
     fp: &Footprint,
@@ -310,6 +309,7 @@ pub fn integrate(
     };
     let ev = Eval {
         st,
+        cells: tables.cells(tree, g),
         ch: tables.channels,
         mirror: ax.map(|a| wrap[a] == Wrap::Mirror),
         odd: ax.map(|a| fp.origin.tile[a].rem_euclid(2) == 1),
@@ -381,10 +381,12 @@ mod tests {
 
     #[test]
     fn mirror_reflected_tile_counts() {
-        let lv = PrefixTables::build(&tree(2, 2), usize::MAX).unwrap();
+        let t = tree(2, 2);
+        let lv = PrefixTables::build(&t, usize::MAX).unwrap();
         for odd in [false, true] {
             let ev = Eval {
                 st: &lv.levels[0].rows,
+                cells: lv.cells(&t, 0),
                 ch: 3,
                 mirror: [true, true],
                 odd: [odd, odd],

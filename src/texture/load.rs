@@ -142,7 +142,7 @@ pub fn load_texture(
 ) -> Result<Texture> {
     check_regular(path)?;
     if crate::texture::packed::is_packed_path(path) {
-        return crate::texture::packed::open(path).map(Texture::new);
+        return crate::texture::packed::open(path);
     }
     if extension(path) == "svg" {
         let depth = options

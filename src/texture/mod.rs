@@ -3,8 +3,9 @@
 //! the files they are read from and packed to.
 //!
 //! Layering inside (each imports only what is above it):
-//! - [`tree`]: the format, records over one unit texture; [`storage`] keeps
-//!   the records' bytes (owned or memory-mapped);
+//! - [`tree`]: the format over one unit texture, in one of two layouts:
+//!   node records, or [`dense`] per-level arrays; [`storage`] keeps the
+//!   bytes (owned or memory-mapped);
 //! - [`prefix_tables`]: per-level prefix integrals built from a tree, read
 //!   by the outline integrator;
 //! - [`Texture`]: a tree and its tables, what a lookup integrates against;
@@ -14,6 +15,7 @@
 //!   (PNG, JPEG, EXR, SVG, `.ftree`).
 
 pub mod colour;
+pub mod dense;
 pub mod load;
 pub mod packed;
 pub mod prefix_tables;
@@ -64,6 +66,14 @@ impl Texture {
     #[inline]
     pub fn prefix_tables(&self) -> Option<&PrefixTables> {
         self.tables.as_deref()
+    }
+
+    /// A tree with tables built for it (a packed file's).
+    pub(crate) fn from_parts(tree: Tree, tables: Option<PrefixTables>) -> Texture {
+        Texture {
+            tree,
+            tables: tables.map(Arc::new),
+        }
     }
 
     /// The tree, dropping the tables.

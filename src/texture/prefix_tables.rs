@@ -2,7 +2,7 @@
 //! along every row and every column of the level's grid, which the outline
 //! integrator ([`crate::lookup::outline`]) reads to integrate a strip in O(1).
 //!
-//! # What is stored
+//! # What is computed
 //! For level `g`, `f_g` is the texture replaced by its level-`g` means (a
 //! piecewise-constant function on the level-`g` grid; uniform leaves above
 //! `g` stand for all their level-`g` squares). Along row `r`,
@@ -12,8 +12,19 @@
 //! G_r(s) = ∫_0^s F_r(u) du              (its prefix integral)
 //! ```
 //!
-//! and the same along every column (`s` and `t` swapped). Both are stored
-//! at each level-`g` cell edge, per row and channel.
+//! and the same along every column (`s` and `t` swapped).
+//!
+//! # What is stored: checkpoints
+//! `F` and `G` are stored only at every [`CHECKPOINT`]-th cell edge of each
+//! strip (and at its far end), in f64. Between checkpoints they are
+//! rebuilt from the level-`g` means themselves, which the tree's dense
+//! layout already holds in O(1)-addressable runs ([`crate::texture::dense`]):
+//! at most `CHECKPOINT - 1` cells, contiguous along a row and of stride
+//! `CHECKPOINT` along a column, accumulated with exactly the recurrence the
+//! builder used (`G += F w + w² v / 2`, `F += v w`), so every value is
+//! bit-identical to a table holding `F` and `G` at every edge. The means a
+//! record-layout tree keeps in its nodes are copied into the same dense
+//! arrays for the tabled levels.
 //!
 //! # Space and units
 //! **Tile units**: `s` from 0 to 1 across the unit texture, the colour in
@@ -22,25 +33,32 @@
 //! over the tiled plane.
 //!
 //! # Memory
-//! 32 bytes per cell and channel and level (`F` and `G` in f64, for rows
-//! and for columns), about 4/3 of the finest level's share over all levels:
-//! 45 MB for a 1024² grey texture, 134 MB for RGB. [`PrefixTables::build`]
-//! includes levels from 0 down while they fit a byte limit
-//! ([`DEFAULT_PREFIX_BYTES`] by default) and are not mostly covered by
-//! uniform squares ([`MAX_UNIFORM_SHARE`]); lookups at finer levels use the
-//! descent.
+//! 2 families x 16 bytes (`F`, `G`) per channel every 16 cells: 2 bytes
+//! per cell and channel per level, 2.7 over all levels, where today's
+//! predecessor stored 32 at every edge (42.7); the means are the tree's own.
+//! [`PrefixTables::build`] includes levels from 0 down while they fit a
+//! byte limit (none by default: [`DEFAULT_PREFIX_BYTES`]) and are not
+//! mostly covered by uniform squares ([`MAX_UNIFORM_SHARE`]); lookups at
+//! finer levels use the descent.
 //!
-//! The tables are built from a [`Tree`]'s records and know its grid; the
-//! tree knows nothing of them: a [`crate::Texture`] holds the two together.
+//! The tables are built from a [`Tree`] and know its grid; the tree knows
+//! nothing of them: a [`crate::Texture`] holds the two together.
 
-use crate::texture::tree::{Tree, split_point};
+use crate::texture::dense::{self, BLOCK, Dense, mean_at};
+use crate::texture::storage::{Storage, f64_at, f64_bytes};
+use crate::texture::tree::Tree;
 
-/// Default limit on the bytes of prefix tables built with a tree.
-pub const DEFAULT_PREFIX_BYTES: usize = 256 << 20;
+/// Cells between stored `F`, `G` values along a strip: the dense layout's
+/// block side, so a run between checkpoints lies in one block.
+pub const CHECKPOINT: usize = BLOCK as usize;
+
+/// Default limit on the bytes of prefix tables built with a texture: none
+/// (every level that is not mostly uniform).
+pub const DEFAULT_PREFIX_BYTES: usize = usize::MAX;
 
 /// Cell edges of one axis at one level, in tile units, ascending from 0 to 1.
 #[derive(Clone, Debug)]
-pub(crate) struct Axis {
+pub(crate) struct Edges {
     pub(crate) edges: Vec<f64>,
     /// Edges are `j / n` (a power-of-two grid): the cell is found by one
     /// multiplication.
@@ -49,20 +67,22 @@ pub(crate) struct Axis {
     pub(crate) min_width: f64,
 }
 
-impl Axis {
-    fn new(ranges: &[(u32, u32)], inv: f64) -> Axis {
-        let mut edges: Vec<f64> = ranges.iter().map(|r| f64::from(r.0) * inv).collect();
+impl Edges {
+    fn new(axis: &dense::Axis, g: u8, inv: f64) -> Edges {
+        let n = axis.count(g);
+        let mut edges: Vec<f64> = (0..n)
+            .map(|i| f64::from(axis.range(g, i).0) * inv)
+            .collect();
         edges.push(1.0);
-        let n = ranges.len();
         let uniform = edges
             .iter()
             .enumerate()
-            .all(|(j, e)| *e == j as f64 / n as f64);
+            .all(|(j, e)| *e == j as f64 / f64::from(n));
         let min_width = edges
             .windows(2)
             .map(|w| w[1] - w[0])
             .fold(f64::INFINITY, f64::min);
-        Axis {
+        Edges {
             edges,
             uniform,
             min_width,
@@ -97,76 +117,159 @@ impl Axis {
     }
 }
 
-/// Side of the square blocks (strips x edges) the tables are stored in.
-const BLOCK: usize = 8;
-
 /// Prefix integrals along one family of strips at one level: `along` is
 /// the axis a strip runs along, `across` the one it is stacked on.
-///
-/// Layout: an outline steps from strip to strip, moving a little along
-/// each, so entries are stored in `BLOCK x BLOCK` blocks of (strip, edge):
-/// consecutive steps stay in one block (one page, neighbouring cache lines)
-/// instead of jumping a whole strip's length in memory each time, which
-/// made every step a cache and TLB miss on a 1024² texture.
 #[derive(Clone, Debug)]
 pub(crate) struct Strips {
-    pub(crate) along: Axis,
-    pub(crate) across: Axis,
-    /// Blocks per strip group (`ceil((n_along + 1) / BLOCK)`).
-    pub(crate) blocks: usize,
-    /// `[F, G]` at edge `j` of the `along` axis in strip `r`, channel `c`,
-    /// at [`Strips::index`].
-    pub(crate) fg: Vec<[f64; 2]>,
-    /// `[F, G]` at the strip's far end (one tile along), at `r * ch + c`.
-    pub(crate) total: Vec<[f64; 2]>,
-    pub(crate) ch: usize,
+    pub(crate) along: Edges,
+    pub(crate) across: Edges,
+    /// Strips run along `s` (rows: strip `r` holds squares `(i, r)`), else
+    /// along `t` (columns: squares `(r, i)`).
+    rows: bool,
+    /// Checkpoints per strip: edges `0, CHECKPOINT, 2 CHECKPOINT, ...` below
+    /// the strip's length.
+    per_strip: usize,
+    /// `[F, G]` (little-endian f64 pairs) at checkpoint `c` of strip `r`,
+    /// channel `k`: pair `(r * per_strip + c) * ch + k`.
+    checkpoints: Storage,
+    /// `[F, G]` at the strip's far end (one tile along): pair `r * ch + k`.
+    totals: Storage,
+    ch: usize,
+}
+
+/// Pair `i` of little-endian `[f64; 2]` values.
+#[inline]
+fn pair(bytes: &[u8], i: usize) -> [f64; 2] {
+    [f64_at(bytes, 2 * i), f64_at(bytes, 2 * i + 1)]
+}
+
+/// Where the level-`g` means are read: flat dense indices of the level.
+#[derive(Clone, Copy)]
+pub(crate) struct Cells<'a> {
+    pub(crate) bytes: &'a [u8],
+    pub(crate) level: &'a dense::Level,
+    pub(crate) channels: u8,
 }
 
 impl Strips {
-    /// Prefix integrals of `means` (row-major, `nx x ny x ch`), along `s`
-    /// (`rows`) or along `t`.
-    fn new(x: &Axis, y: &Axis, means: &[f32], ch: usize, rows: bool) -> Strips {
-        let nx = x.cells();
+    fn new(x: Edges, y: Edges, cells: Cells<'_>, rows: bool) -> Strips {
+        let ch = usize::from(cells.channels);
         let (along, across) = if rows { (x, y) } else { (y, x) };
-        let (na, nc) = (along.cells(), across.cells());
-        let blocks = (na + 1).div_ceil(BLOCK);
+        let na = along.cells();
+        let per_strip = na.div_ceil(CHECKPOINT);
         let mut st = Strips {
-            along: along.clone(),
-            across: across.clone(),
-            blocks,
-            fg: vec![[0.0; 2]; nc.div_ceil(BLOCK) * blocks * BLOCK * BLOCK * ch],
-            total: vec![[0.0; 2]; nc * ch],
+            along,
+            across,
+            rows,
+            per_strip,
+            checkpoints: Storage::Owned(Vec::new()),
+            totals: Storage::Owned(Vec::new()),
             ch,
         };
-        for r in 0..nc {
-            for c in 0..ch {
-                let (mut f, mut gg) = (0.0f64, 0.0f64);
-                for j in 0..=na {
-                    let i = st.index(r, j) + c;
-                    st.fg[i] = [f, gg];
-                    if j < na {
-                        let w = along.edges[j + 1] - along.edges[j];
-                        let cell = if rows { r * nx + j } else { j * nx + r };
-                        let v = f64::from(means[cell * ch + c]);
-                        gg += f * w + 0.5 * v * w * w;
-                        f += v * w;
-                    }
-                }
-                st.total[r * ch + c] = [f, gg];
-            }
-        }
+        let (cp, tot) = st.compute(cells);
+        st.checkpoints = Storage::Owned(f64_bytes(&cp));
+        st.totals = Storage::Owned(f64_bytes(&tot));
         st
     }
 
-    /// Index of channel 0 of edge `j` in strip `r`.
+    /// The checkpoints and totals of these strips over `cells`, as flat f64
+    /// (`[F, G]` pairs in storage order): what [`Strips::new`] stores, and
+    /// what a packed file's tables are checked against.
+    fn compute(&self, cells: Cells<'_>) -> (Vec<f64>, Vec<f64>) {
+        let ch = self.ch;
+        let (na, nc) = (self.along.cells(), self.across.cells());
+        let mut cp = vec![0.0; 2 * nc * self.per_strip * ch];
+        let mut tot = vec![0.0; 2 * nc * ch];
+        for r in 0..nc {
+            let mut f = [0.0f64; 4];
+            let mut g = [0.0f64; 4];
+            for j in 0..na {
+                if j % CHECKPOINT == 0 {
+                    let at = (r * self.per_strip + j / CHECKPOINT) * ch;
+                    for k in 0..ch {
+                        cp[2 * (at + k)] = f[k];
+                        cp[2 * (at + k) + 1] = g[k];
+                    }
+                }
+                let w = self.along.edges[j + 1] - self.along.edges[j];
+                let v = self.value(cells, r, j);
+                for k in 0..ch {
+                    let vk = f64::from(v[k]);
+                    g[k] += f[k] * w + 0.5 * vk * w * w;
+                    f[k] += vk * w;
+                }
+            }
+            for k in 0..ch {
+                tot[2 * (r * ch + k)] = f[k];
+                tot[2 * (r * ch + k) + 1] = g[k];
+            }
+        }
+        (cp, tot)
+    }
+
+    /// `[F, G]` of channel `k` at the far end of strip `r`.
     #[inline]
-    pub(crate) fn index(&self, r: usize, j: usize) -> usize {
-        let block = (r / BLOCK) * self.blocks + j / BLOCK;
-        (block * BLOCK * BLOCK + (r % BLOCK) * BLOCK + j % BLOCK) * self.ch
+    pub(crate) fn total(&self, r: usize, k: usize) -> [f64; 2] {
+        pair(self.totals.bytes(), r * self.ch + k)
+    }
+
+    /// Flat index of cell `j` of strip `r`, and the stride to cell `j + 1`
+    /// while inside one dense block.
+    #[inline]
+    fn index(&self, cells: Cells<'_>, r: usize, j: usize) -> (u32, u32) {
+        if self.rows {
+            (cells.level.index(j as u32, r as u32), 1)
+        } else {
+            (cells.level.index(r as u32, j as u32), cells.level.block())
+        }
+    }
+
+    /// The mean of cell `j` of strip `r`.
+    #[inline]
+    fn value(&self, cells: Cells<'_>, r: usize, j: usize) -> [f32; 4] {
+        mean_at(cells.bytes, cells.channels, self.index(cells, r, j).0)
+    }
+
+    /// `F`, `G` at edge `j` of strip `r` (`j` below the strip's length) and
+    /// the mean of cell `j`, per channel: the checkpoint at or before `j`,
+    /// then the cells between, with the builder's recurrence.
+    #[inline]
+    pub(crate) fn at_edge(
+        &self,
+        cells: Cells<'_>,
+        r: usize,
+        j: usize,
+    ) -> ([f64; 4], [f64; 4], [f64; 4]) {
+        let c = j / CHECKPOINT;
+        let start = c * CHECKPOINT;
+        let at = (r * self.per_strip + c) * self.ch;
+        let (mut f, mut g) = ([0.0f64; 4], [0.0f64; 4]);
+        let cp = self.checkpoints.bytes();
+        for k in 0..self.ch {
+            [f[k], g[k]] = pair(cp, at + k);
+        }
+        let (k0, stride) = self.index(cells, r, start);
+        let e = &self.along.edges;
+        for m in 0..j - start {
+            let v = mean_at(cells.bytes, cells.channels, k0 + m as u32 * stride);
+            let w = e[start + m + 1] - e[start + m];
+            for k in 0..self.ch {
+                let vk = f64::from(v[k]);
+                g[k] += f[k] * w + 0.5 * vk * w * w;
+                f[k] += vk * w;
+            }
+        }
+        let v = mean_at(
+            cells.bytes,
+            cells.channels,
+            k0 + (j - start) as u32 * stride,
+        );
+        (f, g, v.map(f64::from))
     }
 
     fn bytes(&self) -> usize {
-        (self.fg.len() + self.total.len()) * 16
+        self.checkpoints.bytes().len()
+            + self.totals.bytes().len()
             + (self.along.edges.len() + self.across.edges.len()) * 8
     }
 }
@@ -181,6 +284,8 @@ pub(crate) struct Level {
     /// level (where the descent takes whole squares and the outline saves
     /// nothing).
     pub(crate) uniform: f64,
+    /// Where the level's means lie in the flat dense arrays.
+    pub(crate) geometry: dense::Level,
 }
 
 /// Prefix tables for levels `0..=finest` of one tree. Immutable, shared.
@@ -188,44 +293,14 @@ pub(crate) struct Level {
 pub struct PrefixTables {
     pub(crate) channels: usize,
     pub(crate) levels: Vec<Level>,
-}
-
-/// The next level's cell ranges on one axis: every range split at
-/// [`split_point`], empty halves dropped.
-fn split_ranges(prev: &[(u32, u32)]) -> Vec<(u32, u32)> {
-    prev.iter()
-        .flat_map(|&(lo, hi)| {
-            let m = split_point(lo, hi);
-            [(lo, m), (m, hi)]
-        })
-        .filter(|(lo, hi)| hi > lo)
-        .collect()
-}
-
-/// Index of each grid cell's range in a level's range list.
-fn range_index(ranges: &[(u32, u32)], n: u32) -> Vec<u32> {
-    let mut idx = vec![0u32; n as usize];
-    for (i, &(lo, hi)) in ranges.iter().enumerate() {
-        for v in &mut idx[lo as usize..hi as usize] {
-            *v = i as u32;
-        }
-    }
-    idx
-}
-
-/// Bytes of a level with `nx x ny` cells and `ch` channels (both families).
-fn level_bytes(nx: usize, ny: usize, ch: usize) -> usize {
-    (nx + 1)
-        .saturating_mul(ny + 1)
-        .saturating_mul(ch)
-        .saturating_mul(32)
-        .saturating_add((nx + ny + 2) * 16)
+    /// The tabled levels' means in the dense layout's flat arrays, for a
+    /// record-layout tree (a dense tree's own are read instead).
+    own: Option<Storage>,
 }
 
 /// Levels whose uniform share (see [`uniform_shares`]) reaches this get no
 /// tables: the descent takes their uniform squares whole and is the faster
-/// path there, so the tables would be memory spent for nothing (a checker's
-/// tree would carry 45 MB of them).
+/// path there, so the tables would be memory spent for nothing.
 pub const MAX_UNIFORM_SHARE: f64 = 0.5;
 
 /// Per level `0..=depth`, the share of the texture's area lying in leaves
@@ -253,6 +328,69 @@ pub fn uniform_shares(tree: &Tree) -> Vec<f64> {
         .collect()
 }
 
+/// Bytes of one level's tables, `nx x ny` cells and `ch` channels.
+fn level_bytes(nx: usize, ny: usize, ch: usize) -> usize {
+    let fam = |na: usize, nc: usize| {
+        (nc.saturating_mul(na.div_ceil(CHECKPOINT)) + nc).saturating_mul(ch * 16)
+            + (na + nc + 2) * 8
+    };
+    fam(nx, ny).saturating_add(fam(ny, nx))
+}
+
+/// The means of levels `0..=finest` of a record-layout tree, copied into
+/// the dense layout's flat arrays (a leaf stands for all its squares at
+/// every finer level).
+fn own_cells(tree: &Tree, levels: &[dense::Level], finest: usize) -> Vec<u8> {
+    let ch = usize::from(tree.channels());
+    let end = levels.get(finest + 1).map_or_else(
+        || levels[finest].base_after() as usize,
+        |l| l.base() as usize,
+    );
+    let mut out = vec![0u8; end * 4 * ch];
+    let axes = Dense::axes_for(tree.width(), tree.height());
+    // per level and axis, the level index of each grid cell
+    let index = |axis: &dense::Axis, g: u8, n: u32| {
+        let mut v = vec![0u32; n as usize];
+        for i in 0..axis.count(g) {
+            let (lo, hi) = axis.range(g, i);
+            v[lo as usize..hi as usize].fill(i);
+        }
+        v
+    };
+    let xi: Vec<Vec<u32>> = (0..=finest)
+        .map(|g| index(&axes[0], g as u8, tree.width()))
+        .collect();
+    let yi: Vec<Vec<u32>> = (0..=finest)
+        .map(|g| index(&axes[1], g as u8, tree.height()))
+        .collect();
+    let mut stack = vec![tree.root()];
+    while let Some(n) = stack.pop() {
+        let g0 = usize::from(n.level);
+        if g0 > finest || n.rect.is_empty() {
+            continue;
+        }
+        let mean = tree.node(n.index).mean;
+        let children = tree.children(&n);
+        let last = if children.is_none() { finest } else { g0 };
+        for g in g0..=last {
+            let (x0, x1) = (xi[g][n.rect.x0 as usize], xi[g][n.rect.x1 as usize - 1]);
+            let (y0, y1) = (yi[g][n.rect.y0 as usize], yi[g][n.rect.y1 as usize - 1]);
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let k = levels[g].index(x, y) as usize * 4 * ch;
+                    for (c, m) in mean.iter().take(ch).enumerate() {
+                        out[k + 4 * c..k + 4 * c + 4].copy_from_slice(&m.to_le_bytes());
+                    }
+                }
+            }
+        }
+        if let Some(c) = children {
+            stack.extend(c);
+        }
+    }
+    out
+}
+
 impl PrefixTables {
     /// Tables for levels from 0 down to the tree's depth, as many as fit in
     /// `max_bytes` and are not mostly uniform ([`MAX_UNIFORM_SHARE`]).
@@ -267,80 +405,62 @@ impl PrefixTables {
         let ch = usize::from(tree.channels());
         let shares = uniform_shares(tree);
         let depth = shares.iter().rposition(|&u| u < max_uniform).unwrap_or(0);
-        // per-axis cell ranges of each level that fits
-        let mut xr = vec![vec![(0, tree.width())]];
-        let mut yr = vec![vec![(0, tree.height())]];
-        let mut total = level_bytes(1, 1, ch);
-        if total > max_bytes {
-            return None;
-        }
-        while xr.len() <= depth {
-            let (x, y) = (
-                split_ranges(&xr[xr.len() - 1]),
-                split_ranges(&yr[yr.len() - 1]),
-            );
-            total = total.saturating_add(level_bytes(x.len(), y.len(), ch));
+        let (axes, geometry) = match tree.dense() {
+            Some(d) => (d.axes().clone(), d.levels().to_vec()),
+            // the record layout's grids have no dense geometry of their own
+            None => Dense::geometry_for(tree.width(), tree.height()).ok()?,
+        };
+        let mut finest = None;
+        let mut total = 0usize;
+        for (g, l) in geometry.iter().enumerate().take(depth + 1) {
+            let own = if tree.dense().is_some() {
+                0
+            } else {
+                (l.base_after() - u64::from(l.base())) as usize * 4 * ch
+            };
+            total = total
+                .saturating_add(level_bytes(l.nx as usize, l.ny as usize, ch))
+                .saturating_add(own);
             if total > max_bytes {
                 break;
             }
-            xr.push(x);
-            yr.push(y);
+            finest = Some(g);
         }
-        let finest = xr.len() - 1;
-        let xi: Vec<Vec<u32>> = (0..=finest)
-            .map(|g| range_index(&xr[g], tree.width()))
-            .collect();
-        let yi: Vec<Vec<u32>> = (0..=finest)
-            .map(|g| range_index(&yr[g], tree.height()))
-            .collect();
-        // level-g means, then prefix integrals row by row
-        let mut means: Vec<Vec<f32>> = (0..=finest)
-            .map(|g| vec![0.0; xr[g].len() * yr[g].len() * ch])
-            .collect();
-        let mut stack = vec![tree.root()];
-        while let Some(n) = stack.pop() {
-            let g0 = usize::from(n.level);
-            if g0 > finest || n.rect.is_empty() {
-                continue;
-            }
-            let mean = tree.node(n.index).mean;
-            let children = tree.children(&n);
-            // a leaf stands for all its squares at every finer level
-            let last = if children.is_none() { finest } else { g0 };
-            for g in g0..=last {
-                let nx = xr[g].len();
-                let (x0, x1) = (xi[g][n.rect.x0 as usize], xi[g][n.rect.x1 as usize - 1]);
-                let (y0, y1) = (yi[g][n.rect.y0 as usize], yi[g][n.rect.y1 as usize - 1]);
-                for y in y0..=y1 {
-                    for x in x0..=x1 {
-                        let i = (y as usize * nx + x as usize) * ch;
-                        means[g][i..i + ch].copy_from_slice(&mean[..ch]);
-                    }
-                }
-            }
-            if let Some(c) = children {
-                stack.extend(c);
-            }
-        }
+        let finest = finest?;
+        let own = tree
+            .dense()
+            .is_none()
+            .then(|| Storage::Owned(own_cells(tree, &geometry, finest)));
+        let bytes = match (&own, tree.dense()) {
+            (Some(o), _) => o.bytes(),
+            (None, Some(d)) => d.mean_bytes(),
+            (None, None) => return None,
+        };
         let [iw, ih] = [
             1.0 / f64::from(tree.width()),
             1.0 / f64::from(tree.height()),
         ];
         let levels = (0..=finest)
             .map(|g| {
-                let x = Axis::new(&xr[g], iw);
-                let y = Axis::new(&yr[g], ih);
-                let uniform = shares[g];
+                let cells = Cells {
+                    bytes,
+                    level: &geometry[g],
+                    channels: tree.channels(),
+                };
+                let x = || Edges::new(&axes[0], g as u8, iw);
+                let y = || Edges::new(&axes[1], g as u8, ih);
                 Level {
-                    rows: Strips::new(&x, &y, &means[g], ch, true),
-                    cols: Strips::new(&x, &y, &means[g], ch, false),
-                    uniform,
+                    rows: Strips::new(x(), y(), cells, true),
+                    cols: Strips::new(x(), y(), cells, false),
+                    uniform: shares[g],
+                    geometry: geometry[g],
                 }
             })
             .collect();
         Some(PrefixTables {
             channels: ch,
             levels,
+            own,
         })
     }
 
@@ -350,9 +470,196 @@ impl PrefixTables {
         self.levels.len() - 1
     }
 
-    /// Bytes held.
+    /// Where level `g`'s means are read, for `tree` (the tree these tables
+    /// were built for).
+    #[inline]
+    pub(crate) fn cells<'a>(&'a self, tree: &'a Tree, g: usize) -> Cells<'a> {
+        let bytes = match (&self.own, tree.dense()) {
+            (Some(o), _) => o.bytes(),
+            (None, Some(d)) => d.mean_bytes(),
+            (None, None) => &[],
+        };
+        Cells {
+            bytes,
+            level: &self.levels[g].geometry,
+            channels: self.channels as u8,
+        }
+    }
+
+    /// The tables as a packed file's tables section (`docs/format.md`):
+    /// the number of levels, the levels' uniform shares, then per level the
+    /// rows' checkpoints and totals and the columns'.
+    pub(crate) fn section_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend_from_slice(&(self.levels.len() as u32).to_le_bytes());
+        out.extend_from_slice(&0u32.to_le_bytes());
+        for l in &self.levels {
+            out.extend_from_slice(&l.uniform.to_le_bytes());
+        }
+        for l in &self.levels {
+            for st in [&l.rows, &l.cols] {
+                out.extend_from_slice(st.checkpoints.bytes());
+                out.extend_from_slice(st.totals.bytes());
+            }
+        }
+        out
+    }
+
+    /// The copied means of a record-layout tree's tabled levels (a packed
+    /// file's table means section), `None` for a dense tree's tables.
+    pub(crate) fn own_bytes(&self) -> Option<&[u8]> {
+        self.own.as_ref().map(Storage::bytes)
+    }
+
+    /// Tables over `tree` from a packed file's tables section (and, for a
+    /// record-layout tree, its table means section), every length checked
+    /// against the grid; [`PrefixTables::validate`] checks the values.
+    pub(crate) fn from_section(
+        tree: &Tree,
+        section: Storage,
+        own: Option<Storage>,
+    ) -> std::result::Result<PrefixTables, String> {
+        let b = section.bytes();
+        if b.len() < 8 {
+            return Err(format!("tables section of {} bytes", b.len()));
+        }
+        let n = u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize;
+        if n == 0 || n > usize::from(tree.depth()) + 1 || b[4..8] != [0; 4] {
+            return Err(format!(
+                "tables for {n} levels, the tree has {}",
+                usize::from(tree.depth()) + 1
+            ));
+        }
+        let ch = usize::from(tree.channels());
+        let (axes, geometry) = match tree.dense() {
+            Some(d) => (d.axes().clone(), d.levels().to_vec()),
+            None => Dense::geometry_for(tree.width(), tree.height()).map_err(|e| e.to_string())?,
+        };
+        let [iw, ih] = [
+            1.0 / f64::from(tree.width()),
+            1.0 / f64::from(tree.height()),
+        ];
+        let mut at = 8 + 8 * n;
+        if b.len() < at {
+            return Err("tables section truncated".into());
+        }
+        let mut levels = Vec::with_capacity(n);
+        for g in 0..n {
+            let uniform = f64_at(&b[8..], g);
+            let mut fam = |rows: bool| -> std::result::Result<Strips, String> {
+                let (x, y) = (
+                    Edges::new(&axes[0], g as u8, iw),
+                    Edges::new(&axes[1], g as u8, ih),
+                );
+                let (along, across) = if rows { (x, y) } else { (y, x) };
+                let (na, nc) = (along.cells(), across.cells());
+                let per_strip = na.div_ceil(CHECKPOINT);
+                let cp_len = nc * per_strip * ch * 16;
+                let tot_len = nc * ch * 16;
+                if b.len() < at + cp_len + tot_len {
+                    return Err(format!("tables section truncated at level {g}"));
+                }
+                let st = Strips {
+                    along,
+                    across,
+                    rows,
+                    per_strip,
+                    checkpoints: section.slice(at, cp_len),
+                    totals: section.slice(at + cp_len, tot_len),
+                    ch,
+                };
+                at += cp_len + tot_len;
+                Ok(st)
+            };
+            let rows = fam(true)?;
+            let cols = fam(false)?;
+            levels.push(Level {
+                rows,
+                cols,
+                uniform,
+                geometry: geometry[g],
+            });
+        }
+        if at != b.len() {
+            return Err(format!(
+                "tables section of {} bytes, {n} levels need {at}",
+                b.len()
+            ));
+        }
+        let want_own =
+            (tree.dense().is_none()).then(|| geometry[n - 1].base_after() as usize * 4 * ch);
+        match (&own, want_own) {
+            (None, None) => {}
+            (Some(o), Some(w)) if o.bytes().len() == w => {}
+            (Some(o), Some(w)) => {
+                return Err(format!(
+                    "table means section of {} bytes, {n} levels need {w}",
+                    o.bytes().len()
+                ));
+            }
+            _ => return Err("table means section present exactly with the record layout".into()),
+        }
+        Ok(PrefixTables {
+            channels: ch,
+            levels,
+            own,
+        })
+    }
+
+    /// Check that these tables hold exactly what [`PrefixTables::build`]
+    /// computes for `tree` at the same levels: the uniform shares, the
+    /// copied means of a record-layout tree, every checkpoint and total, bit
+    /// for bit.
+    pub(crate) fn validate(&self, tree: &Tree) -> std::result::Result<(), String> {
+        let shares = uniform_shares(tree);
+        for (g, l) in self.levels.iter().enumerate() {
+            if l.uniform.to_bits() != shares[g].to_bits() {
+                return Err(format!("level {g}'s uniform share disagrees with the tree"));
+            }
+        }
+        if let Some(own) = &self.own {
+            let geometry: Vec<dense::Level> = self.levels.iter().map(|l| l.geometry).collect();
+            if own_cells(tree, &geometry, self.finest()).as_slice() != own.bytes() {
+                return Err("table means disagree with the tree".into());
+            }
+        }
+        for g in 0..self.levels.len() {
+            let cells = self.cells(tree, g);
+            for (name, st) in [
+                ("row", &self.levels[g].rows),
+                ("column", &self.levels[g].cols),
+            ] {
+                let (cp, tot) = st.compute(cells);
+                if f64_bytes(&cp) != st.checkpoints.bytes() || f64_bytes(&tot) != st.totals.bytes()
+                {
+                    return Err(format!("level {g}'s {name} tables disagree with the means"));
+                }
+                st.checkpoints.release();
+                st.totals.release();
+            }
+        }
+        Ok(())
+    }
+
+    /// Drop mapped pages from the resident set (the next lookup faults back
+    /// what it needs).
+    pub(crate) fn release(&self) {
+        if let Some(o) = &self.own {
+            o.release();
+        }
+        for l in &self.levels {
+            for st in [&l.rows, &l.cols] {
+                st.checkpoints.release();
+                st.totals.release();
+            }
+        }
+    }
+
+    /// Bytes held (the checkpoints, and for a record-layout tree the copied
+    /// means).
     pub fn bytes(&self) -> usize {
         std::mem::size_of::<Self>()
+            + self.own.as_ref().map_or(0, |o| o.bytes().len())
             + self
                 .levels
                 .iter()
@@ -382,15 +689,18 @@ mod tests {
     }
 
     #[test]
-    fn axis_cell_finds_the_half_open_cell() {
-        let a = Axis::new(&[(0, 2), (2, 3), (3, 5)], 0.2);
+    fn edges_cell_finds_the_half_open_cell() {
+        // 5 cells at level 2: ranges [0,2), [2,3), [3,4), [4,5)
+        let axis = &Dense::axes_for(5, 1)[0];
+        let a = Edges::new(axis, 2, 0.2);
         assert!(!a.uniform);
+        assert_eq!(a.edges.len(), 5);
         assert_eq!(a.cell(0.0), 0);
         assert_eq!(a.cell(0.39), 0);
         assert_eq!(a.cell(0.4), 1);
         assert_eq!(a.cell(0.61), 2);
-        assert_eq!(a.cell(1.0), 2);
-        let u = Axis::new(&[(0, 1), (1, 2), (2, 3), (3, 4)], 0.25);
+        assert_eq!(a.cell(1.0), 3);
+        let u = Edges::new(&Dense::axes_for(4, 1)[0], 2, 0.25);
         assert!(u.uniform);
         assert_eq!(u.cell(0.25), 1);
         assert_eq!(u.cell(0.2499999), 0);
@@ -407,9 +717,38 @@ mod tests {
             for x in 0..5 {
                 want += f64::from(t.cell(x, r)[0]) / 5.0;
             }
-            let got = lv.total[r as usize * 3][0];
-            assert_eq!(lv.fg[lv.index(r as usize, 5)], lv.total[r as usize * 3]);
+            let got = lv.total(r as usize, 0)[0];
             assert!((got - want).abs() < 1e-12, "row {r}: {got} vs {want}");
+        }
+    }
+
+    /// Completing a checkpoint gives, bit for bit, the `F` and `G` of one
+    /// accumulation along the whole strip, at every edge, for both
+    /// families, irregular grids, dense and record trees.
+    #[test]
+    fn checkpoints_complete_to_every_edge_exactly() {
+        for t in [tree(40, 37), tree(64, 16), tree(3, 70)] {
+            for tree in [t.clone(), t.to_records().unwrap()] {
+                let p = PrefixTables::build_with(&tree, usize::MAX, 2.0).unwrap();
+                for g in 0..=p.finest() {
+                    let cells = p.cells(&tree, g);
+                    for st in [&p.levels[g].rows, &p.levels[g].cols] {
+                        for r in 0..st.across.cells() {
+                            let (mut f, mut gg) = ([0.0f64; 4], [0.0f64; 4]);
+                            for j in 0..st.along.cells() {
+                                let (fj, gj, v) = st.at_edge(cells, r, j);
+                                assert_eq!((fj, gj), (f, gg), "level {g} strip {r} edge {j}");
+                                let w = st.along.edges[j + 1] - st.along.edges[j];
+                                for k in 0..3 {
+                                    gg[k] += f[k] * w + 0.5 * v[k] * w * w;
+                                    f[k] += v[k] * w;
+                                }
+                            }
+                            assert_eq!(st.total(r, 0), [f[0], gg[0]]);
+                        }
+                    }
+                }
+            }
         }
     }
 

@@ -11,8 +11,9 @@
 use crate::error::{Error, Result};
 use crate::texture::Texture;
 use crate::texture::colour::{ColourSpace, to_linear_premultiplied};
+use crate::texture::dense::Dense;
 use crate::texture::prefix_tables::DEFAULT_PREFIX_BYTES;
-use crate::texture::tree::{CellRect, MAX_GRID_SIDE, Node, NodeArray, Source, Tree};
+use crate::texture::tree::{CellRect, MAX_GRID_SIDE, Node, NodeArray, Source, Tree, record_size};
 
 /// A texel grid in linear light with premultiplied alpha.
 #[derive(Clone, Debug, PartialEq)]
@@ -212,25 +213,52 @@ pub fn build_texture(texels: &Texels, progress: Option<Progress<'_>>) -> Result<
 }
 
 /// Build the classification-square tree of a texel grid (no tables: see
-/// [`build_texture`]).
+/// [`build_texture`]), in whichever layout holds it in fewer bytes: the
+/// dense one ([`crate::texture::dense`]) for detailed textures, node
+/// records where uniform squares are many (a checker's few hundred nodes).
+/// Both layouts hold the same squares and bit-identical means. Grids too
+/// large for the dense layout's 32-bit indices use records.
 ///
-/// Depth-first: a node's four children are allocated as a block, built, and
-/// dropped again if they turn out to be uniform leaves of one colour. Time is
-/// linear in the texel count; memory is the output tree plus the recursion.
+/// Time is linear in the texel count; memory is the dense layout (about
+/// 4/3 of the texels) plus, when records win, their few bytes.
 pub fn build_tree(texels: &Texels, progress: Option<Progress<'_>>) -> Result<Tree> {
-    build_tree_from_fn(
-        texels.width,
-        texels.height,
-        texels.channels,
-        |x, y| texels.get(x, y),
-        progress,
-    )
+    let (w, h, ch) = (texels.width, texels.height, texels.channels);
+    build_tree_from_fn(w, h, ch, |x, y| texels.get(x, y), progress)
 }
 
-/// Build the tree of a `width x height` grid whose texel `(x, y)` (column,
+/// [`build_tree`] of a `width x height` grid whose texel `(x, y)` (column,
 /// row; linear, premultiplied, unused channels 0) is `texel(x, y)`, without
-/// holding the texels in memory: for procedural or streamed textures.
+/// holding the texels: for procedural or streamed textures.
 pub fn build_tree_from_fn(
+    width: u32,
+    height: u32,
+    channels: u8,
+    texel: impl Fn(u32, u32) -> [f32; 4],
+    progress: Option<Progress<'_>>,
+) -> Result<Tree> {
+    check_shape(width, height, u32::from(channels))?;
+    let dense = match Dense::build(width, height, channels, &texel, progress) {
+        Ok(d) => d,
+        Err(Error::InvalidTexels(_)) => {
+            return build_records_from_fn(width, height, channels, texel, None);
+        }
+        Err(e) => return Err(e),
+    };
+    let tree = Tree::from_dense(channels, width, height, dense, Source::Raster)?;
+    let records = tree.record_count().saturating_mul(record_size(channels));
+    if records < tree.bytes() {
+        tree.to_records()
+    } else {
+        Ok(tree)
+    }
+}
+
+/// The tree of [`build_tree_from_fn`] built straight in the record layout
+/// (whatever its size), without holding the texels or the dense squares.
+///
+/// Depth-first: a node's four children are allocated as a block, built, and
+/// dropped again if they turn out to be uniform leaves of one colour.
+pub fn build_records_from_fn(
     width: u32,
     height: u32,
     channels: u8,

@@ -42,6 +42,7 @@
 //! [`Node`] by value from either.
 
 use crate::error::{Error, Result};
+use crate::texture::dense::Dense;
 use crate::texture::storage::Storage;
 
 fn check_shape(channels: u8, width: u32, height: u32) -> Result<()> {
@@ -75,6 +76,9 @@ pub struct Node {
 impl Node {
     /// Marker for "no children": the root is node 0, so no child can be 0.
     pub const LEAF: u32 = 0;
+    /// A dense tree's marker for "has children" (found by
+    /// [`Tree::children`], not by index).
+    pub const MIXED: u32 = u32::MAX;
 
     /// Whether the node has no children (its colour is exact over it).
     #[inline]
@@ -164,9 +168,14 @@ pub fn depth_for(width: u32, height: u32) -> u8 {
 /// A node reached during a traversal: its index, level and rectangle.
 #[derive(Clone, Copy, Debug)]
 pub struct NodeRef {
+    /// The square's index in its tree's layout (a record, or a flat dense
+    /// index): pass it back to [`Tree::node`].
     pub index: u32,
     pub level: u8,
     pub rect: CellRect,
+    /// Dense layout: the square's column and row among its level's squares
+    /// (unused by the record layout).
+    pub(crate) at: [u32; 2],
 }
 
 /// Bytes of one stored node record for `channels` channels: the child index
@@ -238,11 +247,18 @@ pub(crate) const VALIDATE_CHECKPOINT: u64 = 1 << 22;
 
 /// An immutable texture tree. `Send + Sync`: share one across threads.
 ///
-/// The node records are stored compactly (`channels` floats and a child
-/// index per node, [`record_size`] bytes), either in memory or in place in
-/// a memory map ([`crate::texture::packed`] opens files that way);
-/// [`Tree::node`] reads one by value from either. What lookups attach to a
-/// tree (prefix tables) lives beside it, in a [`crate::Texture`].
+/// Two layouts hold the same squares behind one traversal API ([`Tree::root`],
+/// [`Tree::children`], [`Tree::node`]):
+/// - **records**: one compact record per node (`channels` floats and a child
+///   index, [`record_size`] bytes), in memory or in place in a memory map;
+///   small where uniform squares are many (a checker: a few hundred nodes)
+///   and the only layout for vector trees, whose grids reach 2^20 a side;
+/// - **dense** ([`crate::texture::dense`]): every square of every level in
+///   per-level arrays, no links; half the bytes of records for detailed
+///   raster textures, and what the prefix tables read in O(1).
+///
+/// What lookups attach to a tree (prefix tables) lives beside it, in a
+/// [`crate::Texture`].
 #[derive(Clone, Debug)]
 pub struct Tree {
     channels: u8,
@@ -252,9 +268,17 @@ pub struct Tree {
     /// neighbouring squares share bit-identical edges.
     inv: [f64; 2],
     depth: u8,
-    count: usize,
-    storage: Storage,
+    layout: Layout,
     source: Source,
+}
+
+/// How a tree's squares are stored.
+#[derive(Clone, Debug)]
+pub(crate) enum Layout {
+    /// One record per node, depth-first, children in blocks of four.
+    Records { count: usize, storage: Storage },
+    /// Every square of every level, in per-level arrays.
+    Dense(Box<Dense>),
 }
 
 impl Tree {
@@ -292,6 +316,26 @@ impl Tree {
         )
     }
 
+    /// A tree over a dense layout built for a `width x height` grid.
+    pub(crate) fn from_dense(
+        channels: u8,
+        width: u32,
+        height: u32,
+        dense: Dense,
+        source: Source,
+    ) -> Result<Self> {
+        check_shape(channels, width, height)?;
+        Ok(Tree {
+            channels,
+            width,
+            height,
+            inv: [1.0 / f64::from(width), 1.0 / f64::from(height)],
+            depth: depth_for(width, height),
+            layout: Layout::Dense(Box::new(dense)),
+            source,
+        })
+    }
+
     /// Assemble and validate. `checkpoint` is called every
     /// [`VALIDATE_CHECKPOINT`] nodes visited (the packed loader uses it to
     /// release checked pages).
@@ -324,8 +368,7 @@ impl Tree {
             height,
             inv: [1.0 / f64::from(width), 1.0 / f64::from(height)],
             depth,
-            count,
-            storage,
+            layout: Layout::Records { count, storage },
             source,
         };
         tree.validate(checkpoint)?;
@@ -341,7 +384,7 @@ impl Tree {
         // count consistent. Also: means finite, a one-cell or empty node is a
         // leaf (so no level exceeds `depth`). The stack holds at most
         // 3 * depth + 4 entries, whatever the file claims.
-        let n = self.count as u64;
+        let n = self.node_count() as u64;
         let mut next: u64 = 1;
         let mut stack = vec![self.root()];
         let mut visited: u64 = 0;
@@ -380,6 +423,7 @@ impl Tree {
                     index: nd.first_child + i as u32,
                     level: node.level + 1,
                     rect,
+                    at: [0, 0],
                 });
             }
         }
@@ -427,77 +471,118 @@ impl Tree {
         &self.source
     }
 
-    /// Number of stored nodes.
+    /// Number of stored squares: records, or the dense layout's squares
+    /// (every level, padding to whole tiles included).
     #[inline]
     pub fn node_count(&self) -> usize {
-        self.count
+        match &self.layout {
+            Layout::Records { count, .. } => *count,
+            Layout::Dense(d) => d.squares() as usize,
+        }
     }
 
-    /// Bytes this tree occupies in memory: node records (for a mapped tree
+    /// Bytes this tree occupies in memory: its squares (for a mapped tree
     /// the mapped range's, resident only where touched) and the struct.
     pub fn bytes(&self) -> usize {
-        std::mem::size_of::<Self>() + self.storage.bytes().len()
+        std::mem::size_of::<Self>()
+            + match &self.layout {
+                Layout::Records { storage, .. } => storage.bytes().len(),
+                Layout::Dense(d) => d.bytes(),
+            }
     }
 
-    /// Whether the records are read in place from a memory map.
+    /// Whether the squares are read in place from a memory map.
     pub fn is_mapped(&self) -> bool {
-        matches!(self.storage, Storage::Mapped(_))
+        match &self.layout {
+            Layout::Records { storage, .. } => matches!(storage, Storage::Mapped(_)),
+            Layout::Dense(d) => d.is_mapped(),
+        }
+    }
+
+    /// Whether the tree uses the dense layout ([`crate::texture::dense`]).
+    #[inline]
+    pub fn is_dense(&self) -> bool {
+        matches!(self.layout, Layout::Dense(_))
+    }
+
+    /// The dense layout, if the tree has it.
+    #[inline]
+    pub(crate) fn dense(&self) -> Option<&Dense> {
+        match &self.layout {
+            Layout::Dense(d) => Some(d),
+            Layout::Records { .. } => None,
+        }
     }
 
     /// The node records in packed-file layout ([`record_size`] bytes each,
-    /// little-endian), depth-first with children in blocks of four.
+    /// little-endian), depth-first with children in blocks of four; `None`
+    /// for the dense layout.
     #[inline]
-    pub fn node_bytes(&self) -> &[u8] {
-        self.storage.bytes()
+    pub fn records(&self) -> Option<&[u8]> {
+        match &self.layout {
+            Layout::Records { storage, .. } => Some(storage.bytes()),
+            Layout::Dense(_) => None,
+        }
     }
 
-    /// Every node in storage order, by value.
+    /// Every stored node by value, in storage order (records: depth-first;
+    /// dense: flat index order, padding squares included).
     pub fn nodes(&self) -> impl ExactSizeIterator<Item = Node> + '_ {
-        (0..self.count as u32).map(|i| self.node(i))
+        (0..self.node_count() as u32).map(|i| self.node(i))
     }
 
-    /// Node `index` by value (means beyond `channels` are 0). Panics if
-    /// `index >= node_count()`: indices come from this tree's own links.
+    /// Node `index` by value (means beyond `channels` are 0); for the dense
+    /// layout `first_child` is [`Node::LEAF`] or [`Node::MIXED`], children
+    /// come from [`Tree::children`]. Panics if `index >= node_count()`:
+    /// indices come from this tree's own [`NodeRef`]s.
     #[inline]
     pub fn node(&self, index: u32) -> Node {
-        let r = record_size(self.channels);
-        let at = index as usize * r;
-        let rec = &self.storage.bytes()[at..at + r];
-        let (child, means) = rec.split_at(4);
-        let mut mean = [0.0f32; 4];
-        for (m, w) in mean.iter_mut().zip(means.chunks_exact(4)) {
-            *m = f32::from_le_bytes([w[0], w[1], w[2], w[3]]);
+        match &self.layout {
+            Layout::Records { storage, .. } => {
+                let r = record_size(self.channels);
+                let at = index as usize * r;
+                let rec = &storage.bytes()[at..at + r];
+                let (child, means) = rec.split_at(4);
+                let mut mean = [0.0f32; 4];
+                for (m, w) in mean.iter_mut().zip(means.chunks_exact(4)) {
+                    *m = f32::from_le_bytes([w[0], w[1], w[2], w[3]]);
+                }
+                Node {
+                    mean,
+                    first_child: u32::from_le_bytes([child[0], child[1], child[2], child[3]]),
+                }
+            }
+            Layout::Dense(d) => Node {
+                mean: d.mean(index),
+                first_child: if d.is_leaf(index) {
+                    Node::LEAF
+                } else {
+                    Node::MIXED
+                },
+            },
         }
-        Node {
-            mean,
-            first_child: u32::from_le_bytes([child[0], child[1], child[2], child[3]]),
-        }
-    }
-
-    /// Index of node `index`'s first child ([`Node::LEAF`] for a leaf).
-    #[inline]
-    fn first_child(&self, index: u32) -> u32 {
-        let at = index as usize * record_size(self.channels);
-        let w = &self.storage.bytes()[at..at + 4];
-        u32::from_le_bytes([w[0], w[1], w[2], w[3]])
     }
 
     /// Mean colour of the whole unit texture.
     #[inline]
     pub fn mean(&self) -> [f32; 4] {
-        self.node(0).mean
+        self.node(self.root().index).mean
     }
 
     #[inline]
     pub fn root(&self) -> NodeRef {
-        NodeRef {
-            index: 0,
-            level: 0,
-            rect: CellRect {
-                x0: 0,
-                y0: 0,
-                x1: self.width,
-                y1: self.height,
+        match &self.layout {
+            Layout::Dense(d) => d.root(self.width, self.height),
+            Layout::Records { .. } => NodeRef {
+                index: 0,
+                level: 0,
+                rect: CellRect {
+                    x0: 0,
+                    y0: 0,
+                    x1: self.width,
+                    y1: self.height,
+                },
+                at: [0, 0],
             },
         }
     }
@@ -505,34 +590,24 @@ impl Tree {
     /// The four children of a mixed node, or `None` for a leaf.
     #[inline]
     pub fn children(&self, node: &NodeRef) -> Option<[NodeRef; 4]> {
-        let f = self.first_child(node.index);
+        let storage = match &self.layout {
+            Layout::Dense(d) => return d.children(node),
+            Layout::Records { storage, .. } => storage,
+        };
+        let at = node.index as usize * record_size(self.channels);
+        let w = &storage.bytes()[at..at + 4];
+        let f = u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
         if f == Node::LEAF {
             return None;
         }
         let r = node.rect.split();
         let l = node.level + 1;
-        Some([
-            NodeRef {
-                index: f,
-                level: l,
-                rect: r[0],
-            },
-            NodeRef {
-                index: f + 1,
-                level: l,
-                rect: r[1],
-            },
-            NodeRef {
-                index: f + 2,
-                level: l,
-                rect: r[2],
-            },
-            NodeRef {
-                index: f + 3,
-                level: l,
-                rect: r[3],
-            },
-        ])
+        Some(std::array::from_fn(|q| NodeRef {
+            index: f + q as u32,
+            level: l,
+            rect: r[q],
+            at: [0, 0],
+        }))
     }
 
     /// The node rectangle in unit-texture coordinates `[s0, s1) x [t0, t1)`.
@@ -563,6 +638,11 @@ impl Tree {
     /// Colour of grid cell `(x, y)` under box reconstruction.
     #[inline]
     pub fn cell(&self, x: u32, y: u32) -> [f32; 4] {
+        if let Layout::Dense(d) = &self.layout {
+            let x = x.min(self.width - 1);
+            let y = y.min(self.height - 1);
+            return d.mean(d.cell_index(x, y));
+        }
         self.node(self.leaf_at(x, y).index).mean
     }
 
@@ -575,6 +655,73 @@ impl Tree {
             .floor()
             .clamp(0.0, f64::from(self.height - 1));
         self.cell(x as u32, y as u32)
+    }
+
+    /// The same squares in the record layout: this tree's records (cloned)
+    /// or, from the dense layout, the records the record builder makes for
+    /// the same texels, byte for byte.
+    pub fn to_records(&self) -> Result<Tree> {
+        if let Layout::Records { .. } = self.layout {
+            return Ok(self.clone());
+        }
+        let mut out = NodeArray::new(self.channels);
+        out.push(self.node(self.root().index));
+        self.emit_records(&self.root(), 0, &mut out)?;
+        Tree::from_array(self.width, self.height, out, self.source)
+    }
+
+    /// Append `node`'s children (already stored at `at`) depth-first: each
+    /// mixed node takes the next free block of four before its children
+    /// are visited, as the record builder allocates them.
+    fn emit_records(&self, node: &NodeRef, at: usize, out: &mut NodeArray) -> Result<()> {
+        let Some(children) = self.children(node) else {
+            return Ok(());
+        };
+        let base = out.len();
+        if base + 4 > u32::MAX as usize {
+            return Err(Error::InvalidArgument(
+                "tree exceeds 2^32 nodes in the record layout".into(),
+            ));
+        }
+        let mut me = self.node(node.index);
+        me.first_child = base as u32;
+        out.set(at, me);
+        for c in &children {
+            out.push(if c.rect.is_empty() {
+                Node {
+                    mean: [0.0; 4],
+                    first_child: Node::LEAF,
+                }
+            } else {
+                Node {
+                    first_child: Node::LEAF,
+                    ..self.node(c.index)
+                }
+            });
+        }
+        for (q, c) in children.iter().enumerate() {
+            if !c.rect.is_empty() {
+                self.emit_records(c, base + q, out)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Nodes the record layout needs for this tree (its node count if it
+    /// has that layout).
+    pub fn record_count(&self) -> usize {
+        if let Layout::Records { count, .. } = self.layout {
+            return count;
+        }
+        let mut count = 1;
+        let mut stack = vec![self.root()];
+        while let Some(n) = stack.pop() {
+            if let Some(c) = self.children(&n) {
+                count += 4;
+                stack.extend(c.into_iter().filter(|c| !c.rect.is_empty()));
+            }
+        }
+        count
     }
 
     /// Count of leaves (uniform squares plus full-depth cells).

@@ -383,17 +383,21 @@ fn pack(input: &Path, output: &Path, depth: Option<u8>, raw: bool) -> Result<(),
         colour_space: space,
         vector_depth: depth,
     };
-    let tree = fragtex::load::load_texture(input, &opts, None)
-        .map_err(|e| e.to_string())?
-        .into_tree();
-    packed::save(&tree, encoding, output).map_err(|e| e.to_string())?;
+    let texture = fragtex::load::load_texture(input, &opts, None).map_err(|e| e.to_string())?;
+    packed::save(&texture, encoding, output).map_err(|e| e.to_string())?;
+    let tree = texture.tree();
     eprintln!(
-        "fragtex: {} x {}, {} channels, {} nodes, {} bytes in {:.2} s -> {}",
+        "fragtex: {} x {}, {} channels, {} layout{}, {} bytes in {:.2} s -> {}",
         tree.width(),
         tree.height(),
         tree.channels(),
-        tree.node_count(),
-        packed::HEADER_SIZE + tree.node_bytes().len(),
+        if tree.is_dense() { "dense" } else { "record" },
+        if texture.prefix_tables().is_some() {
+            " with prefix tables"
+        } else {
+            ""
+        },
+        std::fs::metadata(output).map_or(0, |m| m.len()),
         t0.elapsed().as_secs_f64(),
         output.display()
     );
@@ -403,8 +407,10 @@ fn pack(input: &Path, output: &Path, depth: Option<u8>, raw: bool) -> Result<(),
 /// Header, counts and validation of a packed tree, as JSON on stdout; a bad
 /// file still prints what its header says, then fails with the reason.
 fn inspect_packed(path: &Path) -> Result<(), String> {
-    use fragtex::packed::{self, HEADER_SIZE, Header};
-    let mut head = Vec::with_capacity(HEADER_SIZE);
+    use fragtex::packed::{self, HEADER_SIZE, Header, MAX_SECTIONS, SECTION_ENTRY};
+    // the header and the longest section table there can be
+    const HEAD: u64 = (HEADER_SIZE + MAX_SECTIONS as usize * SECTION_ENTRY) as u64;
+    let mut head = Vec::with_capacity(HEAD as usize);
     let file_len = {
         use std::io::Read;
         let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -412,12 +418,24 @@ fn inspect_packed(path: &Path) -> Result<(), String> {
             .metadata()
             .map_err(|e| format!("{}: {e}", path.display()))?
             .len();
-        f.take(HEADER_SIZE as u64)
+        f.take(HEAD)
             .read_to_end(&mut head)
             .map_err(|e| format!("{}: {e}", path.display()))?;
         len
     };
     let header = Header::parse(&head, file_len).map_err(|r| format!("{}: {r}", path.display()))?;
+    let sections: Vec<Value> = header
+        .sections
+        .iter()
+        .map(|s| {
+            json!({
+                "kind": s.kind.name(),
+                "offset": s.offset,
+                "bytes": s.len,
+                "crc32": format!("{:08x}", s.crc),
+            })
+        })
+        .collect();
     let mut v = json!({
         "file": path.display().to_string(),
         "file_bytes": file_len,
@@ -429,22 +447,20 @@ fn inspect_packed(path: &Path) -> Result<(), String> {
         "source": format!("{:?}", header.source).to_lowercase(),
         "encoding": header.encoding.name(),
         "flags": header.flags,
-        "record_bytes": header.record_size,
-        "node_count": header.node_count,
-        "node_bytes": header.node_count * u64::from(header.record_size),
-        "node_crc32": format!("{:08x}", header.node_crc),
+        "layout": if header.is_dense() { "dense" } else { "records" },
+        "prefix_tables": header.has_tables(),
+        "sections": sections,
+        "bytes_per_texel": file_len as f64 / (f64::from(header.width) * f64::from(header.height)),
     });
     let t0 = std::time::Instant::now();
     let result = packed::open(path);
     v["validate_s"] = json!(t0.elapsed().as_secs_f64());
     match result {
-        Ok(tree) => {
-            let leaves = tree.leaf_count();
-            let mixed = (tree.node_count() - 1) / 4;
+        Ok(texture) => {
+            let tree = texture.tree();
             v["valid"] = json!(true);
-            v["mixed_nodes"] = json!(mixed);
-            v["leaves"] = json!(leaves);
-            v["empty_nodes"] = json!(tree.node_count() - mixed - leaves);
+            v["squares_stored"] = json!(tree.node_count());
+            v["leaves"] = json!(tree.leaf_count());
             v["mean"] = json!(&tree.mean()[..usize::from(tree.channels())]);
             println!(
                 "{}",

@@ -1,0 +1,171 @@
+//! The horizon frame's lookups, timed on one thread: every pixel quad below
+//! the horizon of `shared/docs/horizon.md` (512 x 384, computed from its
+//! formulas, no renderer), one `filter_footprint` each, for a texture of a
+//! chosen kind and size, built in memory or opened from a packed file.
+//!
+//! ```text
+//! cargo bench --bench horizon -- [--texture zoneplate|photo|checker|noise]
+//!     [--size N] [--channels C] [--packed] [--delta D] [--mode adaptive|descent|strips]
+//!     [--reps R] [--rows STEP]
+//! ```
+//!
+//! Prints the frame time (fastest of `--reps` passes), the median and p99
+//! lookup, mean fragments, the texture's bytes and the process's peak RSS.
+//! `noise` is the zone plate plus per-texel noise of `examples/big_texture.rs`
+//! (detail at every scale, no uniform squares): the texture of the scaling
+//! measurements.
+
+mod common;
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use common::horizon_quads;
+use fragtex::texture::colour::ColourSpace;
+use fragtex::{FilterOptions, Mode, Texels, build_texture, filter_footprint, packed};
+
+fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// 8-bit code of texel `(x, y)` of an `n x n` texture of `kind`, channel `c`.
+fn code(kind: &str, x: u32, y: u32, n: u32, c: u32) -> u8 {
+    let half = f64::from(n) / 2.0;
+    let (dx, dy) = (f64::from(x) + 0.5 - half, f64::from(y) + 0.5 - half);
+    let plate =
+        |amp: f64| 0.5 + amp * (std::f64::consts::PI * (dx * dx + dy * dy) / f64::from(n)).cos();
+    // splitmix64 of the texel index and channel
+    let hash = || {
+        let mut z = (u64::from(y) << 32 | u64::from(x))
+            .wrapping_add(u64::from(c).wrapping_mul(0x632B_E59B_D9B4_E019))
+            .wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let v = match kind {
+        "checker" => {
+            let sq = n / 8;
+            f64::from(u8::from(((x / sq) + (y / sq)).is_multiple_of(2)))
+        }
+        "zoneplate" => plate(0.5),
+        "photo" => {
+            let (u, v) = (f64::from(x) / f64::from(n), f64::from(y) / f64::from(n));
+            0.4 + 0.3 * (6.0 * u + f64::from(c)).sin() * (4.0 * v).cos() + 0.3 * hash()
+        }
+        "noise" => plate(0.4) + 0.2 * hash() - 0.1,
+        other => panic!("unknown texture {other}"),
+    };
+    (v.clamp(0.0, 1.0) * 255.0).round() as u8
+}
+
+fn texture(kind: &str, n: u32, channels: u32) -> Vec<u8> {
+    let mut v = Vec::with_capacity(n as usize * n as usize * channels as usize);
+    for y in 0..n {
+        for x in 0..n {
+            for c in 0..channels {
+                v.push(code(kind, x, y, n, c));
+            }
+        }
+    }
+    v
+}
+
+fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    // `cargo bench` passes --bench; nothing else to do for the test harness
+    if args.iter().any(|a| a == "--list") {
+        return;
+    }
+    let kind: String = arg(&args, "--texture", "zoneplate".to_string());
+    let n: u32 = arg(&args, "--size", 1024);
+    let channels: u32 = arg(&args, "--channels", 1);
+    let delta: f64 = arg(&args, "--delta", 0.05);
+    let reps: usize = arg(&args, "--reps", 3);
+    let step: usize = arg(&args, "--rows", 1);
+    let mode = match arg(&args, "--mode", "adaptive".to_string()).as_str() {
+        "descent" => Mode::Descent,
+        "strips" => Mode::Strips,
+        _ => Mode::Adaptive,
+    };
+    let packed_file = args.iter().any(|a| a == "--packed");
+
+    let t0 = Instant::now();
+    let codes = texture(&kind, n, channels);
+    let texels = Texels::from_u8(
+        &codes,
+        n,
+        n,
+        channels,
+        (n * channels) as usize,
+        ColourSpace::Linear,
+    )
+    .expect("texels");
+    drop(codes);
+    let mut tex = build_texture(&texels, None).expect("texture");
+    drop(texels);
+    let build_s = t0.elapsed().as_secs_f64();
+    let path = std::env::temp_dir().join(format!("fragtex-horizon-{}.ftree", std::process::id()));
+    if packed_file {
+        packed::save(&tex, packed::Encoding::Linear, &path).expect("save");
+        drop(tex);
+        tex = packed::open(&path).expect("open");
+    }
+
+    let (quads, _) = horizon_quads(step);
+    let o = FilterOptions {
+        mode,
+        ..FilterOptions::default()
+    };
+    let mut best = f64::INFINITY;
+    let mut ns = Vec::with_capacity(quads.len());
+    let mut frags = 0u64;
+    for rep in 0..reps.max(1) {
+        let last = rep + 1 == reps.max(1);
+        let t = Instant::now();
+        for q in &quads {
+            let t1 = if last { Some(Instant::now()) } else { None };
+            let f = filter_footprint(black_box(q), &tex, delta, &o).expect("lookup");
+            if let Some(t1) = t1 {
+                ns.push(t1.elapsed().as_nanos() as f64);
+                frags += u64::from(f.fragments);
+            }
+            black_box(f);
+        }
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    ns.sort_by(f64::total_cmp);
+    let pct = |p: f64| ns[((ns.len() - 1) as f64 * p).round() as usize] / 1e3;
+    println!(
+        "texture {kind} {n}x{n}x{channels} {} mode {mode:?} delta {delta}: {} lookups, \
+         frame {best:.4} s (best of {reps}), median {:.2} us, p99 {:.2} us, \
+         {:.1} fragments a lookup, texture {:.1} MB, build {build_s:.2} s, peak RSS {:.0} MB",
+        if packed_file { "packed" } else { "in memory" },
+        quads.len(),
+        pct(0.5),
+        pct(0.99),
+        frags as f64 / quads.len() as f64,
+        tex.bytes() as f64 / 1e6,
+        peak_rss_mb(),
+    );
+    if packed_file {
+        drop(tex);
+        let _ = std::fs::remove_file(&path);
+    }
+}

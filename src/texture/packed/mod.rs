@@ -1,0 +1,374 @@
+//! Packed texture files (`.ftree`): write a [`Texture`] (its tree and its
+//! prefix tables) to disk and open it again without unpacking, reading
+//! everything in place from a memory map.
+//!
+//! The format is specified in `docs/format.md`. Version 2: a 64-byte
+//! little-endian header (magic, version, channels, depth, source kind,
+//! colour encoding, grid size, flags, section count, file length, CRC-32 of
+//! the section table, CRC-32 of the header), a table of sections (kind,
+//! offset, length, CRC-32 each) and the sections, each 64-byte aligned, in
+//! exactly the layout a [`Tree`] and its [`PrefixTables`] hold in memory:
+//! the record layout's node array, or the dense layout's means and leaf
+//! bits; then the prefix tables. Version 1 files (a header and a node
+//! array) still open, as record-layout trees without tables.
+//!
+//! # Hostile input
+//! Everything is checked before a texture is handed out: header checksum
+//! and fields, every section inside the file, in order, aligned, of the
+//! length its kind must have for the grid (so no size in the file can make
+//! us allocate or read more than the file holds), every section's
+//! checksum, then the content: the record layout's invariants
+//! ([`Tree::from_parts`]: child blocks in bounds, depth-first, every node
+//! reached once, finite means), the dense layout's (every coarser square's
+//! mean and leaf bit exactly as computed from its children, padding zero),
+//! and the prefix tables recomputed from the means and compared bit for
+//! bit. A bad file is an [`Error::Decode`] with a one-line reason.
+//!
+//! # Memory
+//! [`open`] maps the file read-only. Validation reads every page once; the
+//! pages it has checked are dropped from the resident set as it goes
+//! (`MADV_DONTNEED`, harmless on a read-only file mapping: they fault back
+//! in from the page cache on the next access), so after opening a lookup
+//! makes resident only the pages it touches. Several processes opening the
+//! same file share its page cache.
+
+mod header;
+mod v1;
+
+pub use header::{
+    ALIGN, Encoding, FLAG_ALPHA, FLAG_DENSE, FLAG_TABLES, HEADER_SIZE, Header, MAGIC, MAX_SECTIONS,
+    SECTION_ENTRY, Section, SectionKind, VERSION_MAJOR, VERSION_MINOR,
+};
+pub use v1::write as write_v1;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use crate::error::{Error, Result};
+use crate::texture::Texture;
+use crate::texture::dense::Dense;
+use crate::texture::prefix_tables::PrefixTables;
+use crate::texture::storage::{Mapped, Storage};
+use crate::texture::tree::{Source, Tree};
+
+fn decode_err(path: &Path, reason: impl std::fmt::Display) -> Error {
+    Error::Decode {
+        path: path.to_owned(),
+        reason: reason.to_string(),
+    }
+}
+
+/// The sections of `texture`, in file order, as `(kind, bytes)`.
+fn sections(texture: &Texture) -> Vec<(SectionKind, std::borrow::Cow<'_, [u8]>)> {
+    use std::borrow::Cow;
+    let tree = texture.tree();
+    let mut v: Vec<(SectionKind, Cow<'_, [u8]>)> = match (tree.records(), tree.dense()) {
+        (Some(r), _) => vec![(SectionKind::Records, Cow::Borrowed(r))],
+        (None, Some(d)) => vec![
+            (SectionKind::Means, Cow::Borrowed(d.mean_bytes())),
+            (SectionKind::Leaves, Cow::Borrowed(d.leaf_bytes())),
+        ],
+        (None, None) => unreachable!("a tree has one of the two layouts"),
+    };
+    if let Some(t) = texture.prefix_tables() {
+        v.push((SectionKind::Tables, Cow::Owned(t.section_bytes())));
+        if let Some(own) = t.own_bytes() {
+            v.push((SectionKind::TableMeans, Cow::Borrowed(own)));
+        }
+    }
+    v
+}
+
+/// Write `texture` (tree and prefix tables) in the packed format, version
+/// 2 (`encoding` is recorded in the header).
+pub fn write(texture: &Texture, encoding: Encoding, out: &mut impl Write) -> std::io::Result<()> {
+    let tree = texture.tree();
+    let parts = sections(texture);
+    let mut flags = if tree.has_alpha() { FLAG_ALPHA } else { 0 };
+    if tree.is_dense() {
+        flags |= FLAG_DENSE;
+    }
+    if texture.prefix_tables().is_some() {
+        flags |= FLAG_TABLES;
+    }
+    let mut at = (HEADER_SIZE + parts.len() * header::SECTION_ENTRY) as u64;
+    let mut table = Vec::with_capacity(parts.len());
+    for (kind, bytes) in &parts {
+        at = at.next_multiple_of(ALIGN);
+        table.push(Section {
+            kind: *kind,
+            offset: at,
+            len: bytes.len() as u64,
+            crc: crc32fast::hash(bytes),
+        });
+        at += bytes.len() as u64;
+    }
+    let h = Header {
+        version_major: VERSION_MAJOR,
+        version_minor: VERSION_MINOR,
+        channels: tree.channels(),
+        depth: tree.depth(),
+        source: *tree.source(),
+        encoding,
+        width: tree.width(),
+        height: tree.height(),
+        flags,
+        sections: table,
+        file_len: at,
+        header_crc: 0,
+    };
+    let head = h.to_bytes();
+    out.write_all(&head)?;
+    let mut pos = head.len() as u64;
+    for ((_, bytes), s) in parts.iter().zip(&h.sections) {
+        out.write_all(&vec![0u8; (s.offset - pos) as usize])?;
+        out.write_all(bytes)?;
+        pos = s.offset + s.len;
+    }
+    out.flush()
+}
+
+/// Write `texture` to the file `path` (created or replaced).
+pub fn save(texture: &Texture, encoding: Encoding, path: &Path) -> Result<()> {
+    let io = |source| Error::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let f = std::fs::File::create(path).map_err(io)?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+    write(texture, encoding, &mut w).map_err(io)?;
+    w.into_inner()
+        .map_err(|e| io(e.into_error()))?
+        .sync_all()
+        .map_err(io)
+}
+
+/// Check a section's checksum over its bytes, releasing mapped pages as it
+/// goes.
+fn check_crc(s: &Section, storage: &Storage) -> std::result::Result<(), String> {
+    const CHUNK: usize = 16 << 20;
+    let mut crc = crc32fast::Hasher::new();
+    for (i, c) in storage.bytes().chunks(CHUNK).enumerate() {
+        crc.update(c);
+        storage.release_range(i * CHUNK, c.len());
+    }
+    let got = crc.finalize();
+    if got != s.crc {
+        return Err(format!(
+            "{} section checksum mismatch (stored {:08x}, computed {got:08x})",
+            s.kind.name(),
+            s.crc
+        ));
+    }
+    Ok(())
+}
+
+/// Build and validate the texture a checked header describes, its sections
+/// read from `whole` (the file's bytes, owned or mapped).
+fn assemble(h: &Header, whole: &Storage) -> std::result::Result<Texture, String> {
+    // Alignment padding is zero, so that a file has one spelling.
+    let mut end = HEADER_SIZE + h.sections.len() * header::SECTION_ENTRY;
+    if h.version_major == 1 {
+        end = HEADER_SIZE;
+    }
+    for s in &h.sections {
+        let gap = whole.slice(end, s.offset as usize - end);
+        if gap.bytes().iter().any(|&b| b != 0) {
+            return Err(format!(
+                "padding before the {} section is not zero",
+                s.kind.name()
+            ));
+        }
+        end = (s.offset + s.len) as usize;
+    }
+    let part = |kind: SectionKind| -> std::result::Result<Option<Storage>, String> {
+        let Some(s) = h.section(kind) else {
+            return Ok(None);
+        };
+        let st = whole.slice(s.offset as usize, s.len as usize);
+        check_crc(s, &st)?;
+        Ok(Some(st))
+    };
+    let records = part(SectionKind::Records)?;
+    let means = part(SectionKind::Means)?;
+    let leaves = part(SectionKind::Leaves)?;
+    let tables = part(SectionKind::Tables)?;
+    let table_means = part(SectionKind::TableMeans)?;
+    let tree = match (records, means, leaves) {
+        (Some(r), None, None) => {
+            let len = r.bytes().len();
+            let release = r.clone();
+            let tree = Tree::from_storage(
+                h.channels,
+                h.width,
+                h.height,
+                r,
+                h.source,
+                // The depth-first walk moves forward through the array;
+                // dropping the whole range now and then keeps only its
+                // recent pages resident (the few it still needs fault back).
+                &mut |_| release.release_range(0, len),
+            )
+            .map_err(|e| e.to_string())?;
+            release.release();
+            tree
+        }
+        (None, Some(m), Some(l)) => {
+            let d = Dense::from_parts(h.width, h.height, h.channels, m, l)?;
+            d.validate()?;
+            Tree::from_dense(h.channels, h.width, h.height, d, Source::Raster)
+                .map_err(|e| e.to_string())?
+        }
+        _ => return Err("sections do not match the layout flag".into()),
+    };
+    let tables = match tables {
+        Some(t) => {
+            let p = PrefixTables::from_section(&tree, t, table_means)?;
+            p.validate(&tree)?;
+            p.release();
+            Some(p)
+        }
+        None => None,
+    };
+    Ok(Texture::from_parts(tree, tables))
+}
+
+/// Decode and validate a packed texture held in memory (the sections are
+/// copied once; nothing larger than `bytes` is allocated). `name` labels
+/// errors.
+pub fn from_bytes(bytes: &[u8], name: &Path) -> Result<(Texture, Header)> {
+    let h = Header::parse(bytes, bytes.len() as u64).map_err(|r| decode_err(name, r))?;
+    let whole = Storage::Owned(bytes.to_vec());
+    let t = assemble(&h, &whole).map_err(|r| decode_err(name, r))?;
+    Ok((t, h))
+}
+
+/// Open a packed texture file and validate it, reading everything in place
+/// from a read-only memory map (see the module docs for what resident
+/// memory that costs). The file must not be modified or truncated while
+/// the texture is alive (as with any memory-mapped file: a truncation
+/// would fault).
+pub fn open(path: &Path) -> Result<Texture> {
+    open_with_header(path).map(|(t, _)| t)
+}
+
+/// [`open`], also returning the decoded header.
+pub fn open_with_header(path: &Path) -> Result<(Texture, Header)> {
+    let io = |source| Error::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let len = file.metadata().map_err(io)?.len();
+    if len < HEADER_SIZE as u64 {
+        return Err(decode_err(
+            path,
+            format!("truncated: {len} bytes, the header alone is {HEADER_SIZE}"),
+        ));
+    }
+    // SAFETY: the map is read-only and every access to it is a bounds-checked
+    // byte read, so whatever the file holds cannot cause undefined behaviour
+    // through our code; the documented contract is that the file is not
+    // modified or truncated while mapped (the same contract as every mmap
+    // reader). The length was checked to be non-zero above.
+    let map = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
+    let h = Header::parse(&map, map.len() as u64).map_err(|r| decode_err(path, r))?;
+    let mapped = Mapped::new(Arc::new(map), 0);
+    mapped.advise_random();
+    let whole = Storage::Mapped(mapped);
+    let t = assemble(&h, &whole).map_err(|r| decode_err(path, r))?;
+    whole.release();
+    Ok((t, h))
+}
+
+/// Read a packed file whole into memory (no map) and validate it: for
+/// hosts that cannot promise the file stays unchanged while in use.
+pub fn read(path: &Path) -> Result<(Texture, Header)> {
+    let io = |source| Error::Io {
+        path: PathBuf::from(path),
+        source,
+    };
+    // a device or FIFO would read without end: regular files only
+    if !std::fs::metadata(path).map_err(io)?.is_file() {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        )));
+    }
+    let bytes = std::fs::read(path).map_err(io)?;
+    from_bytes(&bytes, path)
+}
+
+/// Whether `path` names a packed texture file (extension `.ftree`).
+pub fn is_packed_path(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("ftree"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::texture::raster::{Texels, build_texture, build_tree};
+
+    /// Detailed enough for the dense layout and tables.
+    fn texture() -> Texture {
+        let px: Vec<f32> = (0..128 * 128)
+            .map(|i| ((i * 37) % 101) as f32 / 100.0)
+            .collect();
+        let t = build_texture(&Texels::from_f32(&px, 128, 128, 1, 128).unwrap(), None).unwrap();
+        assert!(t.tree().is_dense() && t.prefix_tables().is_some());
+        t
+    }
+
+    #[test]
+    fn header_round_trips_and_detects_each_field() {
+        let t = texture();
+        let mut v = Vec::new();
+        write(&t, Encoding::Linear, &mut v).unwrap();
+        let h = Header::parse(&v, v.len() as u64).unwrap();
+        assert_eq!(h.version_major, VERSION_MAJOR);
+        assert!(h.is_dense() && h.has_tables());
+        assert_eq!(h.to_bytes(), v[..h.to_bytes().len()]);
+        assert!(Header::parse(&v, v.len() as u64 - 1).is_err());
+        for i in 0..h.to_bytes().len() {
+            let mut c = v.clone();
+            c[i] ^= 0x10;
+            assert!(Header::parse(&c, c.len() as u64).is_err(), "byte {i}");
+        }
+    }
+
+    #[test]
+    fn bytes_round_trip() {
+        for t in [
+            texture(),
+            Texture::new(texture().tree().to_records().unwrap()),
+        ] {
+            let mut v = Vec::new();
+            write(&t, Encoding::Srgb, &mut v).unwrap();
+            let (u, h) = from_bytes(&v, Path::new("mem")).unwrap();
+            assert_eq!(h.encoding, Encoding::Srgb);
+            assert_eq!(u.tree().is_dense(), t.tree().is_dense());
+            assert_eq!(u.bytes(), t.bytes());
+            let mut again = Vec::new();
+            write(&u, Encoding::Srgb, &mut again).unwrap();
+            assert_eq!(again, v);
+            assert!(!u.tree().is_mapped());
+        }
+    }
+
+    #[test]
+    fn version_1_files_still_open() {
+        let t = build_tree(
+            &Texels::from_f32(&[0.1, 0.2, 0.3, 0.4], 2, 2, 1, 2).unwrap(),
+            None,
+        )
+        .unwrap();
+        let mut v = Vec::new();
+        write_v1(&t, Encoding::Linear, &mut v).unwrap();
+        let (u, h) = from_bytes(&v, Path::new("v1")).unwrap();
+        assert_eq!(h.version_major, 1);
+        assert!(u.prefix_tables().is_none());
+        assert_eq!(u.tree().records(), t.to_records().unwrap().records());
+    }
+}
