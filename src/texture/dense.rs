@@ -179,7 +179,7 @@ impl Level {
 
     /// Squares stored for this level (whole tiles).
     fn stored(&self) -> u64 {
-        u64::from(self.tiles_x) * u64::from(self.tiles_y) << (2 * self.tile_log)
+        (u64::from(self.tiles_x) * u64::from(self.tiles_y)) << (2 * self.tile_log)
     }
 
     /// Flat index of square `(i, j)` (column, row) of this level.
@@ -296,7 +296,7 @@ impl Dense {
                 }
             }
         }
-        if let Some(p) = progress.as_deref_mut() {
+        if let Some(p) = progress {
             p(1.0);
         }
         let bytes: Vec<u8> = means.iter().flat_map(|v| v.to_le_bytes()).collect();
@@ -369,7 +369,7 @@ impl Dense {
         let depth = self.depth;
         let read = |k: u32| (self.mean(k), self.is_leaf(k));
         // the last byte's bits past the last square are zero
-        if self.squares % 8 != 0 {
+        if !self.squares.is_multiple_of(8) {
             let last = self.leaves.bytes()[(self.squares / 8) as usize];
             if last >> (self.squares % 8) != 0 {
                 return Err("leaf bits past the last square are not zero".into());
@@ -666,7 +666,8 @@ mod tests {
     fn dense_records_equal_the_record_builder() {
         use crate::texture::raster::build_records_from_fn;
         use crate::texture::tree::{Source, Tree};
-        let kinds: [(&str, fn(u32, u32, u32) -> f32); 3] = [
+        type Texel = fn(u32, u32, u32) -> f32;
+        let kinds: [(&str, Texel); 3] = [
             ("noise", |x, y, c| {
                 ((x * 7 + y * 13 + c * 5) % 11) as f32 / 10.0
             }),

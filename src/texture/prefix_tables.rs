@@ -544,6 +544,7 @@ impl PrefixTables {
             return Err("tables section truncated".into());
         }
         let mut levels = Vec::with_capacity(n);
+        #[allow(clippy::needless_range_loop)] // g is also the level's number
         for g in 0..n {
             let uniform = f64_at(&b[8..], g);
             let mut fam = |rows: bool| -> std::result::Result<Strips, String> {
