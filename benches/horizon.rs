@@ -6,11 +6,15 @@
 //! ```text
 //! cargo bench --bench horizon -- [--texture zoneplate|photo|checker|noise]
 //!     [--size N] [--channels C] [--packed] [--delta D] [--mode adaptive|descent|strips]
-//!     [--reps R] [--rows STEP]
+//!     [--reps R] [--rows STEP] [--save FILE.ftree] [--open FILE.ftree]
 //! ```
 //!
 //! Prints the frame time (fastest of `--reps` passes), the median and p99
 //! lookup, mean fragments, the texture's bytes and the process's peak RSS.
+//! `--packed` saves the built texture to a temporary `.ftree` and opens it
+//! mapped; `--save` keeps that file; `--open` skips the build and opens an
+//! existing file (then the resident set after the frame is what the frame
+//! touched of it: "RSS now").
 //! `noise` is the zone plate plus per-texel noise of `examples/big_texture.rs`
 //! (detail at every scale, no uniform squares): the texture of the scaling
 //! measurements.
@@ -76,12 +80,13 @@ fn texture(kind: &str, n: u32, channels: u32) -> Vec<u8> {
     v
 }
 
-fn peak_rss_mb() -> f64 {
+/// A `/proc/self/status` memory line (`VmHWM` peak, `VmRSS` now) in MB.
+fn status_mb(key: &str) -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
             s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
+                .find(|l| l.starts_with(key))
                 .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
         })
         .map_or(f64::NAN, |kb| kb / 1024.0)
@@ -104,29 +109,48 @@ fn main() {
         "strips" => Mode::Strips,
         _ => Mode::Adaptive,
     };
-    let packed_file = args.iter().any(|a| a == "--packed");
+    let save: Option<std::path::PathBuf> = args
+        .iter()
+        .position(|a| a == "--save")
+        .and_then(|i| args.get(i + 1))
+        .map(Into::into);
+    let open: Option<std::path::PathBuf> = args
+        .iter()
+        .position(|a| a == "--open")
+        .and_then(|i| args.get(i + 1))
+        .map(Into::into);
+    let packed_file = args.iter().any(|a| a == "--packed") || save.is_some() || open.is_some();
 
     let t0 = Instant::now();
-    let codes = texture(&kind, n, channels);
-    let texels = Texels::from_u8(
-        &codes,
-        n,
-        n,
-        channels,
-        (n * channels) as usize,
-        ColourSpace::Linear,
-    )
-    .expect("texels");
-    drop(codes);
-    let mut tex = build_texture(&texels, None).expect("texture");
-    drop(texels);
+    let temp = std::env::temp_dir().join(format!("fragtex-horizon-{}.ftree", std::process::id()));
+    let path = open.clone().or(save.clone()).unwrap_or(temp);
+    let tex = if let Some(p) = &open {
+        packed::open(p).expect("open")
+    } else {
+        let codes = texture(&kind, n, channels);
+        let texels = Texels::from_u8(
+            &codes,
+            n,
+            n,
+            channels,
+            (n * channels) as usize,
+            ColourSpace::Linear,
+        )
+        .expect("texels");
+        drop(codes);
+        let tex = build_texture(&texels, None).expect("texture");
+        drop(texels);
+        if packed_file {
+            packed::save(&tex, packed::Encoding::Linear, &path).expect("save");
+            drop(tex);
+            packed::open(&path).expect("open")
+        } else {
+            tex
+        }
+    };
     let build_s = t0.elapsed().as_secs_f64();
-    let path = std::env::temp_dir().join(format!("fragtex-horizon-{}.ftree", std::process::id()));
-    if packed_file {
-        packed::save(&tex, packed::Encoding::Linear, &path).expect("save");
-        drop(tex);
-        tex = packed::open(&path).expect("open");
-    }
+    let (n, channels) = (tex.tree().width(), u32::from(tex.tree().channels()));
+    let file_mb = std::fs::metadata(&path).map_or(0.0, |m| m.len() as f64 / 1e6);
 
     let (quads, _) = horizon_quads(step);
     let o = FilterOptions {
@@ -155,16 +179,23 @@ fn main() {
     println!(
         "texture {kind} {n}x{n}x{channels} {} mode {mode:?} delta {delta}: {} lookups, \
          frame {best:.4} s (best of {reps}), median {:.2} us, p99 {:.2} us, \
-         {:.1} fragments a lookup, texture {:.1} MB, build {build_s:.2} s, peak RSS {:.0} MB",
+         {:.1} fragments a lookup, texture {:.1} MB{}, build/open {build_s:.2} s, \
+         peak RSS {:.0} MB, RSS now {:.0} MB",
         if packed_file { "packed" } else { "in memory" },
         quads.len(),
         pct(0.5),
         pct(0.99),
         frags as f64 / quads.len() as f64,
         tex.bytes() as f64 / 1e6,
-        peak_rss_mb(),
+        if packed_file {
+            format!(" (file {file_mb:.1} MB)")
+        } else {
+            String::new()
+        },
+        status_mb("VmHWM:"),
+        status_mb("VmRSS:"),
     );
-    if packed_file {
+    if packed_file && open.is_none() && save.is_none() {
         drop(tex);
         let _ = std::fs::remove_file(&path);
     }
