@@ -159,7 +159,7 @@ pub fn svg(data: &[u8]) {
     }
 }
 
-/// Image decoders (PNG, JPEG, EXR) and the raster tree builder. Inputs whose
+/// Image decoders (PNG, JPEG, EXR, TIFF and `.tx`) and the raster tree builder. Inputs whose
 /// header claims more than 2^20 pixels are skipped: decoding them is slow,
 /// not wrong, and libFuzzer would report it as a timeout.
 pub fn image(data: &[u8]) {
@@ -167,6 +167,12 @@ pub fn image(data: &[u8]) {
     if data.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
         if let Some((w, h)) = fragtex::load::exr_dimensions(data)
             && w as u64 * h as u64 > MAX_PIXELS
+        {
+            return;
+        }
+    } else if fragtex::texture::tiff::is_tiff(data) {
+        if let Some((w, h)) = fragtex::texture::tiff::tiff_dimensions(data)
+            && u64::from(w) * u64::from(h) > MAX_PIXELS
         {
             return;
         }

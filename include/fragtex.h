@@ -21,8 +21,9 @@
  * fragtex_tree_free (NULL is a no-op). Pixel memory passed in is copied;
  * the caller keeps it. Strings returned are owned by the library.
  *
- * Versioned structs: FragtexTreeOptions, FragtexFilterOptions and
- * FragtexFilterStats start with `struct_size`, which the caller sets to
+ * Versioned structs: FragtexTreeOptions, FragtexFilterOptions,
+ * FragtexFilterStats and the texture system's option and stats structs
+ * start with `struct_size`, which the caller sets to
  * sizeof the struct (or uses the *_default initialisers). NULL options mean
  * the defaults.
  *
@@ -30,6 +31,13 @@
  * filter against one tree at the same time, with no locks. Building and
  * freeing are per tree (do not free a tree another thread still uses). The
  * last-error message is thread-local.
+ *
+ * Texture system: fragtex_texture_system_new gives an opaque
+ * FragtexTextureSystem that serves textures by file name (search path, UDIM
+ * patterns, handles, invalidation, stats, an error log) to
+ * fragtex_texture* lookups shaped like OpenImageIO's TextureSystem::texture;
+ * it is thread-safe. include/fragtex_oiio.hpp puts it behind an
+ * OIIO::TextureSystem.
  *
  * Renderer: fragtex_scene_* (load a USD scene), fragtex_render* and
  * fragtex_image_write render the corner-ray renderer's images. They exist in
@@ -338,6 +346,73 @@ typedef uint32_t FragtexRenderFilter;
 #endif // __cplusplus
 #endif
 
+/**
+ * How a texture system turns integer-coded files into values.
+ */
+enum FragtexColourRule
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  /**
+   * Values as stored (the default), as OpenImageIO's TextureSystem
+   * returns them: 8-bit codes / 255, 16-bit codes / 65535, floats as
+   * they are; no colour conversion.
+   */
+  FRAGTEX_COLOUR_AS_STORED = 0,
+  /**
+   * Integer colour channels decoded from sRGB to linear (alpha never);
+   * floats as stored.
+   */
+  FRAGTEX_COLOUR_SRGB = 1,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum FragtexColourRule FragtexColourRule;
+#else
+typedef uint32_t FragtexColourRule;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
+/**
+ * Wrap mode of a texture-system lookup, numbered as OpenImageIO's
+ * `TextureOpt::Wrap`.
+ */
+enum FragtexTextureWrap
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  /**
+   * The file's own wrap modes (the `wrapmodes` metadata `maketx` writes;
+   * black for files without it), as OpenImageIO's `WrapDefault`.
+   */
+  FRAGTEX_TEXTURE_WRAP_DEFAULT = 0,
+  /**
+   * Transparent black outside the texture.
+   */
+  FRAGTEX_TEXTURE_WRAP_BLACK = 1,
+  /**
+   * Edge texels extend outwards.
+   */
+  FRAGTEX_TEXTURE_WRAP_CLAMP = 2,
+  /**
+   * The texture repeats.
+   */
+  FRAGTEX_TEXTURE_WRAP_PERIODIC = 3,
+  /**
+   * The texture repeats mirrored.
+   */
+  FRAGTEX_TEXTURE_WRAP_MIRROR = 4,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum FragtexTextureWrap FragtexTextureWrap;
+#else
+typedef uint32_t FragtexTextureWrap;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
 #if defined(FRAGTEX_RENDER)
 /**
  * A loaded scene: created by `fragtex_scene_from_file`, released with
@@ -346,6 +421,21 @@ typedef uint32_t FragtexRenderFilter;
  */
 typedef struct FragtexScene FragtexScene;
 #endif
+
+/**
+ * A file name resolved once by `fragtex_texture_system_handle`: lookups by
+ * handle skip the name's hashing. Owned by its system (never freed by the
+ * caller), valid until `fragtex_texture_system_free`.
+ */
+typedef struct FragtexTextureHandle FragtexTextureHandle;
+
+/**
+ * A texture system: textures by file name, opened on first use and kept
+ * until invalidated. Created by `fragtex_texture_system_new`, released by
+ * `fragtex_texture_system_free`. Thread-safe: any number of threads may
+ * look up, resolve handles, invalidate and read stats at once.
+ */
+typedef struct FragtexTextureSystem FragtexTextureSystem;
 
 /**
  * A texture tree: created by a `fragtex_tree_from_*` function, released
@@ -626,6 +716,267 @@ typedef struct {
   uint64_t triangles;
 } FragtexRenderStats;
 #endif
+
+/**
+ * Options of a texture system. Initialise with
+ * `fragtex_texture_system_options_default`, or zero it and set
+ * `struct_size` (all-zero fields are the defaults). NULL means all
+ * defaults.
+ */
+typedef struct {
+  /**
+   * `sizeof(FragtexTextureSystemOptions)` as the caller compiled it.
+   */
+  uint32_t struct_size;
+  /**
+   * A `FragtexColourRule`; default values as stored.
+   */
+  uint32_t colour_rule;
+  /**
+   * Non-zero: lookups on missing or unreadable files (that bring no
+   * missing colour of their own) return `missing_colour` (channels past 4
+   * the lookup's fill); 0: they return the fill in every channel.
+   */
+  uint32_t has_missing_colour;
+  /**
+   * Tree depth for SVG files; 0 = the library default.
+   */
+  uint32_t vector_depth;
+  /**
+   * See `has_missing_colour`.
+   */
+  float missing_colour[4];
+  /**
+   * Default delta of lookups (> 0); 0 = 0.05.
+   */
+  float delta;
+  /**
+   * Reserved, must be 0.
+   */
+  uint32_t reserved;
+  /**
+   * Texture memory cap in MB (OpenImageIO's `max_memory_MB`); 0 = 1024.
+   * Accepted and reported in the stats; not enforced yet: every opened
+   * file stays resident until invalidated or the system is freed.
+   */
+  uint64_t max_memory_mb;
+  /**
+   * Directories searched for relative names that do not exist as given,
+   * `"dir1:dir2"` (OpenImageIO's `searchpath`; `;` also separates), or
+   * NULL. Copied.
+   */
+  const char *search_path;
+} FragtexTextureSystemOptions;
+
+/**
+ * Options of one texture-system lookup (OpenImageIO's `TextureOpt`).
+ * Initialise with `fragtex_texture_opt_default`, or zero it and set
+ * `struct_size` (all-zero fields are the defaults). NULL means all
+ * defaults.
+ */
+typedef struct {
+  /**
+   * `sizeof(FragtexTextureOpt)` as the caller compiled it.
+   */
+  uint32_t struct_size;
+  /**
+   * A `FragtexTextureWrap` for s; default: the file's.
+   */
+  uint32_t wrap_s;
+  /**
+   * A `FragtexTextureWrap` for t; default: the file's.
+   */
+  uint32_t wrap_t;
+  /**
+   * File channel of result channel 0 (OpenImageIO's `firstchannel`).
+   */
+  uint32_t first_channel;
+  /**
+   * Value of result channels past the file's (OpenImageIO's `fill`).
+   */
+  float fill;
+  /**
+   * Delta of this lookup (> 0); 0 = the system's default.
+   */
+  float delta;
+  /**
+   * Footprint width multiplier in s (OpenImageIO's `swidth`: it scales
+   * `dsdx` and `dsdy`, or a quad about its centre along s); 0 = 1. A tiny
+   * positive value gives a line footprint.
+   */
+  float swidth;
+  /**
+   * The same in t (`twidth`, scaling `dtdx` and `dtdy`).
+   */
+  float twidth;
+  /**
+   * Blur in s, in fractions of the texture (OpenImageIO's `sblur`): the
+   * footprint grows by it along s (each corner moves out by half).
+   */
+  float sblur;
+  /**
+   * The same in t (`tblur`).
+   */
+  float tblur;
+  /**
+   * Non-zero: t counts up from the bottom of each texture (of each UDIM
+   * tile, after the tile is chosen), OpenImageIO's `flip_t`.
+   */
+  uint32_t flip_t;
+  /**
+   * Non-zero: grey files answer channels 0..2 with their grey and 3 with
+   * their alpha (OpenImageIO's `gray_to_rgb`).
+   */
+  uint32_t grey_to_rgb;
+  /**
+   * A `FragtexMode`.
+   */
+  uint32_t mode;
+  /**
+   * A `FragtexMagnification`.
+   */
+  uint32_t magnification;
+  /**
+   * Work budget (as `FragtexFilterOptions.budget`); 0 = the default.
+   */
+  uint32_t budget;
+  /**
+   * Reserved, must be 0.
+   */
+  uint32_t reserved;
+  /**
+   * NULL, or `nchannels` floats returned for a missing or unreadable
+   * file instead of the system's missing colour.
+   */
+  const float *missing_colour;
+} FragtexTextureOpt;
+
+/**
+ * Totals of a texture system, filled by `fragtex_texture_system_stats`.
+ * The caller sets `struct_size = sizeof(FragtexTextureSystemStats)`.
+ */
+typedef struct {
+  /**
+   * `sizeof(FragtexTextureSystemStats)` as the caller compiled it.
+   */
+  uint32_t struct_size;
+  /**
+   * Reserved (0).
+   */
+  uint32_t reserved;
+  /**
+   * Files named so far (UDIM tiles counted as files).
+   */
+  uint64_t files;
+  /**
+   * Files open (resident) now.
+   */
+  uint64_t files_open;
+  /**
+   * Files whose last open failed (missing or unreadable).
+   */
+  uint64_t files_failed;
+  /**
+   * UDIM patterns named so far.
+   */
+  uint64_t udim_patterns;
+  /**
+   * Lookups answered.
+   */
+  uint64_t lookups;
+  /**
+   * Lookups that met a missing or unreadable file.
+   */
+  uint64_t failed_lookups;
+  /**
+   * Files opened (read and built).
+   */
+  uint64_t opens;
+  /**
+   * Seconds the opens took, in total.
+   */
+  double open_seconds;
+  /**
+   * Bytes held by open textures (trees and tables).
+   */
+  uint64_t bytes;
+  /**
+   * Files invalidated.
+   */
+  uint64_t invalidations;
+  /**
+   * The memory cap in force, bytes (not enforced yet; see
+   * `FragtexTextureSystemOptions.max_memory_mb`).
+   */
+  uint64_t max_memory_bytes;
+} FragtexTextureSystemStats;
+
+/**
+ * Figures of one file, filled by `fragtex_texture_system_file_stats`.
+ * The caller sets `struct_size = sizeof(FragtexTextureFileStats)`.
+ */
+typedef struct {
+  /**
+   * `sizeof(FragtexTextureFileStats)` as the caller compiled it.
+   */
+  uint32_t struct_size;
+  /**
+   * 1 if the file is open (resident) now.
+   */
+  uint32_t open;
+  /**
+   * 1 if its last open failed.
+   */
+  uint32_t failed;
+  /**
+   * Width of the open texture in texels (0 if not open).
+   */
+  uint32_t width;
+  /**
+   * Height of the open texture in texels (0 if not open).
+   */
+  uint32_t height;
+  /**
+   * Channels of the open texture (0 if not open).
+   */
+  uint32_t channels;
+  /**
+   * The name as looked up (a UDIM tile: the pattern with its tile
+   * substituted). Owned by the system, valid until it is freed.
+   */
+  const char *name;
+  /**
+   * The file it resolved to when last opened, or NULL. Owned by the
+   * system, valid until it is freed.
+   */
+  const char *path;
+  /**
+   * Format read ("tiff", "png", "jpeg", "exr", "svg", "ftree", "image";
+   * "" if not open). Static.
+   */
+  const char *format;
+  /**
+   * Lookups answered from this file.
+   */
+  uint64_t lookups;
+  /**
+   * Lookups that found it missing or unreadable.
+   */
+  uint64_t failed_lookups;
+  /**
+   * Times it was opened, and the seconds that took in total.
+   */
+  uint64_t opens;
+  double open_seconds;
+  /**
+   * Bytes its open texture holds (tree and tables).
+   */
+  uint64_t bytes;
+  /**
+   * Times it was invalidated.
+   */
+  uint64_t invalidations;
+} FragtexTextureFileStats;
 
 /**
  * Tree-build progress callback: `fraction` in [0, 1]; return 0 to cancel
@@ -1013,6 +1364,255 @@ FragtexStatus fragtex_scene_warning(const FragtexScene *scene,
                                     uint32_t index,
                                     const char **out_message);
 #endif
+
+/**
+ * The default texture-system options (values as stored, no missing
+ * colour, delta 0.05, no search path), with `struct_size` set.
+ *
+ * # Safety
+ * `out` NULL or writable for one `FragtexTextureSystemOptions`.
+ */
+FragtexStatus fragtex_texture_system_options_default(FragtexTextureSystemOptions *out);
+
+/**
+ * The default lookup options (the file's wrap, channel 0 first, fill 0,
+ * the system's delta, width 1, no blur), with `struct_size` set.
+ *
+ * # Safety
+ * `out` NULL or writable for one `FragtexTextureOpt`.
+ */
+FragtexStatus fragtex_texture_opt_default(FragtexTextureOpt *out);
+
+/**
+ * Create a texture system. On success `*out_ts` is a new system (release
+ * it with `fragtex_texture_system_free`); on failure it is set to NULL.
+ *
+ * # Safety
+ * `options` NULL or valid for its `struct_size`, its `search_path` NULL or
+ * a NUL-terminated string; `out_ts` NULL or writable.
+ */
+FragtexStatus fragtex_texture_system_new(const FragtexTextureSystemOptions *options,
+                                         FragtexTextureSystem **out_ts);
+
+/**
+ * Release a texture system, its textures and its handles. NULL is a
+ * no-op. No other thread may use it (or its handles) any more.
+ *
+ * # Safety
+ * `ts` NULL or a system from `fragtex_texture_system_new`, not freed yet.
+ */
+void fragtex_texture_system_free(FragtexTextureSystem *ts);
+
+/**
+ * Replace the search path (`"dir1:dir2"`, or NULL for none) for files
+ * opened from now on.
+ *
+ * # Safety
+ * `ts` NULL or live; `search_path` NULL or a NUL-terminated string.
+ */
+FragtexStatus fragtex_texture_system_set_search_path(const FragtexTextureSystem *ts,
+                                                     const char *search_path);
+
+/**
+ * Resolve `filename` once: `*out_handle` is the system's handle for it
+ * (the same pointer for the same name every time), owned by the system
+ * and valid until `fragtex_texture_system_free`. A missing file still
+ * gets a handle: lookups on it report the file.
+ *
+ * # Safety
+ * `ts` NULL or live; `filename` NULL or a NUL-terminated string;
+ * `out_handle` NULL or writable.
+ */
+FragtexStatus fragtex_texture_system_handle(const FragtexTextureSystem *ts,
+                                            const char *filename,
+                                            FragtexTextureHandle **out_handle);
+
+/**
+ * 1 if `handle` names a UDIM pattern (a texture per tile), else 0 (also
+ * for NULL).
+ *
+ * # Safety
+ * `handle` NULL or a handle of a live system.
+ */
+int fragtex_texture_handle_is_udim(const FragtexTextureHandle *handle);
+
+/**
+ * Drop-in for OpenImageIO's `TextureSystem::texture(filename, opt, s, t,
+ * dsdx, dtdx, dsdy, dtdy, nchannels, result, dresultds, dresultdt)`: the
+ * texture `filename` integrated over the pixel footprint those
+ * derivatives span (the parallelogram `(s,t) ± ½(dsdx,dtdx) ±
+ * ½(dsdy,dtdy)`, as `fragtex_filter_derivatives`), to the lookup's delta.
+ *
+ * - `filename`: absolute, relative to the working directory, or found
+ *   through the search path; a UDIM pattern (`<UDIM>`, `<u>`, `<v>`,
+ *   `<U>`, `<V>`, `<uvtile>`, `<UVTILE>`, `%(UDIM)d`) reads tile 1001 + u +
+ *   10 v, `u = max(0, int(s))`, `v = max(0, int(t))`, in its own
+ *   coordinates `s - floor(s)`, `t - floor(t)`, as OpenImageIO. Opened on
+ *   first use.
+ * - `out`: `nchannels` floats, channel c = file channel `first_channel +
+ *   c` (values as stored, or sRGB-decoded per the system's colour rule;
+ *   alpha premultiplied as files store it), `fill` past the file's.
+ * - `out_dresultds`, `out_dresultdt`: both NULL, or `nchannels` floats
+ *   each for the result's derivatives in s and t (central differences of
+ *   the same filter shifted by half the footprint's extent: 4 more
+ *   lookups; 0 for fill channels and on failure).
+ *
+ * A missing or unreadable file (or UDIM tile) gives `FRAGTEX_ERR_IO` /
+ * `FRAGTEX_ERR_DECODE` with `out` = the missing colour (`opts->missing_colour`,
+ * else the system's, else the fill), and one line per file in the system's error
+ * log; bad arguments give their status with `out` = 0 (`fill` for bad
+ * coordinates). Thread-safe.
+ *
+ * # Safety
+ * `ts` NULL or live; `filename` NULL or NUL-terminated; `opts` NULL or
+ * valid for its `struct_size` (its `missing_colour` NULL or `nchannels`
+ * floats); `out` NULL or `nchannels` writable floats; the derivative
+ * outputs NULL or `nchannels` writable floats each.
+ */
+FragtexStatus fragtex_texture(const FragtexTextureSystem *ts,
+                              const char *filename,
+                              const FragtexTextureOpt *opts,
+                              float s,
+                              float t,
+                              float dsdx,
+                              float dtdx,
+                              float dsdy,
+                              float dtdy,
+                              int nchannels,
+                              float *out,
+                              float *out_dresultds,
+                              float *out_dresultdt);
+
+/**
+ * `fragtex_texture` on a handle from `fragtex_texture_system_handle` of
+ * this system (a handle of another system is `FRAGTEX_ERR_INVALID_ARGUMENT`).
+ *
+ * # Safety
+ * As for `fragtex_texture`, `handle` NULL or a handle of `ts`.
+ */
+FragtexStatus fragtex_texture_by_handle(const FragtexTextureSystem *ts,
+                                        const FragtexTextureHandle *handle,
+                                        const FragtexTextureOpt *opts,
+                                        float s,
+                                        float t,
+                                        float dsdx,
+                                        float dtdx,
+                                        float dsdy,
+                                        float dtdy,
+                                        int nchannels,
+                                        float *out,
+                                        float *out_dresultds,
+                                        float *out_dresultdt);
+
+/**
+ * `fragtex_texture` over a footprint quad: `quad` = `s0,t0, s1,t1, s2,t2,
+ * s3,t3`, the pixel's corners in order around it (either winding), as for
+ * `fragtex_filter_footprint`. A UDIM tile is chosen by the quad's centre
+ * (the mean of its corners).
+ *
+ * # Safety
+ * As for `fragtex_texture`; `quad` NULL or 8 readable doubles.
+ *
+ */
+FragtexStatus fragtex_texture_quad(const FragtexTextureSystem *ts,
+                                   const char *filename,
+                                   const FragtexTextureOpt *opts,
+                                   const double quad[8],
+                                   int nchannels,
+                                   float *out);
+
+/**
+ * `fragtex_texture_quad` on a handle of this system.
+ *
+ * # Safety
+ * As for `fragtex_texture_quad`, `handle` NULL or a handle of `ts`.
+ *
+ */
+FragtexStatus fragtex_texture_quad_by_handle(const FragtexTextureSystem *ts,
+                                             const FragtexTextureHandle *handle,
+                                             const FragtexTextureOpt *opts,
+                                             const double quad[8],
+                                             int nchannels,
+                                             float *out);
+
+/**
+ * Forget what was read of `filename` (a file by its name or resolved
+ * path, or a UDIM pattern's tiles) so the next lookup reads it from disk
+ * again, e.g. after the file was rewritten. Handles stay valid. `*out_count`
+ * (if not NULL) gets the number of files invalidated.
+ *
+ * # Safety
+ * `ts` NULL or live; `filename` NULL or NUL-terminated; `out_count` NULL
+ * or writable.
+ */
+FragtexStatus fragtex_texture_system_invalidate(const FragtexTextureSystem *ts,
+                                                const char *filename,
+                                                uint64_t *out_count);
+
+/**
+ * Invalidate every file; with `force` 0 only those changed on disk since
+ * they were read (modification time) or that failed. `*out_count` (if not
+ * NULL) gets the number invalidated.
+ *
+ * # Safety
+ * `ts` NULL or live; `out_count` NULL or writable.
+ */
+FragtexStatus fragtex_texture_system_invalidate_all(const FragtexTextureSystem *ts,
+                                                    int force,
+                                                    uint64_t *out_count);
+
+/**
+ * The system's totals into `*out_stats` (whose `struct_size` the caller
+ * set).
+ *
+ * # Safety
+ * `ts` NULL or live; `out_stats` NULL or a writable stats struct of its
+ * `struct_size`.
+ */
+FragtexStatus fragtex_texture_system_stats(const FragtexTextureSystem *ts,
+                                           FragtexTextureSystemStats *out_stats);
+
+/**
+ * Figures of file `index` into `*out_stats` (whose `struct_size` the
+ * caller set). Files are numbered from 0 in the order they were first
+ * named, up to the `files` count of `fragtex_texture_system_stats`; UDIM
+ * tiles are files, patterns are not. An index past the last is
+ * `FRAGTEX_ERR_INVALID_ARGUMENT`.
+ *
+ * # Safety
+ * `ts` NULL or live; `out_stats` NULL or a writable stats struct of its
+ * `struct_size`.
+ */
+FragtexStatus fragtex_texture_system_file_stats(const FragtexTextureSystem *ts,
+                                                uint64_t index,
+                                                FragtexTextureFileStats *out_stats);
+
+/**
+ * Zero the lookup, open and invalidation counters (files stay open).
+ *
+ * # Safety
+ * `ts` NULL or live.
+ */
+FragtexStatus fragtex_texture_system_reset_stats(const FragtexTextureSystem *ts);
+
+/**
+ * The system's error log: one line per missing or unreadable file (and
+ * per UDIM pattern looked up outside its tiles), `\n`-separated, into
+ * `buf` (NUL-terminated, cut to `buf_size - 1` bytes; `buf` may be NULL
+ * when `buf_size` is 0). `*out_len` (if not NULL) gets the whole log's
+ * length without the NUL. With `clear` non-zero the log is emptied, but
+ * only when it fitted in `buf`. (Each failed call also sets this thread's
+ * `fragtex_last_error()`, every time.)
+ *
+ * # Safety
+ * `ts` NULL or live; `buf` NULL or `buf_size` writable bytes; `out_len`
+ * NULL or writable.
+ */
+FragtexStatus fragtex_texture_system_errors(const FragtexTextureSystem *ts,
+                                            char *buf,
+                                            size_t buf_size,
+                                            size_t *out_len,
+                                            int clear);
 
 /**
  * The default tree options (sRGB files, default vector depth, no progress

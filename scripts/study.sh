@@ -24,7 +24,9 @@ args=()
 if pkg-config --exists OpenImageIO 2>/dev/null; then
   cargo build --release -p fragtex-ffi
   host="$target/release/oiio_host"
-  g++ -std=c++17 -O2 examples/oiio_host/oiio_host.cpp -Iinclude \
+  # the host and the OpenImageIO adapter it swaps in (ffi/oiio), as
+  # ffi/install.sh would build them, linked statically to libfragtex
+  g++ -std=c++17 -O2 examples/oiio_host/oiio_host.cpp ffi/oiio/fragtex_oiio.cpp -Iinclude \
     $(pkg-config --cflags --libs OpenImageIO) \
     "$target/release/libfragtex.a" -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc -pthread \
     -o "$host"

@@ -25,6 +25,7 @@ pub use lookup::filter::{FilterOptions, Filtered, Magnification, Mode, filter_fo
 pub use lookup::fragment::Family;
 pub use lookup::quad::{Kind, Quad};
 pub use lookup::wrap::Wrap;
+pub use system::{LookupOptions, PixelFootprint, SystemOptions, TextureSystem};
 pub use texture::Texture;
 pub use texture::colour::ColourSpace;
 pub use texture::load;
@@ -42,6 +43,9 @@ pub mod lookup;
 /// Polygons and rectangles in the plane: clipping, area, moments (shared
 /// by the lookup, the vector builder and the yardsticks).
 pub mod polygon;
+/// Textures by file name for hosts that ask as OpenImageIO's TextureSystem
+/// does: search path, UDIM patterns, handles, invalidation, stats.
+pub mod system;
 /// Textures: the tree format, its prefix tables, builders from texels and
 /// shapes, and the files they are loaded from and packed to.
 pub mod texture;

@@ -1,18 +1,18 @@
 // The drop-in proof: a tiny "renderer" of the horizon scene
-// (../shared/docs/horizon.md) whose texture lookup is ONE function pointer,
-// `TextureLookup`. It renders the scene with OpenImageIO's TextureSystem
-// (MIP trilinear and anisotropic, periodic wrap, on a maketx-made .tx) and
-// with fragtex through include/fragtex.h (the exact corner-ray quad, and the
-// derivative adapter), and compares each frame with a supersampled reference.
+// (../shared/docs/horizon.md) that makes every texture lookup through
+// OIIO::TextureSystem::texture(), on maketx-made .tx files. Its modes differ
+// only in the TextureSystem* (and TextureOpt) the lookup goes to:
+// OpenImageIO's own (MIP trilinear, anisotropic 16) or fragtex's adapter
+// (include/fragtex_oiio.hpp: the one-line swap). Each frame is compared with
+// a supersampled reference.
 //
-// Build (see examples/oiio_host/README.md):
-//   g++ -std=c++17 -O2 oiio_host.cpp -I../../include
-//       $(pkg-config --cflags --libs OpenImageIO) -L<libdir> -lfragtex -pthread
+// Build (see examples/oiio_host/README.md), after ffi/install.sh PREFIX:
+//   c++ -std=c++17 -O2 oiio_host.cpp $(pkg-config --cflags --libs fragtex-oiio) -pthread
 // Run:
 //   ./oiio_host [--out DIR] [--ref-n N] [--textures checker,zoneplate] [--check]
 //
-// --check exits 1 unless fragtex's RMSE (exact quad, below the horizon) is
-// below OpenImageIO trilinear's on the checker texture.
+// --check exits 1 unless fragtex's RMSE below the horizon is below
+// OpenImageIO trilinear's on the checker texture.
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
@@ -32,7 +32,7 @@
 #include <thread>
 #include <vector>
 
-#include "fragtex.h"
+#include "fragtex_oiio.hpp"
 
 using namespace OIIO;
 
@@ -88,9 +88,6 @@ struct Texture {
     int size = TEX;               // size x size texels
     std::vector<uint8_t> texels;  // row 0 = top row of the file
     std::string png, tx;
-    TextureSystem::TextureHandle *handle = nullptr;
-    FragtexTree *tree = nullptr;
-    float mean = 0.0f;  // mean over the unit texture (one fragtex lookup)
 
     float texel(double u, double v) const {  // box reconstruction, repeat
         long c = (long)std::floor(size * u) % size, r = (long)std::floor(size * v) % size;
@@ -123,7 +120,9 @@ Texture make_zoneplate() {
 }
 
 // A square 8-bit grey texture from a file (--texture NAME=PATH), values
-// taken as data (code / 255). Exits on anything else.
+// taken as data (code / 255). Exits on anything else. A .tx file is used
+// as it is (e.g. one made with the maketx tool); anything else is turned
+// into one.
 Texture load_grey(const std::string &name, const std::string &path) {
     Texture t;
     t.name = name;
@@ -145,6 +144,7 @@ Texture load_grey(const std::string &name, const std::string &path) {
     }
     t.texels.resize((size_t)t.size * t.size);
     for (size_t k = 0; k < t.texels.size(); k++) t.texels[k] = px[k * spec.nchannels];
+    if (path.size() > 3 && path.compare(path.size() - 3, 3, ".tx") == 0) t.tx = path;
     return t;
 }
 
@@ -157,8 +157,11 @@ bool write_grey_png(const std::string &path, int w, int h, const uint8_t *px) {
     return out->close() && ok;
 }
 
-// PNG, MIP-mapped .tx (periodic), OIIO handle and fragtex tree.
-void prepare(Texture &t, const std::string &dir, TextureSystem *ts) {
+// The PNG and its MIP-mapped .tx (periodic, box filter), made with
+// ImageBufAlgo::make_texture(MakeTxTexture): the code of the maketx tool of
+// the same OpenImageIO. Both TextureSystems read the .tx.
+void prepare(Texture &t, const std::string &dir) {
+    if (!t.tx.empty()) return;  // a .tx given with --texture
     t.png = dir + "/" + t.name + ".png";
     t.tx = dir + "/" + t.name + ".tx";
     if (!write_grey_png(t.png, t.size, t.size, t.texels.data())) {
@@ -173,84 +176,32 @@ void prepare(Texture &t, const std::string &dir, TextureSystem *ts) {
         std::fprintf(stderr, "make_texture %s: %s\n", t.tx.c_str(), OIIO::geterror().c_str());
         std::exit(2);
     }
-    t.handle = ts->get_texture_handle(ustring(t.tx));
-    FragtexTreeOptions o;
-    fragtex_tree_options_default(&o);
-    o.colour_space = FRAGTEX_COLOUR_SPACE_LINEAR;  // the textures are linear data
-    if (fragtex_tree_from_file(t.png.c_str(), &o, &t.tree) != FRAGTEX_OK) {
-        std::fprintf(stderr, "fragtex: %s\n", fragtex_last_error());
-        std::exit(2);
-    }
-    const double unit[8] = {0, 0, 1, 0, 1, 1, 0, 1};
-    float rgba[4];
-    if (fragtex_filter_footprint(t.tree, unit, 0.05f, nullptr, rgba, nullptr) != FRAGTEX_OK) {
-        std::fprintf(stderr, "fragtex: %s\n", fragtex_last_error());
-        std::exit(2);
-    }
-    t.mean = rgba[0];
 }
 
 // ---------------------------------------------------------------- lookups
 // What the renderer knows at a pixel, computed once per pixel by the ray
 // work: the centre hit with OpenImageIO's arguments (s, t and the analytic
-// screen derivatives), and the pixel's exact footprint from its corner rays.
+// screen derivatives).
 struct ShadePoint {
     bool hit = false;  // the centre ray hits the plane
     float s = 0, t = 0, dsdx = 0, dtdx = 0, dsdy = 0, dtdy = 0;
-    // The visible part of the pixel as corner-ray quads with screen-area
-    // weights: one quad for a pixel wholly below the horizon, none above it.
-    int nquads = 0;
-    double quad[1][8];
-    double weight[1];
-    // Screen fraction of the pixel below the horizon line whose footprint
-    // reaches the horizon (only in the pixel row the horizon crosses, row
-    // 108: 0.138 px). Its texture footprint is unbounded; under repeat wrap
-    // the mean over it is the tile mean (the limit of ever larger
-    // footprints), which is what the fragtex lookups use for it.
-    double horizon_weight = 0.0;
 };
 
-// THE swap: the renderer calls one function of this type per pixel.
-using TextureLookup = float (*)(const Texture &, const ShadePoint &);
+constexpr float DELTA = 0.05f;  // fragtex's relative accuracy
 
-TextureSystem *g_ts = nullptr;
-TextureSystem::Perthread *g_pt = nullptr;
-TextureOpt g_trilinear, g_aniso;
-constexpr float DELTA = 0.05f;
+// THE swap: every lookup is this call; a mode is the TextureSystem* (and
+// TextureOpt) it goes to.
+struct Mode {
+    const char *name;
+    TextureSystem *ts;
+    TextureOpt *opt;
+};
 
-float lookup_oiio(const Texture &tex, const ShadePoint &p, TextureOpt &opt) {
+float lookup(const Mode &m, TextureSystem::TextureHandle *h, TextureSystem::Perthread *pt, const ShadePoint &p) {
     if (!p.hit) return 0.0f;
     float r = 0.0f;
-    g_ts->texture(tex.handle, g_pt, opt, p.s, p.t, p.dsdx, p.dtdx, p.dsdy, p.dtdy, 1, &r);
+    m.ts->texture(h, pt, *m.opt, p.s, p.t, p.dsdx, p.dtdx, p.dsdy, p.dtdy, 1, &r);
     return r;
-}
-
-float oiio_trilinear(const Texture &tex, const ShadePoint &p) { return lookup_oiio(tex, p, g_trilinear); }
-float oiio_aniso(const Texture &tex, const ShadePoint &p) { return lookup_oiio(tex, p, g_aniso); }
-
-void fragtex_fail() {
-    std::fprintf(stderr, "fragtex: %s\n", fragtex_last_error());
-    std::exit(2);
-}
-
-float fragtex_quad(const Texture &tex, const ShadePoint &p) {
-    double sum = p.horizon_weight * tex.mean;
-    for (int q = 0; q < p.nquads; q++) {
-        float rgba[4];
-        if (fragtex_filter_footprint(tex.tree, p.quad[q], DELTA, nullptr, rgba, nullptr) != FRAGTEX_OK)
-            fragtex_fail();
-        sum += p.weight[q] * rgba[0];
-    }
-    return (float)sum;
-}
-
-float fragtex_derivs(const Texture &tex, const ShadePoint &p) {
-    if (!p.hit) return 0.0f;
-    float rgba[4];
-    if (fragtex_filter_derivatives(tex.tree, p.s, p.t, p.dsdx, p.dtdx, p.dsdy, p.dtdy, DELTA, nullptr,
-                                   rgba, nullptr) != FRAGTEX_OK)
-        fragtex_fail();
-    return rgba[0];
 }
 
 double thread_cpu_seconds() {
@@ -260,11 +211,6 @@ double thread_cpu_seconds() {
 }
 
 // ---------------------------------------------------------------- ray work
-bool corner_quad(double x0, double y0, double x1, double y1, double q[8]) {
-    return hit_uv(x0, y0, q[0], q[1]) && hit_uv(x1, y0, q[2], q[3]) && hit_uv(x1, y1, q[4], q[5]) &&
-           hit_uv(x0, y1, q[6], q[7]);
-}
-
 void shade_point(int i, int j, ShadePoint &p) {
     double x = i + 0.5, y = j + 0.5;
     Ray d = ray(x, y);
@@ -279,22 +225,12 @@ void shade_point(int i, int j, ShadePoint &p) {
         p.dsdy = (float)(K * UY * d.a / (4.0 * d.dy * d.dy));
         p.dtdy = (float)(-K / (4.0 * d.dy * d.dy));
     }
-    p.nquads = 0;
-    p.horizon_weight = 0.0;
-    if (j + 1 <= Y_HORIZON) return;  // wholly above the horizon
-    if (j < Y_HORIZON) {             // the horizon crosses this pixel row
-        p.horizon_weight = j + 1 - Y_HORIZON;
-        return;
-    }
-    if (corner_quad(i, j, i + 1, j + 1, p.quad[0])) {
-        p.weight[0] = 1.0;
-        p.nquads = 1;
-    }
 }
 
 // Returns wall seconds; *cpu gets this thread's CPU seconds (the honest
 // figure on a shared machine).
-double render(const Texture &tex, TextureLookup lookup, std::vector<float> &img, double *cpu) {
+double render(const Mode &m, TextureSystem::TextureHandle *h, TextureSystem::Perthread *pt,
+              std::vector<float> &img, double *cpu) {
     img.assign((size_t)W * H, 0.0f);
     ShadePoint p;
     double c0 = thread_cpu_seconds();
@@ -302,7 +238,7 @@ double render(const Texture &tex, TextureLookup lookup, std::vector<float> &img,
     for (int j = 0; j < H; j++)
         for (int i = 0; i < W; i++) {
             shade_point(i, j, p);
-            img[(size_t)j * W + i] = lookup(tex, p);
+            img[(size_t)j * W + i] = lookup(m, h, pt, p);
         }
     *cpu = thread_cpu_seconds() - c0;
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -417,26 +353,48 @@ int main(int argc, char **argv) {
     unsigned hw = std::thread::hardware_concurrency();
     int threads = (int)std::max(1u, std::min(hw, 2u));
 
-    g_ts = TextureSystem::create(false);
-    g_ts->attribute("max_memory_MB", 512.0f);
-    g_pt = g_ts->get_perthread_info();
-    for (TextureOpt *o : {&g_trilinear, &g_aniso}) {
+    // OpenImageIO's own TextureSystem, and fragtex's adapter (the one-line
+    // swap): box magnification (fragtex's default) and exact bilinear.
+    TextureSystem *oiio = TextureSystem::create(false);
+    oiio->attribute("max_memory_MB", 512.0f);
+    fragtex::OiioOptions fo;
+    fo.delta = DELTA;
+    TextureSystem *frag = fragtex::create_oiio_texture_system(fo);
+    fo.magnification = FRAGTEX_MAGNIFICATION_BILINEAR;
+    TextureSystem *frag_bilinear = fragtex::create_oiio_texture_system(fo);
+    if (!frag || !frag_bilinear) {
+        std::fprintf(stderr, "fragtex: %s\n", fragtex_last_error());
+        return 2;
+    }
+    TextureOpt trilinear, aniso;
+    for (TextureOpt *o : {&trilinear, &aniso}) {
         o->swrap = o->twrap = TextureOpt::WrapPeriodic;
         o->interpmode = TextureOpt::InterpBilinear;
     }
-    g_trilinear.mipmode = TextureOpt::MipModeTrilinear;
-    g_aniso.mipmode = TextureOpt::MipModeAniso;
-    g_aniso.anisotropic = 16;
+    trilinear.mipmode = TextureOpt::MipModeTrilinear;
+    aniso.mipmode = TextureOpt::MipModeAniso;
+    aniso.anisotropic = 16;
 
     std::printf("fragtex %s (ABI %u), OpenImageIO %s; horizon scene %dx%d, delta %.2f\n",
                 fragtex_version(), fragtex_abi_version(), OIIO_VERSION_STRING, W, H, (double)DELTA);
-    struct Mode {
-        const char *name;
-        TextureLookup fn;
-    } modes[] = {{"oiio-trilinear", oiio_trilinear},
-                 {"oiio-aniso16", oiio_aniso},
-                 {"fragtex-quad", fragtex_quad},
-                 {"fragtex-derivs", fragtex_derivs}};
+    // The fragtex modes make the very call oiio-aniso16 makes (same
+    // TextureOpt); only the TextureSystem* differs. mipmode, interpmode and
+    // anisotropic are replaced by fragtex's filter.
+    const Mode modes[] = {{"oiio-trilinear", oiio, &trilinear},
+                          {"oiio-aniso16", oiio, &aniso},
+                          {"fragtex", frag, &aniso},
+                          {"fragtex-bilinear", frag_bilinear, &aniso}};
+    auto wanted = [&](const char *name) {
+        if (only_modes.empty()) return true;
+        size_t b = 0;
+        while (b <= only_modes.size()) {
+            size_t e = only_modes.find(',', b);
+            if (e == std::string::npos) e = only_modes.size();
+            if (only_modes.compare(b, e - b, name) == 0) return true;
+            b = e + 1;
+        }
+        return false;
+    };
     double checker_tri = -1, checker_frag = -1;
     std::printf("%-10s %-16s %9s %9s %12s %10s\n", "texture", "mode", "wall_s", "cpu_s", "rmse_below",
                 "rmse_all");
@@ -448,7 +406,7 @@ int main(int argc, char **argv) {
     }
     for (auto &f : files) list.push_back(load_grey(f.first, f.second));
     for (Texture &tex : list) {
-        prepare(tex, out, g_ts);
+        prepare(tex, out);
         std::vector<float> ref, ref2, img;
         if (ref_n > 0) {
             auto t0 = std::chrono::steady_clock::now();
@@ -462,12 +420,23 @@ int main(int argc, char **argv) {
             write_image(out + "/" + tex.name + "_reference.png", ref);
         }
         for (const Mode &m : modes) {
-            if (!only_modes.empty() && only_modes.find(m.name) == std::string::npos) continue;
+            if (!wanted(m.name)) continue;
+            TextureSystem::Perthread *pt = m.ts->get_perthread_info();
+            TextureSystem::TextureHandle *h = m.ts->get_texture_handle(ustring(tex.tx), pt);
+            // One lookup before the clock starts opens the file: fragtex
+            // reads the .tx and builds its tree then; OpenImageIO reads
+            // tiles on demand, so its first frame still reads tiles (the
+            // fastest of --repeat frames excludes that).
+            float first = 0.0f;
+            if (!m.ts->texture(h, pt, *m.opt, 0.5f, 0.5f, 0.01f, 0.0f, 0.0f, 0.01f, 1, &first)) {
+                std::fprintf(stderr, "%s: %s: %s\n", m.name, tex.tx.c_str(), m.ts->geterror().c_str());
+                return 2;
+            }
             // the fastest of --repeat runs (wall and CPU of that run)
             double cpu = 0.0, secs = 1e300;
             for (int r = 0; r < repeat; r++) {
                 double c = 0.0;
-                double w = render(tex, m.fn, img, &c);
+                double w = render(m, h, pt, img, &c);
                 if (w < secs) {
                     secs = w;
                     cpu = c;
@@ -480,15 +449,27 @@ int main(int argc, char **argv) {
             std::fflush(stdout);
             write_image(out + "/" + tex.name + "_" + m.name + ".png", img);
             if (floats) write_float(out + "/" + tex.name + "_" + m.name + ".f32", img);
-            if (tex.name == "checker" && m.fn == oiio_trilinear) checker_tri = below;
-            if (tex.name == "checker" && m.fn == fragtex_quad) checker_frag = below;
+            if (tex.name == "checker" && m.ts == oiio && m.opt == &trilinear) checker_tri = below;
+            if (tex.name == "checker" && m.ts == frag) checker_frag = below;
         }
-        fragtex_tree_free(tex.tree);
     }
-    TextureSystem::destroy(g_ts);
+    for (TextureSystem *ts : {frag, frag_bilinear}) {
+        FragtexTextureSystemStats st;
+        std::memset(&st, 0, sizeof st);
+        st.struct_size = sizeof st;
+        if (fragtex_texture_system_stats(fragtex::fragtex_texture_system_of(ts), &st) == FRAGTEX_OK &&
+            st.lookups > 0)
+            std::printf("fragtex%s: %llu lookups on %llu files; opening them (read .tx, build tree and tables) "
+                        "took %.3f s, before the clock\n",
+                        ts == frag ? "" : "-bilinear", (unsigned long long)st.lookups,
+                        (unsigned long long)st.files, st.open_seconds);
+    }
+    fragtex::destroy_oiio_texture_system(frag);
+    fragtex::destroy_oiio_texture_system(frag_bilinear);
+    TextureSystem::destroy(oiio);
 
     bool ok = checker_frag >= 0 && checker_frag < checker_tri;
-    std::printf("CHECK fragtex-quad RMSE below horizon < oiio-trilinear on checker: %s (%.5f vs %.5f)\n",
+    std::printf("CHECK fragtex RMSE below horizon < oiio-trilinear on checker: %s (%.5f vs %.5f)\n",
                 ok ? "PASS" : "FAIL", checker_frag, checker_tri);
     return (check && !ok) ? 1 : 0;
 }

@@ -44,6 +44,31 @@ pub(crate) fn colour_space(v: u32) -> Result<ColourSpace, Fail> {
     }
 }
 
+/// A `FragtexColourRule` as the texture system's colour space.
+pub(crate) fn colour_rule(v: u32) -> Result<ColourSpace, Fail> {
+    match v {
+        0 => Ok(ColourSpace::Linear),
+        1 => Ok(ColourSpace::Srgb),
+        _ => Err(Fail::invalid(format!(
+            "colour rule {v} (0 as stored, 1 sRGB)"
+        ))),
+    }
+}
+
+/// A `FragtexTextureWrap` (OpenImageIO's numbering); `None` is the file's.
+pub(crate) fn texture_wrap(v: u32, what: &str) -> Result<Option<Wrap>, Fail> {
+    match v {
+        0 => Ok(None),
+        1 => Ok(Some(Wrap::Black)),
+        2 => Ok(Some(Wrap::Clamp)),
+        3 => Ok(Some(Wrap::Repeat)),
+        4 => Ok(Some(Wrap::Mirror)),
+        _ => Err(Fail::invalid(format!(
+            "{what} {v} (0 default, 1 black, 2 clamp, 3 periodic, 4 mirror)"
+        ))),
+    }
+}
+
 pub(crate) fn vector_depth(v: u32) -> Result<Option<u8>, Fail> {
     match v {
         0 => Ok(None),

@@ -12,6 +12,9 @@
 //! - [`tree`]: `FragtexTree`, built from pixels or files, queried, freed;
 //! - [`lookup`]: `fragtex_filter_*`, the lookups, their options and stats;
 //! - [`packed`]: `.ftree` files opened in place and saved;
+//! - [`texture_system`]: `FragtexTextureSystem`, textures by file name
+//!   (search path, UDIM, handles, invalidation, stats), OpenImageIO-style
+//!   lookups;
 //! - [`scene`] and [`render`] (feature `render`): USD scenes and renders;
 //! - shared: [`error`] (status codes, the last error), [`panic`] (the
 //!   boundary every entry point runs inside), [`ptr`] (pointer checks),
@@ -27,6 +30,7 @@ mod ptr;
 pub mod render;
 #[cfg(feature = "render")]
 pub mod scene;
+pub mod texture_system;
 pub mod tree;
 
 pub use error::*;
@@ -36,6 +40,7 @@ pub use packed::*;
 pub use render::*;
 #[cfg(feature = "render")]
 pub use scene::*;
+pub use texture_system::*;
 pub use tree::*;
 
 #[cfg(test)]
@@ -83,5 +88,6 @@ pub extern "C" fn fragtex_has_render() -> c_int {
 const _: () = {
     const fn sync<T: Sync + Send>() {}
     sync::<FragtexTree>();
+    sync::<FragtexTextureSystem>();
     assert!(size_of::<FragtexStatus>() == size_of::<c_int>());
 };

@@ -1,8 +1,12 @@
 //! `ffi/install.sh PREFIX` into a temporary prefix, then build
 //! `examples/c_host/c_host.c` and `examples/c_render/c_render.c` exactly as
 //! a host would: `cc c_host.c $(pkg-config --cflags --libs fragtex)`, and
-//! run them.
-//! Needs `pkg-config` on PATH (Debian: `apt-get install -y pkg-config`).
+//! run them; and, with OpenImageIO, `examples/oiio_host` the same way
+//! through the installed adapter: `c++ oiio_host.cpp $(pkg-config --cflags
+//! --libs fragtex-oiio)`.
+//! Needs `pkg-config` on PATH (Debian: `apt-get install -y pkg-config`);
+//! the OpenImageIO part is skipped without `libopenimageio-dev` unless
+//! `FRAGTEX_REQUIRE_OIIO=1`.
 
 mod support;
 
@@ -76,6 +80,8 @@ fn install_and_build_a_host_with_pkg_config() {
     );
     assert!(ok && out.contains(&lib.display().to_string()), "{out}");
 
+    oiio_host_through_pkg_config(&dir, &prefix);
+
     // the renderer example, through the installed library: the horizon
     // scene at 64 x 48 has no lights, so no shadow rays
     if !cfg!(feature = "render") {
@@ -111,4 +117,97 @@ fn install_and_build_a_host_with_pkg_config() {
     assert!(out.contains(" 0 shadow"), "{out}");
     let img = image::open(&png).unwrap_or_else(|e| panic!("{}: {e}", png.display()));
     assert_eq!((img.width(), img.height()), (64, 48));
+}
+
+/// The OpenImageIO host built against the installed adapter with nothing
+/// but `pkg-config --cflags --libs fragtex-oiio`, run on a small texture.
+fn oiio_host_through_pkg_config(dir: &std::path::Path, prefix: &std::path::Path) {
+    let pc = prefix.join("lib/pkgconfig");
+    if !prefix.join("lib/pkgconfig/fragtex-oiio.pc").exists() {
+        assert!(
+            std::env::var_os("FRAGTEX_REQUIRE_OIIO").is_none(),
+            "FRAGTEX_REQUIRE_OIIO is set but install.sh did not install fragtex-oiio"
+        );
+        eprintln!("SKIPPED fragtex-oiio host: install.sh found no OpenImageIO");
+        return;
+    }
+    for f in [
+        "include/fragtex_oiio.hpp",
+        "lib/libfragtex_oiio.so",
+        "lib/libfragtex_oiio.a",
+    ] {
+        assert!(prefix.join(f).exists(), "{f} not installed");
+    }
+    let root = workspace_root();
+    let exe = dir.join("oiio_host");
+    let cxx = support::compiler(true);
+    let script = format!(
+        "{cxx} -std=c++17 -O1 -Wall -Wextra '{}' $(pkg-config --cflags --libs fragtex-oiio) -pthread -o '{}'",
+        root.join("examples/oiio_host/oiio_host.cpp").display(),
+        exe.display()
+    );
+    let (ok, out) = run(
+        Command::new("sh")
+            .arg("-c")
+            .arg(&script)
+            .env("PKG_CONFIG_PATH", &pc),
+        "c++ oiio_host.cpp $(pkg-config ... fragtex-oiio)",
+    );
+    assert!(ok, "building oiio_host failed:\n{script}\n{out}");
+    let png = dir.join("small.png");
+    image::GrayImage::from_fn(64, 64, |x, y| {
+        image::Luma([if ((x >> 3) + (y >> 3)) % 2 == 0 {
+            255
+        } else {
+            0
+        }])
+    })
+    .save(&png)
+    .unwrap();
+    let lib = prefix.join("lib");
+    let (ok, out) = run(
+        Command::new(&exe)
+            .arg("--out")
+            .arg(dir.join("oiio-out"))
+            .args([
+                "--ref-n",
+                "4",
+                "--textures",
+                "none",
+                "--width",
+                "64",
+                "--height",
+                "48",
+            ])
+            .arg("--texture")
+            .arg(format!("small={}", png.display()))
+            .env("LD_LIBRARY_PATH", &lib),
+        "oiio_host",
+    );
+    assert!(ok, "oiio_host failed:\n{out}");
+    for mode in [
+        "oiio-trilinear",
+        "oiio-aniso16",
+        "fragtex",
+        "fragtex-bilinear",
+    ] {
+        assert!(
+            out.lines().any(|l| {
+                let mut w = l.split_whitespace();
+                w.next() == Some("small") && w.next() == Some(mode)
+            }),
+            "no line for {mode}:\n{out}"
+        );
+    }
+    let (ok, out) = run(
+        Command::new("sh")
+            .arg("-c")
+            .arg(format!("ldd '{}'", exe.display()))
+            .env("LD_LIBRARY_PATH", &lib),
+        "ldd oiio_host",
+    );
+    assert!(
+        ok && out.contains(&lib.join("libfragtex_oiio.so.0").display().to_string()),
+        "{out}"
+    );
 }

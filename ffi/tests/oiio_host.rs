@@ -1,7 +1,8 @@
-//! Build and run `examples/oiio_host` (the OpenImageIO drop-in proof)
-//! against the static library of this test run, and assert, measured, that
-//! fragtex's RMSE on the checker (exact corner-ray quads, pixels below the
-//! horizon) is below OpenImageIO trilinear's (`oiio_host --check`).
+//! Build and run `examples/oiio_host` (the OpenImageIO drop-in proof: every
+//! lookup through `OIIO::TextureSystem::texture()`, the fragtex modes on
+//! the adapter of `ffi/oiio`) against the static library of this test run,
+//! and assert, measured, that fragtex's RMSE on the checker (pixels below
+//! the horizon) is below OpenImageIO trilinear's (`oiio_host --check`).
 //!
 //! Needs Debian's `libopenimageio-dev` and `pkg-config`. Without them the
 //! test prints SKIPPED and passes, unless `FRAGTEX_REQUIRE_OIIO=1` (CI sets
@@ -48,6 +49,7 @@ fn oiio_host_fragtex_beats_trilinear_on_checker() {
             .display()
             .to_string(),
     );
+    args.push(root.join("ffi/oiio/fragtex_oiio.cpp").display().to_string());
     args.extend(flags.split_whitespace().map(String::from));
     args.push(art.staticlib.display().to_string());
     args.extend(support::NATIVE_STATIC_LIBS.iter().map(|s| s.to_string()));
@@ -70,7 +72,7 @@ fn oiio_host_fragtex_beats_trilinear_on_checker() {
         "oiio_host",
     );
     assert!(
-        out.contains("CHECK fragtex-quad RMSE below horizon < oiio-trilinear on checker: PASS"),
+        out.contains("CHECK fragtex RMSE below horizon < oiio-trilinear on checker: PASS"),
         "fragtex did not beat OpenImageIO trilinear on the checker:\n{out}"
     );
     assert!(ok, "oiio_host failed:\n{out}");

@@ -1,16 +1,21 @@
 //! Reading texture files: PNG/JPEG through `image`, OpenEXR through `exr`,
-//! SVG through [`crate::texture::svg`]; packed `.ftree` trees through [`crate::texture::packed`].
+//! TIFF (OpenImageIO `maketx` `.tx` files included) through
+//! [`crate::texture::tiff`], SVG through [`crate::texture::svg`]; packed
+//! `.ftree` trees through [`crate::texture::packed`].
 //!
 //! 8- and 16-bit images are sRGB-encoded unless the caller says
-//! [`ColourSpace::Linear`] (data and normal maps); float images (EXR, 32-bit
-//! float PNG-like formats) are always linear.
+//! [`ColourSpace::Linear`] (data and normal maps, and "values as stored", the
+//! rule of OpenImageIO's TextureSystem); float images (EXR, float TIFF) are
+//! always linear.
 
+use std::io::Read;
 use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::texture::Texture;
 use crate::texture::colour::ColourSpace;
 use crate::texture::raster::{Progress, Texels, build_texture};
+use crate::texture::tiff::{is_tiff, read_tiff};
 
 /// How to turn a file into a texture.
 #[derive(Clone, Copy, Debug, Default)]
@@ -19,6 +24,19 @@ pub struct LoadOptions {
     pub colour_space: ColourSpace,
     /// Depth for vector (SVG) textures; `None` uses [`crate::texture::vector::DEFAULT_DEPTH`].
     pub vector_depth: Option<u8>,
+}
+
+/// What a texture file says about itself beyond its texels.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct FileMeta {
+    /// The format read: `"png"`, `"jpeg"`, `"exr"`, `"tiff"`, `"svg"`,
+    /// `"ftree"` (or `"image"` for other formats the `image` crate sniffs).
+    pub format: &'static str,
+    /// OpenImageIO's `wrapmodes` metadata, e.g. `"black,black"` or
+    /// `"periodic,clamp"`: TIFF tag 33303 as `maketx` writes it, or an
+    /// OpenEXR `wrapmodes` string attribute. `None` when the file has none
+    /// (OpenImageIO then wraps black).
+    pub wrap_modes: Option<String>,
 }
 
 fn decode_err(path: &Path, reason: impl std::fmt::Display) -> Error {
@@ -54,20 +72,82 @@ fn check_regular(path: &Path) -> Result<()> {
 
 /// Read a raster image file into texels (not for SVG).
 pub fn load_texels(path: &Path, space: ColourSpace) -> Result<Texels> {
-    check_regular(path)?;
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
-        path: path.to_owned(),
-        source,
-    })?;
-    texels_from_bytes(&bytes, path, space)
+    load_texels_with_meta(path, space).map(|(t, _)| t)
 }
 
-/// Decode an image file's content (PNG, JPEG, EXR: by content, or `.exr`
-/// in `path`, which also labels errors) into texels.
+/// [`load_texels`] and what the file says about itself.
+pub fn load_texels_with_meta(path: &Path, space: ColourSpace) -> Result<(Texels, FileMeta)> {
+    check_regular(path)?;
+    let io = |source| Error::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let mut magic = [0u8; 4];
+    let n = read_up_to(&mut file, &mut magic).map_err(io)?;
+    if is_tiff(&magic[..n]) {
+        // A TIFF is read in place: only the first IFD's chunks (a `.tx`
+        // file's full-resolution level), never its MIP levels.
+        use std::io::Seek;
+        file.rewind().map_err(io)?;
+        let (texels, meta) = read_tiff(std::io::BufReader::new(file), path, space)?;
+        return Ok((
+            texels,
+            FileMeta {
+                format: "tiff",
+                wrap_modes: meta.wrap_modes,
+            },
+        ));
+    }
+    let mut bytes = magic[..n].to_vec();
+    file.read_to_end(&mut bytes).map_err(io)?;
+    texels_from_bytes_with_meta(&bytes, path, space)
+}
+
+/// Fill `buf` as far as the stream goes; the count read.
+fn read_up_to(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match r.read(&mut buf[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(n)
+}
+
+/// Decode an image file's content (PNG, JPEG, EXR, TIFF: by content, or
+/// `.exr` in `path`, which also labels errors) into texels.
 pub fn texels_from_bytes(bytes: &[u8], path: &Path, space: ColourSpace) -> Result<Texels> {
+    texels_from_bytes_with_meta(bytes, path, space).map(|(t, _)| t)
+}
+
+/// [`texels_from_bytes`] and what the content says about itself.
+pub fn texels_from_bytes_with_meta(
+    bytes: &[u8],
+    path: &Path,
+    space: ColourSpace,
+) -> Result<(Texels, FileMeta)> {
     if extension(path) == "exr" || bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
         return load_exr(path, bytes);
     }
+    if is_tiff(bytes) {
+        let (texels, meta) = read_tiff(std::io::Cursor::new(bytes), path, space)?;
+        return Ok((
+            texels,
+            FileMeta {
+                format: "tiff",
+                wrap_modes: meta.wrap_modes,
+            },
+        ));
+    }
+    let format = match image::guess_format(bytes) {
+        Ok(image::ImageFormat::Png) => "png",
+        Ok(image::ImageFormat::Jpeg) => "jpeg",
+        _ => "image",
+    };
     let img = image::load_from_memory(bytes).map_err(|e| decode_err(path, e))?;
     let (w, h) = (img.width(), img.height());
     use image::DynamicImage as D;
@@ -88,6 +168,15 @@ pub fn texels_from_bytes(bytes: &[u8], path: &Path, space: ColourSpace) -> Resul
         }
     }
     .map_err(|e| decode_err(path, e))
+    .map(|t| {
+        (
+            t,
+            FileMeta {
+                format,
+                wrap_modes: None,
+            },
+        )
+    })
 }
 
 /// Size `(width, height)` of the first layer of an OpenEXR file's content,
@@ -99,7 +188,7 @@ pub fn exr_dimensions(bytes: &[u8]) -> Option<(usize, usize)> {
     Some((size.width(), size.height()))
 }
 
-fn load_exr(path: &Path, bytes: &[u8]) -> Result<Texels> {
+fn load_exr(path: &Path, bytes: &[u8]) -> Result<(Texels, FileMeta)> {
     use exr::prelude::*;
     let image = read()
         .no_deep_data()
@@ -121,12 +210,38 @@ fn load_exr(path: &Path, bytes: &[u8]) -> Result<Texels> {
         .all_attributes()
         .from_buffered(std::io::Cursor::new(bytes))
         .map_err(|e| decode_err(path, e))?;
+    // OpenImageIO writes its `wrapmodes` as a string attribute of the header
+    let wrap_modes = [&image.layer_data.attributes.other, &image.attributes.other]
+        .into_iter()
+        .find_map(|m| match m.get(&Text::from("wrapmodes")) {
+            Some(AttributeValue::Text(t)) => Some(t.to_string()),
+            _ => None,
+        });
+    let has_alpha = image.layer_data.channel_data.channels.3.is_some();
     let (w, h, px) = image.layer_data.channel_data.pixels;
     let (w32, h32) = (
         u32::try_from(w).map_err(|_| decode_err(path, "too wide"))?,
         u32::try_from(h).map_err(|_| decode_err(path, "too tall"))?,
     );
-    Texels::from_f32(&px, w32, h32, 4, 4 * w).map_err(|e| decode_err(path, e))
+    let texels = if has_alpha {
+        Texels::from_f32(&px, w32, h32, 4, 4 * w)
+    } else {
+        // an RGB file stays 3 channels (no made-up alpha), as OpenImageIO
+        // reports it
+        let rgb: Vec<f32> = px
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect();
+        Texels::from_f32(&rgb, w32, h32, 3, 3 * w)
+    }
+    .map_err(|e| decode_err(path, e))?;
+    Ok((
+        texels,
+        FileMeta {
+            format: "exr",
+            wrap_modes,
+        },
+    ))
 }
 
 /// Read any supported texture file into a texture: raster images (PNG,
@@ -140,18 +255,32 @@ pub fn load_texture(
     options: &LoadOptions,
     progress: Option<Progress<'_>>,
 ) -> Result<Texture> {
+    load_texture_with_meta(path, options, progress).map(|(t, _)| t)
+}
+
+/// [`load_texture`] and what the file says about itself.
+pub fn load_texture_with_meta(
+    path: &Path,
+    options: &LoadOptions,
+    progress: Option<Progress<'_>>,
+) -> Result<(Texture, FileMeta)> {
     check_regular(path)?;
+    let meta = |format| FileMeta {
+        format,
+        wrap_modes: None,
+    };
     if crate::texture::packed::is_packed_path(path) {
-        return crate::texture::packed::open(path).map(Texture::new);
+        return crate::texture::packed::open(path).map(|t| (Texture::new(t), meta("ftree")));
     }
     if extension(path) == "svg" {
         let depth = options
             .vector_depth
             .unwrap_or(crate::texture::vector::DEFAULT_DEPTH);
-        return crate::texture::svg::load_svg_tree(path, depth, progress).map(Texture::new);
+        return crate::texture::svg::load_svg_tree(path, depth, progress)
+            .map(|t| (Texture::new(t), meta("svg")));
     }
-    let texels = load_texels(path, options.colour_space)?;
-    build_texture(&texels, progress)
+    let (texels, meta) = load_texels_with_meta(path, options.colour_space)?;
+    Ok((build_texture(&texels, progress)?, meta))
 }
 
 #[cfg(test)]

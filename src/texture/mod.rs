@@ -10,8 +10,9 @@
 //! - [`Texture`]: a tree and its tables, what a lookup integrates against;
 //! - builders: [`raster`] (texels), [`vector`] (filled shapes, exact), with
 //!   [`colour`] (sRGB decoding, premultiplication);
-//! - files: [`packed`] (`.ftree`, opened in place), [`svg`], [`load`]
-//!   (PNG, JPEG, EXR, SVG, `.ftree`).
+//! - files: [`packed`] (`.ftree`, opened in place), [`svg`], [`tiff`]
+//!   (TIFF and OpenImageIO `.tx`), [`load`] (PNG, JPEG, EXR, TIFF, SVG,
+//!   `.ftree`).
 
 pub mod colour;
 pub mod load;
@@ -20,6 +21,7 @@ pub mod prefix_tables;
 pub mod raster;
 pub(crate) mod storage;
 pub mod svg;
+pub mod tiff;
 pub mod tree;
 pub mod vector;
 

@@ -135,11 +135,52 @@ pub fn scratch(name: &str) -> Scratch {
     Scratch(dir)
 }
 
-/// `grey4.png` (4 x 4 grey, code 17 (x + 4 y)) and `junk.png` (not a PNG).
+/// `grey4.png` (4 x 4 grey, code 17 (x + 4 y)), `junk.png` (not a PNG),
+/// and the texture-system fixtures under `ts/` (see
+/// `tests/c/test_texture_system.c` for what each holds).
 pub fn write_fixtures(dir: &Path) {
     let img = image::GrayImage::from_fn(4, 4, |x, y| image::Luma([(17 * (x + 4 * y)) as u8]));
     img.save(dir.join("grey4.png")).expect("write grey4.png");
     std::fs::write(dir.join("junk.png"), b"not a png").expect("write junk.png");
+    write_texture_system_fixtures(&dir.join("ts"));
+}
+
+fn rgb(path: &Path, w: u32, h: u32, c: [u8; 3]) {
+    image::RgbImage::from_fn(w, h, |_, _| image::Rgb(c))
+        .save(path)
+        .unwrap_or_else(|e| panic!("write {}: {e}", path.display()));
+}
+
+fn grey(path: &Path, w: u32, h: u32, f: impl Fn(u32, u32) -> u8) {
+    image::GrayImage::from_fn(w, h, |x, y| image::Luma([f(x, y)]))
+        .save(path)
+        .unwrap_or_else(|e| panic!("write {}: {e}", path.display()));
+}
+
+/// PNG textures for the texture-system tests (C and C++): `red.png` (8 x 8
+/// RGB 255, 51, 0), a UDIM set `udim.1001/1002/1011.png` (red, green,
+/// blue; 1012 missing), `v.png` / `v_next.png` (grey 51 / 204, for
+/// rewriting a file), `ramp.png` (128 x 4, code 2 x), `n0..n3.png` (64 x
+/// 64 patterns for the threads test), `rgba.png` (64 x 64, alpha ramp).
+pub fn write_texture_system_fixtures(ts: &Path) {
+    std::fs::create_dir_all(ts).expect("create ts/");
+    rgb(&ts.join("red.png"), 8, 8, [255, 51, 0]);
+    rgb(&ts.join("udim.1001.png"), 4, 4, [255, 0, 0]);
+    rgb(&ts.join("udim.1002.png"), 4, 4, [0, 255, 0]);
+    rgb(&ts.join("udim.1011.png"), 4, 4, [0, 0, 255]);
+    grey(&ts.join("v.png"), 4, 4, |_, _| 51);
+    grey(&ts.join("v_next.png"), 4, 4, |_, _| 204);
+    grey(&ts.join("ramp.png"), 128, 4, |x, _| (2 * x) as u8);
+    for k in 0..4 {
+        grey(&ts.join(format!("n{k}.png")), 64, 64, |x, y| {
+            ((x * 7 + y * 13 + k * 50) % 256) as u8
+        });
+    }
+    image::RgbaImage::from_fn(64, 64, |x, y| {
+        image::Rgba([200, (3 * y) as u8, 40, (4 * x) as u8])
+    })
+    .save(ts.join("rgba.png"))
+    .expect("write rgba.png");
 }
 
 /// Sanitizer flags, unless `FRAGTEX_C_TESTS_NO_SANITIZE` is set.
