@@ -522,9 +522,10 @@ fn maketx_files_decode_to_their_source() {
         let g = t.get(x, y);
         let a = (x * 2) as f32 / 255.0;
         assert!((g[3] - a).abs() < 1e-6);
-        // premultiplied once: 200/255 * a, to the 8-bit rounding of the file
+        // premultiplied once: 200/255 * a, to one 8-bit code (maketx 2.4
+        // truncates, 3.x rounds); twice would be 200/255 * a * a
         assert!(
-            (g[0] - 200.0 / 255.0 * a).abs() <= 0.5 / 255.0 + 1e-6,
+            (g[0] - 200.0 / 255.0 * a).abs() <= 1.0 / 255.0 + 1e-6,
             "{x},{y}: {g:?}"
         );
     }

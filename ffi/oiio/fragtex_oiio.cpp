@@ -101,6 +101,12 @@ struct KeyHash {
 // Per thread: (adapter id, ustring chars or inner handle) -> Resolved. Ids
 // are never reused, so entries of a destroyed adapter are never hit again.
 thread_local std::unordered_map<Key, Resolved, KeyHash> t_resolved;
+// The last entry used on this thread (map nodes never move or go away).
+struct Last {
+    Key key{0, nullptr};
+    Resolved* r = nullptr;
+};
+thread_local Last t_last;
 
 FragtexTextureWrap wrap_of(int w)
 {
@@ -162,6 +168,10 @@ public:
           m_magnification(o.magnification), m_mode(o.mode), m_budget(o.budget),
           m_forward_unreadable(o.forward_unreadable)
     {
+        fragtex_texture_opt_default(&m_base_opt);
+        m_base_opt.mode = m_mode;
+        m_base_opt.magnification = m_magnification;
+        m_base_opt.budget = m_budget;
         refresh_attributes();
     }
 
@@ -585,7 +595,13 @@ private:
 
     Resolved& resolve_key(const void* key, const char* name)
     {
+        // most lookups in a row read the texture the previous one read
+        if (t_last.r && t_last.key == Key{m_id, key} &&
+            t_last.r->generation == m_generation.load(std::memory_order_relaxed))
+            return *t_last.r;
         Resolved& r = t_resolved[Key{m_id, key}];
+        t_last.key = Key{m_id, key};
+        t_last.r = &r;
         uint64_t gen = m_generation.load(std::memory_order_relaxed);
         if (!r.handle || r.generation != gen) {
             FragtexTextureHandle* h = r.handle;
@@ -599,10 +615,16 @@ private:
     Resolved& resolve_name(ustring filename) { return resolve_key(filename.c_str(), filename.c_str()); }
     Resolved& resolve_handle(TextureHandle* h)
     {
+        if (t_last.r && t_last.key == Key{m_id, h} &&
+            t_last.r->generation == m_generation.load(std::memory_order_relaxed))
+            return *t_last.r;
         auto it = t_resolved.find(Key{m_id, h});
         if (it != t_resolved.end() && it->second.handle &&
-            it->second.generation == m_generation.load(std::memory_order_relaxed))
+            it->second.generation == m_generation.load(std::memory_order_relaxed)) {
+            t_last.key = Key{m_id, h};
+            t_last.r = &it->second;
             return it->second;
+        }
         // The inner system names its handles (a UDIM pattern's handle gives
         // the pattern back).
         ustring name = m_inner->filename_from_handle(h);
@@ -625,8 +647,7 @@ private:
         }
         if (r.forward) return forward(name, h, pt, full, s, t, dsdx, dtdx, dsdy, dtdy, nchannels, result,
                                       dresultds, dresultdt);
-        FragtexTextureOpt fo;
-        fragtex_texture_opt_default(&fo);
+        FragtexTextureOpt fo = m_base_opt;
         fo.wrap_s = wrap_of(p.swrap);
         fo.wrap_t = wrap_of(p.twrap);
         fo.first_channel = (uint32_t)std::max(0, p.firstchannel);
@@ -638,9 +659,6 @@ private:
         fo.tblur = std::fabs(p.tblur);
         fo.flip_t = m_flip_t.load(std::memory_order_relaxed) ? 1 : 0;
         fo.grey_to_rgb = m_gray_to_rgb.load(std::memory_order_relaxed) ? 1 : 0;
-        fo.mode = m_mode;
-        fo.magnification = m_magnification;
-        fo.budget = m_budget;
         fo.missing_colour = p.missingcolor;
         // fragtex takes both derivative outputs or neither
         float* dds = dresultds;
@@ -746,6 +764,7 @@ private:
     std::atomic<bool> m_flip_t{false}, m_gray_to_rgb{false};
     std::atomic<uint64_t> m_forwarded{0};
     const uint32_t m_magnification, m_mode, m_budget;
+    FragtexTextureOpt m_base_opt;  // the per-call options' constant part
     const bool m_forward_unreadable;
     mutable std::mutex m_errmutex;
     mutable std::string m_errors;
@@ -771,7 +790,13 @@ std::string FragtexOiioTextureSystem::geterror(bool clear) const
         std::string buf(len + 1, '\0');
         fragtex_texture_system_errors(m_fts, &buf[0], buf.size(), &len, clear ? 1 : 0);
         buf.resize(std::min(len, buf.size() - 1));
-        append("fragtex: " + buf);
+        // one line per file, each marked as fragtex's
+        std::string lines = "fragtex: ";
+        for (char ch : buf) {
+            lines += ch;
+            if (ch == '\n') lines += "fragtex: ";
+        }
+        append(lines);
     }
     return out;
 }

@@ -590,10 +590,16 @@ impl TextureSystem {
             return fail_fill(out, e);
         }
         let entry = &handle.0;
-        let (file, at) = match &entry.kind {
-            EntryKind::File(_) => (entry.clone(), *at),
+        // a UDIM tile's entry, kept alive for the lookup (a plain file needs
+        // no reference count of its own: the handle holds it)
+        let tile: Arc<Entry>;
+        let (file, at): (&Entry, PixelFootprint) = match &entry.kind {
+            EntryKind::File(_) => (entry, *at),
             EntryKind::Udim(set) => match footprint::localise(at) {
-                Some((tile, local)) => (self.tile_entry(entry, set, tile), local),
+                Some((t, local)) => {
+                    tile = self.tile_entry(entry, set, t);
+                    (&tile, local)
+                }
                 None => {
                     let c = at.centre();
                     if !c[0].is_finite() || !c[1].is_finite() {
