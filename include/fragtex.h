@@ -474,7 +474,7 @@ typedef struct {
   /**
    * Work budget: most tree squares (adaptive) or strips (strips mode) one
    * lookup may use before its level is coarsened; 0 = the default
-   * (16384).
+   * (1024).
    */
   uint32_t budget;
 } FragtexFilterOptions;

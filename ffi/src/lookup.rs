@@ -98,7 +98,7 @@ pub struct FragtexFilterOptions {
     pub magnification: u32,
     /// Work budget: most tree squares (adaptive) or strips (strips mode) one
     /// lookup may use before its level is coarsened; 0 = the default
-    /// (16384).
+    /// (1024).
     pub budget: u32,
 }
 

@@ -18,6 +18,19 @@
 //! [`SystemOptions::colour_space`] = [`ColourSpace::Srgb`] decodes integer
 //! colour channels from sRGB instead.
 //!
+//! ```no_run
+//! use fragtex::system::{LookupOptions, PixelFootprint, SystemOptions, TextureSystem};
+//!
+//! let ts = TextureSystem::new(SystemOptions::default())?;
+//! let wood = ts.handle("wood.<UDIM>.tx");
+//! let at = PixelFootprint::Derivatives { s: 1.25, t: 0.5, dsdx: 0.001, dtdx: 0.0, dsdy: 0.0, dtdy: 0.002 };
+//! let mut rgb = [0.0f32; 3];
+//! if let Err(e) = ts.texture_handle(&wood, &LookupOptions::default(), &at, &mut rgb, None) {
+//!     eprintln!("{e}"); // rgb holds the missing colour
+//! }
+//! # Ok::<(), fragtex::Error>(())
+//! ```
+//!
 //! Files are read by [`TextureSystem::open`], the one place a resolved path
 //! becomes a texture; each file's entry keeps what it returned until the
 //! file is invalidated. (A shared, bounded texture cache can take over
@@ -652,20 +665,22 @@ impl TextureSystem {
             footprint::write_channels(&f.colour, n, &options.channels, out);
             Ok(())
         };
-        let r = self.with_file(&file.name, slot, |o| -> Result<()> {
+        let want_gradient = gradient.is_some();
+        let r = self.with_file(&file.name, slot, |o| -> Result<Option<[Vec<f32>; 2]>> {
             filter(o, &at, out)?;
-            let Some((ds, dt)) = gradient else {
-                return Ok(());
-            };
+            if !want_gradient {
+                return Ok(None);
+            }
             let tree = o.texture.tree();
-            let [hs, ht] = footprint::gradient_steps(
+            let steps = footprint::gradient_steps(
                 &footprint::to_quad(&at, &options.widen),
                 [tree.width(), tree.height()],
             );
             let n = out.len();
-            let mut a = vec![0.0f32; n];
-            let mut b = vec![0.0f32; n];
-            for (axis, (h, d)) in [(hs, ds), (ht, dt)].into_iter().enumerate() {
+            let (mut a, mut b) = (vec![0.0f32; n], vec![0.0f32; n]);
+            let mut grad = [vec![0.0f32; n], vec![0.0f32; n]];
+            for (axis, d) in grad.iter_mut().enumerate() {
+                let h = steps[axis];
                 let step = |k: f64| {
                     if axis == 0 {
                         at.translated(k * h, 0.0)
@@ -675,20 +690,28 @@ impl TextureSystem {
                 };
                 filter(o, &step(1.0), &mut a)?;
                 filter(o, &step(-1.0), &mut b)?;
+                // the lookup's t is the file's 1 - t under flip_t
                 let sign = if axis == 1 && options.flip_t {
                     -1.0
                 } else {
                     1.0
                 };
-                for (i, v) in d.iter_mut().enumerate().take(n) {
-                    *v = if source_is_fill(options, o, i) {
-                        0.0
-                    } else {
-                        (sign * f64::from(a[i] - b[i]) / (2.0 * h)) as f32
-                    };
+                for (i, v) in d.iter_mut().enumerate() {
+                    if !source_is_fill(options, o, i) {
+                        *v = (sign * f64::from(a[i] - b[i]) / (2.0 * h)) as f32;
+                    }
                 }
             }
-            Ok(())
+            Ok(Some(grad))
+        });
+        let r = r.map(|g| {
+            g.map(|g| {
+                if let (Some((ds, dt)), Some([gs, gt])) = (gradient, g) {
+                    // extra slots stay 0; missing ones are simply not written
+                    ds.iter_mut().zip(&gs).for_each(|(d, g)| *d = *g);
+                    dt.iter_mut().zip(&gt).for_each(|(d, g)| *d = *g);
+                }
+            })
         });
         match r {
             Ok(Ok(())) => Ok(()),
