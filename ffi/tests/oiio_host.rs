@@ -8,8 +8,9 @@
 //! test prints SKIPPED and passes, unless `FRAGTEX_REQUIRE_OIIO=1` (CI sets
 //! it), which turns a missing OpenImageIO into a failure.
 //! It renders both textures with a 32 x 32 reference (self-error ~0.003
-//! checker, ~0.005 zoneplate), about 45 s on 2 cores; `FRAGTEX_OIIO_REF_N`
-//! and `FRAGTEX_OIIO_TEXTURES` (e.g. `checker`) override, e.g.
+//! checker, ~0.005 zoneplate), about a minute on 2 cores (75 s on a loaded
+//! one); `FRAGTEX_OIIO_REF_N` and `FRAGTEX_OIIO_TEXTURES` (e.g. `checker`)
+//! override, e.g.
 //! `FRAGTEX_OIIO_REF_N=16 FRAGTEX_OIIO_TEXTURES=checker` for a ~10 s run.
 
 mod support;
