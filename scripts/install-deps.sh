@@ -2,7 +2,9 @@
 # Installs what the test suite needs beyond Rust: a C compiler with
 # sanitizers (gcc, already on the machine), pkg-config, OpenImageIO 2.4
 # (Debian) for the side-by-side host, cbindgen 0.29.4 for the header check,
-# and Pixar's usd-core for the USD harness. Idempotent: skips what is there.
+# Pixar's usd-core for the USD harness, and the fragtex-farm package
+# (python/, editable, with Dask, OpenImageIO, numpy, tqdm) for its tests.
+# Idempotent: skips what is there.
 set -euo pipefail
 
 need_apt=()
@@ -33,4 +35,13 @@ fi
 if ! python3 -c 'import pxr, pytest' 2>/dev/null; then
   echo "pip install usd-core pytest"
   python3 -m pip install --quiet usd-core pytest
+fi
+
+# fragtex-farm (python/): editable, so its tests run this checkout's code;
+# reinstalled when another checkout's copy (or none) is the one importable
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+farm_at=$(python3 -c 'import fragtex_farm, distributed, OpenImageIO, numpy, tqdm, pxr, pytest; print(fragtex_farm.__file__)' 2>/dev/null || true)
+if [ "$farm_at" != "$root/python/fragtex_farm/__init__.py" ]; then
+  echo "pip install -e python[test] (fragtex-farm, dask[distributed], openimageio, numpy, tqdm)"
+  python3 -m pip install --quiet --disable-pip-version-check -e "$root/python[test]"
 fi

@@ -2,7 +2,8 @@
 # The whole test suite, from a fresh clone: installs what the tests need
 # (Debian packages as root, Python packages, cbindgen), then runs format and
 # lint checks, every Rust test (which drive the C tests), the header-sync
-# check, and the Python USD harness. Exits non-zero if anything fails.
+# check, the Python USD harness and the fragtex-farm tests. Exits non-zero if
+# anything fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -30,6 +31,9 @@ if [ -x tests/usd/run.sh ]; then
   step "USD conformance harness (pxr)"
   tests/usd/run.sh
 fi
+
+step "fragtex-farm: tiles and frames on Dask LocalClusters (pytest)"
+python/tests/run.sh
 
 # A short fuzzing campaign (scripts/fuzz.sh): FRAGTEX_FUZZ_SECONDS per target
 # (default 20; 0 skips it), on FRAGTEX_FUZZ_TARGETS (default all but `usd`,

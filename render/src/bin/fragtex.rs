@@ -4,8 +4,8 @@
 //! ```text
 //! fragtex render SCENE -o OUT.{png,exr} [--width W --height H --delta D
 //!     --filter fragment|mip|bilinear|point|supersample:N
-//!     --region X0 Y0 X1 Y1 --threads T --stats FILE.json --quiet]
-//! fragtex inspect SCENE --json
+//!     --region X0 Y0 X1 Y1 --time T --threads T --stats FILE.json --quiet]
+//! fragtex inspect SCENE --json [--time T --width W --height H]
 //! fragtex pack INPUT -o OUT.ftree [--depth N --raw|--srgb]
 //! fragtex inspect FILE.ftree
 //! fragtex study [--quick] [--out docs/study] [--doc docs/study.md] ...
@@ -57,6 +57,10 @@ enum Cmd {
         /// the window only.
         #[arg(long, num_args = 4, value_names = ["X0", "Y0", "X1", "Y1"])]
         region: Option<Vec<u32>>,
+        /// USD time code to read time-sampled attributes at (default: the
+        /// stage's startTimeCode, else the earliest samples).
+        #[arg(long, allow_negative_numbers = true)]
+        time: Option<f64>,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
@@ -104,6 +108,15 @@ enum Cmd {
         /// JSON output (the only format).
         #[arg(long)]
         json: bool,
+        /// USD time code to read the scene at (as `render --time`).
+        #[arg(long, allow_negative_numbers = true)]
+        time: Option<f64>,
+        /// Image width for `camera.resolution` (as `render --width`).
+        #[arg(long)]
+        width: Option<u32>,
+        /// Image height for `camera.resolution` (as `render --height`).
+        #[arg(long)]
+        height: Option<u32>,
     },
 }
 
@@ -222,12 +235,18 @@ fn run(cli: Cli) -> Result<(), String> {
             raw,
             srgb: _,
         } => pack(&input, &output, depth, raw),
-        Cmd::Inspect { scene, json: _ } if fragtex::packed::is_packed_path(&scene) => {
+        Cmd::Inspect { scene, .. } if fragtex::packed::is_packed_path(&scene) => {
             inspect_packed(&scene)
         }
-        Cmd::Inspect { scene, json: _ } => {
-            let s = fragtex_render::scene::usd::load(&scene)?;
-            let v = inspect(&s)?;
+        Cmd::Inspect {
+            scene,
+            time,
+            width,
+            height,
+            ..
+        } => {
+            let s = fragtex_render::scene::usd::load_at(&scene, time)?;
+            let v = inspect(&s, width, height)?;
             println!(
                 "{}",
                 serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
@@ -242,6 +261,7 @@ fn run(cli: Cli) -> Result<(), String> {
             delta,
             filter,
             region,
+            time,
             threads,
             max_depth,
             budget,
@@ -261,7 +281,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 return Err(format!("--png-bits must be 8 or 16, got {png_bits}"));
             }
             let t_load = std::time::Instant::now();
-            let s = fragtex_render::scene::usd::load(&scene)?;
+            let s = fragtex_render::scene::usd::load_at(&scene, time)?;
             let load_s = t_load.elapsed().as_secs_f64();
             if !quiet {
                 for w in &s.warnings {
@@ -308,6 +328,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 v["time_s"]["load_scene"] = json!(load_s);
                 v["time_s"]["write_image"] = json!(write_s);
                 v["scene"] = json!(scene.display().to_string());
+                v["time_code"] = json!(time);
                 v["output"] = json!(output.display().to_string());
                 v["peak_rss_bytes"] = json!(peak_rss_bytes());
                 std::fs::write(
@@ -471,7 +492,9 @@ fn v3(v: glam::DVec3) -> Value {
 /// The loader's understanding, world space. Matrices are given in USD's
 /// row-vector layout (`rows[3]` is the translation), like
 /// `Gf.Matrix4d` from `ComputeLocalToWorldTransform`.
-fn inspect(s: &Scene) -> Result<Value, String> {
+/// What the loader understood; `camera.resolution` is the image size a
+/// render with `--width`/`--height` (each optional) would have.
+fn inspect(s: &Scene, width: Option<u32>, height: Option<u32>) -> Result<Value, String> {
     let mut prims = Vec::new();
     for p in &s.prims {
         let m = p.to_world;
@@ -548,7 +571,7 @@ fn inspect(s: &Scene) -> Result<Value, String> {
         prims.push(o);
     }
     let c = &s.camera;
-    let (w, h) = image_size(s, None, None);
+    let (w, h) = image_size(s, width, height);
     let cam = Camera::from_usd(c, w, h)?;
     let lights: Vec<Value> = s
         .lights

@@ -3,13 +3,14 @@
 //! `openusd` 0.6 composes the stage but applies no schema defaults, has no
 //! world-transform cache and no PrimvarsAPI: this module fills those in.
 //!
-//! One frame is loaded. Every attribute is read at the stage's
-//! `startTimeCode` when the root layer authors one, else at the **earliest
+//! One frame is loaded. Every attribute is read at one time code: the one
+//! [`load_at`] is given (`fragtex render --time T`), else the stage's
+//! `startTimeCode` when the root layer authors one, else the **earliest
 //! time** (pxr's `Usd.TimeCode.EarliestTime()`): a time-sampled attribute
 //! then gives its first sample, an unsampled one its default. Samples are
-//! interpolated as the stage says (linear by default) when `startTimeCode`
-//! falls between two; a scene with time samples gets one warning saying
-//! which time was read. What is read:
+//! interpolated as the stage says (linear by default) when the time falls
+//! between two, and held before the first and after the last; a scene with
+//! time samples gets one warning saying which time was read. What is read:
 //! - transforms: `xformOpOrder` composed per prim (translate, scale, rotate*,
 //!   orient, transform, `!invert!`, `!resetXformStack!`), multiplied down the
 //!   ancestors like `ComputeLocalToWorldTransform`;
@@ -66,7 +67,20 @@ struct Subset {
 /// usdc reader: `fuzz/regressions/usd/`); such a panic is caught here and
 /// becomes an error, so a bad scene file never takes the host down.
 pub fn load(path: &Path) -> R<Scene> {
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_unguarded(path))) {
+    load_at(path, None)
+}
+
+/// [`load`] with every attribute read at time code `time` (USD time codes,
+/// not seconds; `None`: `startTimeCode`, else the earliest samples). A time
+/// that is not finite is an error.
+pub fn load_at(path: &Path, time: Option<f64>) -> R<Scene> {
+    if let Some(t) = time.filter(|t| !t.is_finite()) {
+        return Err(format!(
+            "{}: time code must be a finite number, got {t}",
+            path.display()
+        ));
+    }
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_unguarded(path, time))) {
         Ok(r) => r,
         Err(payload) => {
             let what = payload
@@ -82,7 +96,7 @@ pub fn load(path: &Path) -> R<Scene> {
     }
 }
 
-fn load_unguarded(path: &Path) -> R<Scene> {
+fn load_unguarded(path: &Path, time: Option<f64>) -> R<Scene> {
     let ps = path
         .to_str()
         .ok_or_else(|| format!("{}: path is not UTF-8", path.display()))?;
@@ -99,10 +113,18 @@ fn load_unguarded(path: &Path) -> R<Scene> {
         .map_err(|e| format!("{ps}: startTimeCode: {e:#}"))?
         .and_then(|v| scalar(&v))
         .filter(|t| t.is_finite());
+    let at = match (time, start) {
+        (Some(t), _) => ReadAt::Given(t),
+        (None, Some(t)) => ReadAt::Start(t),
+        (None, None) => ReadAt::Earliest,
+    };
     let mut l = Loader {
         stage: &stage,
-        time: start.map_or(usd::TimeCode::EARLIEST, usd::TimeCode::new),
-        start,
+        time: match at {
+            ReadAt::Given(t) | ReadAt::Start(t) => usd::TimeCode::new(t),
+            ReadAt::Earliest => usd::TimeCode::EARLIEST,
+        },
+        at,
         sampled: Default::default(),
         dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
         usdz: path
@@ -123,12 +145,23 @@ fn load_unguarded(path: &Path) -> R<Scene> {
     l.finish()
 }
 
+/// Which time code the attributes are read at (module docs).
+#[derive(Clone, Copy)]
+enum ReadAt {
+    /// Given by the caller ([`load_at`]).
+    Given(f64),
+    /// The stage's `startTimeCode`.
+    Start(f64),
+    /// `Usd.TimeCode.EarliestTime()`.
+    Earliest,
+}
+
 struct Loader<'a> {
     stage: &'a usd::Stage,
     /// The time every attribute is read at (module docs).
     time: usd::TimeCode,
-    /// The authored `startTimeCode`, if any.
-    start: Option<f64>,
+    /// Where `time` came from, for the warning.
+    at: ReadAt,
     /// Time-sampled attributes read (paths), for the warning.
     sampled: std::cell::RefCell<std::collections::BTreeSet<String>>,
     dir: PathBuf,
@@ -1093,9 +1126,10 @@ impl Loader<'_> {
         self.scene.camera = cam;
         let sampled = self.sampled.take();
         if let Some(first) = sampled.iter().next() {
-            let at = match self.start {
-                Some(t) => format!("at startTimeCode {t}"),
-                None => "at their earliest samples (no startTimeCode)".to_string(),
+            let at = match self.at {
+                ReadAt::Given(t) => format!("at time code {t}"),
+                ReadAt::Start(t) => format!("at startTimeCode {t}"),
+                ReadAt::Earliest => "at their earliest samples (no startTimeCode)".to_string(),
             };
             let n = sampled.len();
             self.warn(format!(
