@@ -307,6 +307,7 @@ def render(
         threads=threads,
     )
     job.out_dir.mkdir(parents=True, exist_ok=True)
+    job.output.parent.mkdir(parents=True, exist_ok=True)
     (job.out_dir / "job.json").write_text(
         json.dumps(
             {

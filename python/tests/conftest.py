@@ -48,6 +48,25 @@ def client(fragtex_bin):
         yield c
 
 
+@pytest.fixture(scope="session")
+def horizon_packed(tmp_path_factory, fragtex_bin) -> pathlib.Path:
+    """The horizon scene with its checker packed as .ftree (`fragtex pack`):
+    the same pixels' kind, but a tile opens the texture in milliseconds
+    instead of building its tree, which keeps the many-tile tests fast."""
+    d = tmp_path_factory.mktemp("horizon_packed")
+    (d / "textures").mkdir()
+    subprocess.run(
+        [str(fragtex_bin), "pack", "--raw", str(SCENES / "textures" / "checker.png"),
+         "-o", str(d / "textures" / "checker.ftree")],
+        check=True, capture_output=True,
+    )
+    scene = d / "horizon.usda"
+    text = (SCENES / "horizon.usda").read_text()
+    assert "@textures/checker.png@" in text
+    scene.write_text(text.replace("@textures/checker.png@", "@textures/checker.ftree@"))
+    return scene
+
+
 def single_render(fragtex_bin, scene, out, *args) -> pathlib.Path:
     """One `fragtex render` of the whole frame: the reference."""
     subprocess.run(

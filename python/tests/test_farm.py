@@ -27,14 +27,8 @@ SMALL = ["--width", "128", "--height", "96"]
 
 def test_horizon_4x4_tiles_on_2_workers_equal_the_single_render(tmp_path, fragtex_bin, client):
     """The benchmark scene at its own 512 x 384, EXR (linear floats)."""
-    ref = single_render(fragtex_bin, HORIZON, tmp_path / "ref.exr")
-    single = json.loads(
-        subprocess.run(
-            [str(fragtex_bin), "render", str(HORIZON), "-o", str(tmp_path / "ref2.exr"),
-             "--quiet", "--stats", "/dev/stdout"],
-            check=True, capture_output=True, text=True,
-        ).stdout
-    )
+    ref = single_render(fragtex_bin, HORIZON, tmp_path / "ref.exr", "--stats", tmp_path / "single.json")
+    single = json.loads((tmp_path / "single.json").read_text())
     out = tmp_path / "farm.exr"
     rep = render(HORIZON, out, tiles=(4, 4), client=client, progress=False,
                  stats=tmp_path / "stats.json", log=lambda m: None)
@@ -53,6 +47,8 @@ def test_horizon_4x4_tiles_on_2_workers_equal_the_single_render(tmp_path, fragte
     assert f["rays"]["corner"] == sum((r.width + 1) * (r.height + 1) for r in grid(512, 384, tiles=(4, 4)))
     assert f["effects"] == single["effects"] and len(f["tiles"]) == 16
     assert st["farm"]["tiles_rendered"] == 16 and st["farm"]["workers"] == 2
+    # each fragtex got this machine's cores shared by its worker's one task slot
+    assert f["threads_per_tile"] == [len(os.sched_getaffinity(0))]
 
 
 @pytest.mark.parametrize(
@@ -62,6 +58,10 @@ def test_horizon_4x4_tiles_on_2_workers_equal_the_single_render(tmp_path, fragte
         ("horizon.usda", "png", ["--png-bits", "16"]),
         ("horizon.usda", "exr", ["--filter", "supersample:2"]),  # per-pixel jitter seeds
         ("horizon.usda", "exr", ["--filter", "mip"]),
+        ("horizon.usda", "exr", ["--filter", "ewa"]),
+        ("horizon.usda", "exr", ["--filter", "bilinear"]),
+        ("horizon.usda", "exr", ["--filter", "point"]),
+        ("horizon.usda", "exr", ["--filter", "supersample-bilinear:2"]),
         ("lit.usda", "exr", []),  # shading and shadow rays
         ("objects.usda", "png", []),  # silhouettes: subdivided pixels on tile borders
     ],
@@ -69,9 +69,10 @@ def test_horizon_4x4_tiles_on_2_workers_equal_the_single_render(tmp_path, fragte
 def test_uneven_tiles_equal_the_single_render(tmp_path, fragtex_bin, client, scene, ext, extra):
     ref = single_render(fragtex_bin, SCENES / scene, tmp_path / f"ref.{ext}", *SMALL, *extra)
     out = tmp_path / f"farm.{ext}"
-    rep = render(SCENES / scene, out, tiles=(3, 5), width=128, height=96, args=extra,
+    # 3 x 2 tiles: columns of 42, 43 and 43 pixels
+    rep = render(SCENES / scene, out, tiles=(3, 2), width=128, height=96, args=extra,
                  client=client, progress=False, log=lambda m: None)
-    assert len(rep.rendered) == 15
+    assert len(rep.rendered) == 6
     assert_bit_identical(out, ref)
 
 
@@ -109,10 +110,10 @@ def _gone(pid: int, timeout: float = 10.0) -> bool:
     return False
 
 
-def test_a_worker_killed_during_a_tile_and_the_image_is_still_right(tmp_path, fragtex_bin):
+def test_a_worker_killed_during_a_tile_and_the_image_is_still_right(tmp_path, fragtex_bin, horizon_packed):
     from distributed import Client, LocalCluster
 
-    ref = single_render(fragtex_bin, HORIZON, tmp_path / "ref.exr", *SMALL)
+    ref = single_render(fragtex_bin, horizon_packed, tmp_path / "ref.exr", *SMALL)
     # each render waits 1 s before it starts: the kill lands mid-task
     fake, log = logging_fragtex(tmp_path, fragtex_bin, delay=1.0)
     stop = threading.Event()
@@ -121,7 +122,7 @@ def test_a_worker_killed_during_a_tile_and_the_image_is_still_right(tmp_path, fr
         worker_pids = set(c.run(os.getpid).values())
         th, killed = _killer(log, stop)
         try:
-            rep = render(HORIZON, tmp_path / "farm.exr", tiles=(2, 2), width=128, height=96,
+            rep = render(horizon_packed, tmp_path / "farm.exr", tiles=(2, 2), width=128, height=96,
                          fragtex=fake, client=c, progress=False, log=lambda m: None)
         finally:
             stop.set()
@@ -142,13 +143,13 @@ def test_a_worker_killed_during_a_tile_and_the_image_is_still_right(tmp_path, fr
     assert not [p for p in rep.out_dir.iterdir() if p.name.startswith(".")]
 
 
-def test_a_rerun_renders_only_the_missing_and_broken_tiles(tmp_path, fragtex_bin, client):
-    ref = single_render(fragtex_bin, HORIZON, tmp_path / "ref.png", *SMALL)
+def test_a_rerun_renders_only_the_missing_and_broken_tiles(tmp_path, fragtex_bin, client, horizon_packed):
+    ref = single_render(fragtex_bin, horizon_packed, tmp_path / "ref.png", *SMALL)
     fake, log = logging_fragtex(tmp_path, fragtex_bin)
     out = tmp_path / "farm.png"
     kw = dict(tiles=(4, 4), width=128, height=96, fragtex=fake, client=client,
               progress=False, log=lambda m: None)
-    first = render(HORIZON, out, **kw)
+    first = render(horizon_packed, out, **kw)
     assert len(first.rendered) == 16 and len(runs(log)) == 16
     tiles = sorted(first.out_dir.glob("still_*.png"))
     assert len(tiles) == 16
@@ -158,7 +159,7 @@ def test_a_rerun_renders_only_the_missing_and_broken_tiles(tmp_path, fragtex_bin
     broken.write_bytes(broken.read_bytes()[:100])
     out.unlink()
     log.unlink()
-    second = render(HORIZON, out, **kw)
+    second = render(horizon_packed, out, **kw)
     assert sorted(r["name"] for r in second.rendered) == sorted([gone.name, broken.name])
     assert len(second.skipped) == 14
     ran = sorted(f"still_x{r[0]}-{r[2]}_y{r[1]}-{r[3]}.png" for _, _, r, _ in runs(log))
@@ -167,21 +168,21 @@ def test_a_rerun_renders_only_the_missing_and_broken_tiles(tmp_path, fragtex_bin
     # everything there: nothing runs, the image is assembled again
     log.unlink()
     out.unlink()
-    third = render(HORIZON, out, **kw)
+    third = render(horizon_packed, out, **kw)
     assert not third.rendered and len(third.skipped) == 16 and runs(log) == []
     assert_bit_identical(out, ref)
     # other render options: other pixels, so every tile again
-    fourth = render(HORIZON, out, args=["--delta", "0.1"], **kw)
+    fourth = render(horizon_packed, out, args=["--delta", "0.1"], **kw)
     assert len(fourth.rendered) == 16 and not fourth.skipped
 
 
-def _moving_camera_scene(tmp_path):
+def _moving_camera_scene(tmp_path, base):
     """The horizon scene with the camera moving +0.5 world units along z per
     time code from 1 to 3 (time samples, authored with Pixar's pxr): half a
     checker period (1 unit = 2 squares of the 1024^2 checker) per frame."""
     from pxr import Gf, Usd, UsdGeom
 
-    stage = Usd.Stage.Open(str(HORIZON))
+    stage = Usd.Stage.Open(str(base))
     cam = UsdGeom.Xformable(stage.GetPrimAtPath("/World/Camera"))
     ops = cam.GetOrderedXformOps()
     move = cam.AddTranslateOp(opSuffix="move")
@@ -191,14 +192,14 @@ def _moving_camera_scene(tmp_path):
     cam.SetXformOpOrder([move] + ops)
     stage.SetStartTimeCode(1)
     stage.SetEndTimeCode(3)
-    (tmp_path / "textures").symlink_to(SCENES / "textures")
+    (tmp_path / "textures").symlink_to(base.parent / "textures")
     scene = tmp_path / "moving.usda"
     stage.GetRootLayer().Export(str(scene))
     return scene
 
 
-def test_three_frames_follow_the_time_samples(tmp_path, fragtex_bin, client):
-    scene = _moving_camera_scene(tmp_path)
+def test_three_frames_follow_the_time_samples(tmp_path, fragtex_bin, client, horizon_packed):
+    scene = _moving_camera_scene(tmp_path, horizon_packed)
     for t, z in ((1, 0.0), (2, 0.5), (3, 1.0)):
         info = json.loads(subprocess.run(
             [str(fragtex_bin), "inspect", "--json", "--time", str(t), str(scene)],
@@ -263,12 +264,12 @@ def test_errors_are_clear_and_failed_tiles_are_reported(tmp_path, fragtex_bin, c
     assert not (tmp_path / "a.exr").exists()
 
 
-def test_command_line(tmp_path, fragtex_bin):
+def test_command_line(tmp_path, fragtex_bin, horizon_packed):
     """`fragtex-farm render` on its own LocalCluster, options passed through."""
-    ref = single_render(fragtex_bin, HORIZON, tmp_path / "ref.png", *SMALL, "--filter", "mip")
+    ref = single_render(fragtex_bin, horizon_packed, tmp_path / "ref.png", *SMALL, "--filter", "mip")
     out = tmp_path / "cli.png"
     p = subprocess.run(
-        ["fragtex-farm", "render", str(HORIZON), "-o", str(out), "--tile-size", "48x40",
+        ["fragtex-farm", "render", str(horizon_packed), "-o", str(out), "--tile-size", "48x40",
          "--workers", "2", "--width", "128", "--height", "96", "--stats", str(tmp_path / "s.json"),
          "--", "--filter", "mip"],
         capture_output=True, text=True, timeout=300,
@@ -287,10 +288,10 @@ def test_command_line(tmp_path, fragtex_bin):
     assert p.returncode == 2 and "COLUMNSxROWS" in p.stderr
 
 
-def test_command_line_against_a_running_scheduler_and_worker(tmp_path, fragtex_bin):
+def test_command_line_against_a_running_scheduler_and_worker(tmp_path, fragtex_bin, horizon_packed):
     """The README's cluster recipe on this machine: `dask scheduler`, one
     `dask worker`, and `fragtex-farm render --scheduler ADDRESS`."""
-    ref = single_render(fragtex_bin, HORIZON, tmp_path / "ref.exr", *SMALL)
+    ref = single_render(fragtex_bin, horizon_packed, tmp_path / "ref.exr", *SMALL)
     sched_file = tmp_path / "scheduler.json"
     procs = []
 
@@ -311,7 +312,7 @@ def test_command_line_against_a_running_scheduler_and_worker(tmp_path, fragtex_b
               "--nthreads", "1", "--host", "127.0.0.1", "--dashboard-address", ":0")
         out = tmp_path / "cluster.exr"
         p = subprocess.run(
-            ["fragtex-farm", "render", str(HORIZON), "-o", str(out), "--tiles", "2x2",
+            ["fragtex-farm", "render", str(horizon_packed), "-o", str(out), "--tiles", "2x2",
              "--scheduler", address, "--workers", "1", "--width", "128", "--height", "96",
              "--out-dir", str(tmp_path / "shared")],
             capture_output=True, text=True, timeout=300,
