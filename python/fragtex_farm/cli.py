@@ -55,7 +55,8 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--tile-size", type=_arg(parse_tile_size), metavar="PX[xPY]",
                    help="tiles of this many pixels (default 128)")
     r.add_argument("--frames", type=_arg(parse_frames), metavar="START:END[:STEP]",
-                   help="USD time codes to render, END included (default: one frame at the scene's own time)")
+                   help="USD time codes to render, END included (default: one frame at the scene's own time); "
+                   "a negative START needs the = form: --frames=-10:10")
     r.add_argument("--scheduler", metavar="ADDRESS",
                    help="join this Dask scheduler (tcp://HOST:PORT) instead of starting a LocalCluster")
     r.add_argument("--workers", type=int, metavar="N",
