@@ -240,9 +240,20 @@ def _client(scheduler: str | None, workers: int | None, threads: int | None):
     from distributed import Client, LocalCluster
 
     if scheduler:
-        with Client(scheduler) as c:
+        try:
+            # Dask's connect timeout (default 30 s; DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT)
+            c = Client(scheduler)
+        except (OSError, TimeoutError, ValueError) as e:
+            raise FarmError(f"cannot reach the Dask scheduler {scheduler}: {e}") from None
+        with c:
             if workers:
-                c.wait_for_workers(workers, timeout=600)
+                try:
+                    c.wait_for_workers(workers, timeout=600)
+                except TimeoutError:
+                    n = len(c.scheduler_info(n_workers=-1)["workers"])
+                    raise FarmError(
+                        f"{scheduler}: {n} of the {workers} workers asked for joined in 600 s"
+                    ) from None
             yield c, threads
         return
     try:

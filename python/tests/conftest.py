@@ -67,6 +67,13 @@ def horizon_packed(tmp_path_factory, fragtex_bin) -> pathlib.Path:
     return scene
 
 
+def console(name: str) -> str:
+    """A console script installed beside this Python (pip puts
+    `fragtex-farm` and `dask` there), whatever PATH says."""
+    p = pathlib.Path(sys.executable).with_name(name)
+    return str(p) if p.exists() else name
+
+
 def single_render(fragtex_bin, scene, out, *args) -> pathlib.Path:
     """One `fragtex render` of the whole frame: the reference."""
     subprocess.run(

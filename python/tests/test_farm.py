@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import SCENES, assert_bit_identical, logging_fragtex, pixels, runs, single_render
+from conftest import SCENES, assert_bit_identical, console, logging_fragtex, pixels, runs, single_render
 from fragtex_farm import FarmError, render
 from fragtex_farm.tiles import grid
 
@@ -253,6 +253,17 @@ def test_errors_are_clear_and_failed_tiles_are_reported(tmp_path, fragtex_bin, c
         render(tmp_path / "missing.usda", tmp_path / "a.exr", client=client)
     with pytest.raises(FarmError, match=".exr or .png"):
         render(HORIZON, tmp_path / "a.tif", client=client)
+    with pytest.raises(FarmError, match="cannot reach the Dask scheduler"):
+        # a port nothing listens on (bound here, never listened)
+        import socket
+
+        import dask
+
+        with socket.socket() as sock, dask.config.set({"distributed.comm.timeouts.connect": "2s"}):
+            sock.bind(("127.0.0.1", 0))
+            port = sock.getsockname()[1]
+            render(HORIZON, tmp_path / "a.exr", width=16, height=12,
+                   scheduler=f"tcp://127.0.0.1:{port}", progress=False, log=lambda m: None)
     with pytest.raises(FarmError, match="not an executable"):
         render(HORIZON, tmp_path / "a.exr", fragtex=tmp_path / "nope", client=client)
     # every tile fails in fragtex (a bad option): reported per tile, no image
@@ -268,7 +279,7 @@ def test_command_line(tmp_path, fragtex_bin, horizon_packed):
     ref = single_render(fragtex_bin, horizon_packed, tmp_path / "ref.png", *SMALL, "--filter", "mip")
     out = tmp_path / "cli.png"
     p = subprocess.run(
-        ["fragtex-farm", "render", str(horizon_packed), "-o", str(out), "--tile-size", "48x40",
+        [console("fragtex-farm"), "render", str(horizon_packed), "-o", str(out), "--tile-size", "48x40",
          "--workers", "2", "--width", "128", "--height", "96", "--stats", str(tmp_path / "s.json"),
          "--", "--filter", "mip"],
         capture_output=True, text=True, timeout=300,
@@ -278,11 +289,11 @@ def test_command_line(tmp_path, fragtex_bin, horizon_packed):
     assert_bit_identical(out, ref)
     assert json.loads((tmp_path / "s.json").read_text())["frames"][0]["filter"] == "mip"
     p = subprocess.run(
-        ["fragtex-farm", "render", str(HORIZON), "-o", str(out), "--", "--stats", "x.json"],
+        [console("fragtex-farm"), "render", str(HORIZON), "-o", str(out), "--", "--stats", "x.json"],
         capture_output=True, text=True, timeout=300,
     )
     assert p.returncode == 1 and "the farm sets --stats itself" in p.stderr
-    p = subprocess.run(["fragtex-farm", "render", str(HORIZON), "-o", str(out), "--tiles", "0x2"],
+    p = subprocess.run([console("fragtex-farm"), "render", str(HORIZON), "-o", str(out), "--tiles", "0x2"],
                        capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and "COLUMNSxROWS" in p.stderr
 
@@ -295,23 +306,25 @@ def test_command_line_against_a_running_scheduler_and_worker(tmp_path, fragtex_b
     procs = []
 
     def start(*cmd):
-        procs.append(subprocess.Popen(
-            list(cmd), cwd=tmp_path, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-            stderr=open(tmp_path / f"{cmd[1]}.log", "w"), start_new_session=True,
-        ))
+        # own session: the process group is stopped whole at the end
+        with open(tmp_path / f"dask-{cmd[1]}.log", "w") as err:
+            procs.append(subprocess.Popen(
+                list(cmd), cwd=tmp_path, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                stderr=err, start_new_session=True,
+            ))
 
     try:
-        start("dask", "scheduler", "--host", "127.0.0.1", "--port", "0",
+        start(console("dask"), "scheduler", "--host", "127.0.0.1", "--port", "0",
               "--dashboard-address", ":0", "--scheduler-file", str(sched_file))
         end = time.monotonic() + 60
         while not sched_file.exists() and time.monotonic() < end:
             time.sleep(0.1)
         address = json.loads(sched_file.read_text())["address"]
-        start("dask", "worker", "--scheduler-file", str(sched_file), "--nworkers", "1",
+        start(console("dask"), "worker", "--scheduler-file", str(sched_file), "--nworkers", "1",
               "--nthreads", "1", "--host", "127.0.0.1", "--dashboard-address", ":0")
         out = tmp_path / "cluster.exr"
         p = subprocess.run(
-            ["fragtex-farm", "render", str(horizon_packed), "-o", str(out), "--tiles", "2x2",
+            [console("fragtex-farm"), "render", str(horizon_packed), "-o", str(out), "--tiles", "2x2",
              "--scheduler", address, "--workers", "1", "--width", "128", "--height", "96",
              "--out-dir", str(tmp_path / "shared")],
             capture_output=True, text=True, timeout=300,
