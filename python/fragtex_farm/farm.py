@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from . import task as task_module
-from .images import assemble, read_tile
+from .images import assemble
 from .stats import merge_frame
 from .tiles import FarmError, Region, frame_output, grid, tile_name
 
@@ -49,6 +49,9 @@ class Report:
     skipped: list[str] = field(default_factory=list)
     #: Tiles that failed after every retry: name -> error.
     failed: dict[str, str] = field(default_factory=dict)
+    #: Frame images written by this run (a frame whose tiles were all kept
+    #: and whose image is newer than all of them is left as it is).
+    assembled: list[Path] = field(default_factory=list)
     wall_s: float = 0.0
     workers: int = 0
     #: Address of the scheduler the tiles ran on (None: nothing to render).
@@ -171,20 +174,22 @@ def job_key(scene: Path, fragtex_version: str, width: int, height: int, args: li
 
 def tile_is_valid(spec: dict) -> bool:
     """A tile from an earlier run can be kept: image and stats present, the
-    stats of this job, window and time, and the image decodes at its size."""
+    stats of this job, window and time, and the image file has the size and
+    SHA-256 its task recorded (so a cut-short or damaged file is rendered
+    again, without decoding every tile of a shot to find out)."""
     image, stats = task_module.tile_paths(spec)
-    if not (image.is_file() and stats.is_file()):
-        return False
     try:
         st = json.loads(stats.read_text())
-        if st.get("farm", {}).get("key") != spec["key"] or st.get("region") != spec["region"]:
-            return False
-        if st.get("time_code") != spec["time"]:
-            return False
-        read_tile(image, Region(*spec["region"]))
-    except (OSError, ValueError, FarmError):
+        farm = st.get("farm") or {}
+        return (
+            farm.get("key") == spec["key"]
+            and st.get("region") == spec["region"]
+            and st.get("time_code") == spec["time"]
+            and image.stat().st_size == farm.get("bytes")
+            and task_module.file_digest(image) == farm.get("sha256")
+        )
+    except (OSError, ValueError, AttributeError):
         return False
-    return True
 
 
 def plan(
@@ -353,18 +358,28 @@ def render(
         left[i] += 1
     frame_failed: set[int] = set()
 
+    def tiles_of(i: int) -> list[Path]:
+        return [task_module.tile_paths(s)[0] for j, s in all_specs if j == i]
+
     def finish_frame(i: int) -> None:
-        t = job.times[i]
-        specs = [s for j, s in all_specs if j == i]
+        out = job.frame_output(job.times[i])
         assemble(
             job.width,
             job.height,
-            [(Region(*s["region"]), task_module.tile_paths(s)[0]) for s in specs],
-            job.frame_output(t),
+            [(Region(*s["region"]), task_module.tile_paths(s)[0]) for j, s in all_specs if j == i],
+            out,
         )
+        report.assembled.append(out)
+
+    def is_current(i: int) -> bool:
+        out = job.frame_output(job.times[i])
+        try:
+            return out.stat().st_mtime_ns >= max(p.stat().st_mtime_ns for p in tiles_of(i))
+        except OSError:
+            return False
 
     for i, n in left.items():
-        if n == 0:
+        if n == 0 and not is_current(i):
             finish_frame(i)
 
     if pending:

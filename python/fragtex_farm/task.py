@@ -14,6 +14,7 @@ attempt), never a tile that looks finished.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import socket
@@ -65,6 +66,16 @@ def _threads_for_this_task() -> int:
     except (ImportError, ValueError, AttributeError):
         pass
     return max(1, cores // slots)
+
+
+def file_digest(path: Path) -> str:
+    """SHA-256 of a file's bytes (hex): how a later run recognises a tile
+    that is whole without decoding it."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def tile_paths(spec: dict) -> tuple[Path, Path]:
@@ -139,6 +150,8 @@ def render_tile(spec: dict) -> dict:
         st["farm"] = {
             "key": spec["key"],
             "name": spec["name"],
+            "bytes": tmp_image.stat().st_size,
+            "sha256": file_digest(tmp_image),
             "host": socket.gethostname(),
             "pid": os.getpid(),
             "wall_s": time.time() - t0,

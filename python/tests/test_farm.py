@@ -160,6 +160,7 @@ def test_a_rerun_renders_only_the_missing_and_broken_tiles(tmp_path, fragtex_bin
     log.unlink()
     second = render(horizon_packed, out, **kw)
     assert sorted(r["name"] for r in second.rendered) == sorted([gone.name, broken.name])
+    assert second.assembled == [out]
     assert len(second.skipped) == 14
     ran = sorted(f"still_x{r[0]}-{r[2]}_y{r[1]}-{r[3]}.png" for _, _, r, _ in runs(log))
     assert ran == sorted([gone.name, broken.name]), "fragtex ran for exactly those two tiles"
@@ -169,7 +170,10 @@ def test_a_rerun_renders_only_the_missing_and_broken_tiles(tmp_path, fragtex_bin
     out.unlink()
     third = render(horizon_packed, out, **kw)
     assert not third.rendered and len(third.skipped) == 16 and runs(log) == []
+    assert third.assembled == [out]
     assert_bit_identical(out, ref)
+    # and with the image there and newer than its tiles, not even that
+    assert render(horizon_packed, out, **kw).assembled == []
     # other render options: other pixels, so every tile again
     fourth = render(horizon_packed, out, args=["--delta", "0.1"], **kw)
     assert len(fourth.rendered) == 16 and not fourth.skipped
