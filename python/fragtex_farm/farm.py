@@ -272,7 +272,9 @@ def _client(scheduler: str | None, workers: int | None, threads: int | None):
         processes=True,
         host="127.0.0.1",
         dashboard_address=":0",
-        silence_logs=logging.ERROR,
+        # failures are reported with fragtex's own message at the end; the
+        # engine's log (shutdown heartbeats, per-attempt tracebacks) is noise
+        silence_logs=logging.CRITICAL,
     ) as cluster, Client(cluster) as c:
         yield c, threads or max(1, cores // n)
 
@@ -425,7 +427,7 @@ def render(
                         # TileFailed names the tile and says what fragtex said;
                         # others (KilledWorker, ...) need their type
                         msg = str(e) if type(e).__name__ == "TileFailed" else f"{type(e).__name__}: {e}"
-                        report.failed[name] = msg
+                        report.failed[name] = msg.removeprefix(f"{name}: ")
                         frame_failed.add(i)
                     bar.update(1)
                     left[i] -= 1
@@ -444,7 +446,7 @@ def render(
         f"({len(report.rendered)} rendered, {len(report.skipped)} kept from an earlier run, "
         f"{len(report.failed)} failed) in {report.wall_s:.2f} s"
         + (f" on {report.workers} worker(s)" if pending else "")
-        + f" -> {report.outputs[0] if len(report.outputs) == 1 else job.output.parent}"
+        + (f" -> {report.outputs[0] if len(report.outputs) == 1 else job.output.parent}" if done else "")
     )
     if report.failed:
         lines = "\n".join(f"  {k}: {v}" for k, v in sorted(report.failed.items()))
