@@ -491,9 +491,9 @@ fn v3(v: glam::DVec3) -> Value {
 
 /// The loader's understanding, world space. Matrices are given in USD's
 /// row-vector layout (`rows[3]` is the translation), like
-/// `Gf.Matrix4d` from `ComputeLocalToWorldTransform`.
-/// What the loader understood; `camera.resolution` is the image size a
-/// render with `--width`/`--height` (each optional) would have.
+/// `Gf.Matrix4d` from `ComputeLocalToWorldTransform`. `camera.resolution`
+/// is the image size a render with `--width`/`--height` (each optional)
+/// would have.
 fn inspect(s: &Scene, width: Option<u32>, height: Option<u32>) -> Result<Value, String> {
     let mut prims = Vec::new();
     for p in &s.prims {
