@@ -221,17 +221,48 @@ pub(crate) unsafe fn write_size(
 /// # Safety
 /// `p` is NULL or points to a readable `struct_size` field.
 pub(crate) unsafe fn out_struct_size<T>(p: *mut T, name: &str) -> Result<Option<u32>, Fail> {
+    // SAFETY: forwarded contract.
+    unsafe { out_struct_size_from(p, name, size_of::<T>()) }
+}
+
+/// [`out_struct_size`] for a struct that has grown: any `struct_size` from
+/// `v1` (its first version's size) up is accepted; write it with
+/// [`write_out_prefix`].
+///
+/// # Safety
+/// `p` is NULL or points to a readable `struct_size` field.
+pub(crate) unsafe fn out_struct_size_from<T>(
+    p: *mut T,
+    name: &str,
+    v1: usize,
+) -> Result<Option<u32>, Fail> {
     if p.is_null() {
         return Ok(None);
     }
     check_aligned(p, "out_stats")?;
     // SAFETY: non-NULL, aligned; the caller set struct_size.
     let size = unsafe { p.cast::<u32>().read() };
-    let ours = size_of::<T>();
-    if (size as usize) < ours || size > MAX_STRUCT_SIZE {
+    if (size as usize) < v1 || size > MAX_STRUCT_SIZE {
         return Err(Fail::struct_size(format!(
-            "out_stats->struct_size is {size}, expected sizeof({name}) = {ours}"
+            "out_stats->struct_size is {size}, expected sizeof({name}) = {} (or at least {v1}, its first version)",
+            size_of::<T>()
         )));
     }
     Ok(Some(size))
+}
+
+/// Write the first `min(size, sizeof(T))` bytes of `value` to `p`: the
+/// fields a caller compiled against an older (smaller) header knows, and
+/// nothing past its `struct_size`.
+///
+/// # Safety
+/// `p` non-NULL, aligned and writable for `size` bytes; `T` has no padding
+/// (every byte of `value` initialised).
+pub(crate) unsafe fn write_out_prefix<T: Copy>(p: *mut T, value: &T, size: u32) {
+    let n = (size as usize).min(size_of::<T>());
+    // SAFETY: `value` is n initialised bytes (no padding, per the
+    // contract); `p` is writable for n <= size bytes; they don't overlap.
+    unsafe {
+        std::ptr::copy_nonoverlapping((value as *const T).cast::<u8>(), p.cast::<u8>(), n);
+    }
 }

@@ -16,7 +16,10 @@ use fragtex_render::scene::Scene;
 
 use crate::error::{Fail, FragtexStatus};
 use crate::panic::guard;
-use crate::ptr::{check_aligned, null, out_struct_size, path_arg, read_versioned, write_size};
+use crate::ptr::{
+    check_aligned, null, out_struct_size_from, path_arg, read_versioned, write_out_prefix,
+    write_size,
+};
 use crate::scene::{FragtexScene, scene_ref};
 
 /// Texture filter of a render (`FragtexRenderOptions.filter`).
@@ -133,7 +136,45 @@ pub struct FragtexRenderStats {
     pub lookup_fallbacks: u64,
     /// Triangles in the BVH.
     pub triangles: u64,
+    // ---- version 2 (fields appended; a version-1 caller's struct ends
+    // above and is written only that far) ----
+    /// Rays traced on behind partly covered surfaces (cutouts,
+    /// transparency).
+    pub rays_continuation: u64,
+    /// Occlusion rays of the dome's ambient light.
+    pub rays_ambient: u64,
+    /// Instances traced through their prototypes' BVHs.
+    pub instances: u64,
+    /// Sphere, rect and disk lights (soft shadows by sampling).
+    pub area_lights: u32,
+    /// Samples per area light and shaded point (0 without area lights).
+    pub light_samples: u32,
+    /// 1 when a dome light lights the scene and is its background.
+    pub dome: u32,
+    /// 1 when the dome has a lat-long map.
+    pub dome_texture: u32,
+    /// Occlusion rays of the dome per shaded point (0: unoccluded, no dome).
+    pub dome_samples: u32,
+    /// 1 when some material is a cutout (`opacityThreshold > 0`).
+    pub cutouts: u32,
+    /// 1 when some material is partly transparent.
+    pub transparency: u32,
+    /// 1 when some material emits.
+    pub emission: u32,
+    /// 1 when some material has a normal map.
+    pub normal_maps: u32,
+    /// 1 when the scene has no Camera prim and the default framing camera
+    /// was used.
+    pub default_camera: u32,
+    /// Prototypes of the instances.
+    pub prototypes: u32,
+    /// Reserved, written as 0.
+    pub reserved: u32,
 }
+
+/// `sizeof(FragtexRenderStats)` of version 1 (up to `triangles`): the
+/// smallest `struct_size` accepted.
+pub const RENDER_STATS_V1_SIZE: usize = std::mem::offset_of!(FragtexRenderStats, rays_continuation);
 
 /// Largest image side accepted (as `RenderSettings.resolution`).
 const MAX_RENDER_SIDE: u32 = 65536;
@@ -260,6 +301,8 @@ unsafe fn render_options(
         },
         threads: (o.threads > 0).then_some(o.threads as usize),
         seed: d.seed,
+        light_samples: d.light_samples,
+        dome_samples: d.dome_samples,
         budget: if o.budget == 0 {
             DEFAULT_RENDER_BUDGET
         } else {
@@ -283,7 +326,7 @@ fn output_size(opts: &RenderOptions) -> (u32, u32) {
 /// `p` is NULL or points to a readable `struct_size` field.
 unsafe fn render_stats_size(p: *mut FragtexRenderStats) -> Result<Option<u32>, Fail> {
     // SAFETY: forwarded contract.
-    unsafe { out_struct_size(p, "FragtexRenderStats") }
+    unsafe { out_struct_size_from(p, "FragtexRenderStats", RENDER_STATS_V1_SIZE) }
 }
 
 fn stats_of(s: &Stats, struct_size: u32, width: u32, height: u32) -> FragtexRenderStats {
@@ -313,6 +356,21 @@ fn stats_of(s: &Stats, struct_size: u32, width: u32, height: u32) -> FragtexRend
         pixels_subdivided: s.pixels_subdivided,
         lookup_fallbacks: s.lookup_fallbacks,
         triangles: s.triangles as u64,
+        rays_continuation: s.rays.continuation,
+        rays_ambient: s.rays.ambient,
+        instances: s.effects.instances as u64,
+        area_lights: sat(s.effects.area_lights),
+        light_samples: s.effects.light_samples,
+        dome: u32::from(s.effects.dome),
+        dome_texture: u32::from(s.effects.dome_texture),
+        dome_samples: s.effects.dome_samples,
+        cutouts: u32::from(s.effects.cutouts),
+        transparency: u32::from(s.effects.transparency),
+        emission: u32::from(s.effects.emission),
+        normal_maps: u32::from(s.effects.normal_maps),
+        default_camera: u32::from(s.effects.default_camera),
+        prototypes: sat(s.effects.prototypes),
+        reserved: 0,
     }
 }
 
@@ -330,8 +388,15 @@ unsafe fn run(
     let (img, stats) = render(scene, opts, None).map_err(Fail::invalid)?;
     if let Some(size) = stats_size {
         // SAFETY: non-NULL, aligned, at least v1-sized (render_stats_size),
+        // the struct has no padding; only `size` bytes are written.
         // writable per the contract.
-        unsafe { out_stats.write(stats_of(&stats, size, img.width, img.height)) };
+        unsafe {
+            write_out_prefix(
+                out_stats,
+                &stats_of(&stats, size, img.width, img.height),
+                size,
+            )
+        };
     }
     Ok(img)
 }
@@ -542,5 +607,8 @@ const _: () = {
     const fn sync<T: Sync + Send>() {}
     sync::<FragtexScene>();
     assert!(size_of::<FragtexRenderOptions>() == 56);
-    assert!(size_of::<FragtexRenderStats>() == 32 + 5 * 8 + 11 * 8);
+    // version 1; version 2 appends 3 u64 and 12 u32, no padding anywhere
+    // (write_out_prefix copies the struct's bytes)
+    assert!(RENDER_STATS_V1_SIZE == 32 + 5 * 8 + 11 * 8);
+    assert!(size_of::<FragtexRenderStats>() == RENDER_STATS_V1_SIZE + 3 * 8 + 12 * 4);
 };

@@ -14,14 +14,28 @@
 //!
 //! Pixel values are linear RGB, premultiplied by coverage (alpha). Without
 //! lights the value is the filtered texture (times `UsdUVTexture` scale/bias)
-//! or the constant diffuse colour: no shading, no shadow rays. With
-//! `DistantLight`/`SphereLight`, Lambert shading `albedo * Σ radiance
-//! max(0, n·l)` (`/ d²` for sphere lights; two-sided) is evaluated at every
-//! traced ray hit and a pixel uses the mean over its 4 corners; shadow rays
-//! are traced only for lights with `inputs:shadow:enable` (USD default
-//! true).
+//! or the constant diffuse colour: no shading, no shadow rays. With lights
+//! ([`crate::shading`]: distant lights, sphere, rect and disk area lights,
+//! the dome's ambient light) the Lambert shading factor is evaluated at
+//! every traced ray hit and a pixel uses the mean over its 4 corners
+//! (normal-mapped surfaces: at the corners with the pixel's filtered normal);
+//! shadow rays are traced only for lights with `inputs:shadow:enable` (USD
+//! default true).
+//!
+//! Each effect runs only where the scene has it ([`Effects`] says which):
+//! - **coverage** ([`crate::surfaces`]): a quad on a cutout or partly
+//!   transparent surface gets its covered share `α` from the footprint
+//!   integral; the rest of the pixel, `1 - α`, is what lies behind,
+//!   rendered from **continuation rays**: the four corner rays traced on
+//!   from just past their hits, forming the pixel (or part) again behind
+//!   the surface, up to [`MAX_LAYERS`] surfaces deep;
+//! - **emission** is added to the shaded colour, unlit;
+//! - **the dome** is the background: a part whose four corners all miss
+//!   gets the environment over the quad of its corner directions
+//!   ([`crate::environment`]), alpha 1 (the dome is visible; without a dome
+//!   a miss is 0).
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 use glam::DVec2;
@@ -29,12 +43,15 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::camera::{Camera, Ray};
+use crate::environment::Environment;
 use crate::mapping::{to_filter, unwrap_periodic};
-use crate::scene::{LightKind, Scene, TextureRef};
+use crate::scene::{Scene, TextureRef};
+use crate::surfaces::{Coverage, Emission, Layer, Surface, load_surfaces, straight_rgb};
 use crate::textures::{Tex, load_textures};
-use crate::trace::{Hit, Tracer, shadow_origin};
+use crate::trace::{Hit, Tracer};
 use fragtex::Texture;
 use fragtex::lookup::filter::{FilterOptions, filter_footprint};
+use fragtex::lookup::wrap::Wrap;
 use fragtex::yardstick::mip::Mip;
 use fragtex::yardstick::reference::{self, SplitMix};
 
@@ -110,6 +127,16 @@ impl std::fmt::Display for Filter {
 /// quads, hundreds of tiles long, whose mean has converged.
 pub const DEFAULT_RENDER_BUDGET: u32 = fragtex::lookup::filter::DEFAULT_BUDGET;
 
+/// Default [`RenderOptions::light_samples`]: 4 x 4 strata.
+pub const DEFAULT_LIGHT_SAMPLES: u32 = 16;
+
+/// Default [`RenderOptions::dome_samples`]: 4 x 4 strata.
+pub const DEFAULT_DOME_SAMPLES: u32 = 16;
+
+/// Deepest stack of partly covered surfaces a pixel looks through; behind
+/// the last, nothing (0).
+pub const MAX_LAYERS: u32 = 16;
+
 /// What to render.
 #[derive(Clone, Debug)]
 pub struct RenderOptions {
@@ -132,6 +159,14 @@ pub struct RenderOptions {
     /// share of the pixel's area and so of its error. Default
     /// [`DEFAULT_RENDER_BUDGET`].
     pub budget: u32,
+    /// Stratified shadow rays (samples) per area light at each shaded
+    /// point: soft shadows. At least 1; rounded down to `n x m` strata with
+    /// `n = floor(sqrt)`. Default [`DEFAULT_LIGHT_SAMPLES`].
+    pub light_samples: u32,
+    /// Stratified, cosine-weighted occlusion rays of the dome's ambient
+    /// light at each shaded point (0: unoccluded ambient). Default
+    /// [`DEFAULT_DOME_SAMPLES`]; only traced when the dome casts shadows.
+    pub dome_samples: u32,
 }
 
 impl Default for RenderOptions {
@@ -146,6 +181,8 @@ impl Default for RenderOptions {
             threads: None,
             seed: 1,
             budget: DEFAULT_RENDER_BUDGET,
+            light_samples: DEFAULT_LIGHT_SAMPLES,
+            dome_samples: DEFAULT_DOME_SAMPLES,
         }
     }
 }
@@ -181,15 +218,47 @@ pub struct Rays {
     pub subdivision: u64,
     /// Centre/jittered rays of the point, bilinear and supersample filters.
     pub sample: u64,
+    /// Shadow rays of distant and area lights.
     pub shadow: u64,
+    /// Rays traced on behind partly covered surfaces (cutouts,
+    /// transparency).
+    pub continuation: u64,
+    /// Occlusion rays of the dome's ambient light.
+    pub ambient: u64,
 }
 
-/// Which effects ran.
+/// Which effects ran (each only when the scene calls for it).
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Effects {
+    /// Lights, the dome included.
     pub lights: usize,
     pub shading: bool,
+    /// Some light (or the dome) casts shadows.
     pub shadows: bool,
+    /// Sphere, rect and disk lights, sampled for soft shadows.
+    pub area_lights: usize,
+    /// Samples per area light and shaded point (0 without area lights).
+    pub light_samples: u32,
+    /// A dome light lights the scene and is its background.
+    pub dome: bool,
+    /// The dome has a lat-long map.
+    pub dome_texture: bool,
+    /// Occlusion rays of the dome's ambient light per shaded point (0:
+    /// unoccluded or no dome).
+    pub dome_samples: u32,
+    /// Some material is a cutout (coverage of the thresholded mask).
+    pub cutouts: bool,
+    /// Some material is partly transparent (opacity below 1).
+    pub transparency: bool,
+    /// Some material emits.
+    pub emission: bool,
+    /// Some material has a normal map.
+    pub normal_maps: bool,
+    /// Instances traced through their prototypes' BVHs.
+    pub instances: usize,
+    pub prototypes: usize,
+    /// The camera is the default one framing the stage (no `Camera` prim).
+    pub default_camera: bool,
 }
 
 /// Render statistics.
@@ -218,14 +287,16 @@ pub struct Stats {
 }
 
 #[derive(Clone, Copy, Debug, Default)]
-struct Counts {
-    subdivision: u64,
-    sample: u64,
-    shadow: u64,
-    lookups: u64,
-    fragments: u64,
-    subdivided: u64,
-    fallbacks: u64,
+pub(crate) struct Counts {
+    pub subdivision: u64,
+    pub sample: u64,
+    pub shadow: u64,
+    pub continuation: u64,
+    pub ambient: u64,
+    pub lookups: u64,
+    pub fragments: u64,
+    pub subdivided: u64,
+    pub fallbacks: u64,
 }
 
 impl Counts {
@@ -233,6 +304,8 @@ impl Counts {
         self.subdivision += o.subdivision;
         self.sample += o.sample;
         self.shadow += o.shadow;
+        self.continuation += o.continuation;
+        self.ambient += o.ambient;
         self.lookups += o.lookups;
         self.fragments += o.fragments;
         self.subdivided += o.subdivided;
@@ -242,18 +315,52 @@ impl Counts {
 }
 
 #[derive(Clone, Copy, Debug)]
-struct Sample {
-    hit: Option<Hit>,
-    shade: [f64; 3],
+pub(crate) struct Sample {
+    pub hit: Option<Hit>,
+    /// The shading factor at the hit (1 unlit; unused for surfaces shaded
+    /// per pixel, the normal-mapped ones).
+    pub shade: [f64; 3],
 }
 
-struct Ctx<'a> {
-    scene: &'a Scene,
-    tracer: Tracer<'a>,
-    camera: Camera,
+pub(crate) struct Ctx<'a> {
+    pub scene: &'a Scene,
+    pub tracer: Tracer<'a>,
+    pub camera: Camera,
     tex: Vec<Option<Tex>>,
-    opts: &'a RenderOptions,
-    lit: bool,
+    pub opts: &'a RenderOptions,
+    pub lit: bool,
+    /// Per prim, what its material adds ([`crate::surfaces`]).
+    pub surfaces: Vec<Option<Surface>>,
+    /// Some surface lets light through: shadow rays look through them.
+    pub transparent: bool,
+    /// The dome, if the scene has one.
+    pub env: Option<Environment>,
+    /// Per corner of the shared grid (area filters, scenes with
+    /// transparency), the samples behind its hit, one per surface crossed:
+    /// traced once, when a pixel first needs them.
+    stacks: Vec<OnceLock<Vec<Sample>>>,
+}
+
+/// A pixel or a part of one: the square `[x, x + size]²` of the image at
+/// subdivision `depth`, seen `layer` surfaces deep (behind partly covered
+/// ones); `grid`, for a whole pixel, the indices of its four corners in
+/// the shared corner grid (their continuation stacks are shared too).
+#[derive(Clone, Copy, Debug)]
+struct Part {
+    x: f64,
+    y: f64,
+    size: f64,
+    depth: u32,
+    layer: u32,
+    grid: Option<[usize; 4]>,
+}
+
+impl Part {
+    /// Image positions of the corners, in the order of the samples.
+    fn corners(&self) -> [(f64, f64); 4] {
+        let (x, y, s) = (self.x, self.y, self.size);
+        [(x, y), (x + s, y), (x + s, y + s), (x, y + s)]
+    }
 }
 
 /// Which kind of ray a trace is, for the stats.
@@ -304,16 +411,54 @@ pub fn render(
         !matches!(opts.filter, Filter::Fragment),
         &mut stats.warnings,
     )?;
+    let mipped = !matches!(opts.filter, Filter::Fragment);
+    let surfaces = if scene.prims.iter().any(|p| p.material.has_extras()) {
+        load_surfaces(scene, &tex, mipped, &mut stats.warnings)
+    } else {
+        vec![None; scene.prims.len()]
+    };
+    let env = scene
+        .dome
+        .as_ref()
+        .map(|d| Environment::new(d, mipped, &mut stats.warnings));
     stats.time_s.load_textures = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     let tracer = Tracer::new(scene)?;
     stats.triangles = tracer.triangle_count();
     stats.time_s.build_bvh = t1.elapsed().as_secs_f64();
     let lit = scene.is_lit();
+    let area_lights = scene.lights.iter().filter(|l| l.kind.is_area()).count();
+    let dome_shadows = scene.dome.as_ref().is_some_and(|d| d.shadows) && opts.dome_samples > 0;
+    let mats = || scene.prims.iter().map(|p| &p.material);
     stats.effects = Effects {
-        lights: scene.lights.len(),
+        lights: scene.lights.len() + usize::from(scene.dome.is_some()),
         shading: lit,
-        shadows: scene.lights.iter().any(|l| l.shadows),
+        shadows: scene.lights.iter().any(|l| l.shadows) || dome_shadows,
+        area_lights,
+        light_samples: if area_lights > 0 {
+            crate::shading::strata(opts.light_samples).0
+                * crate::shading::strata(opts.light_samples).1
+        } else {
+            0
+        },
+        dome: scene.dome.is_some(),
+        dome_texture: env.as_ref().is_some_and(|e| e.map.is_some()),
+        dome_samples: if dome_shadows { opts.dome_samples } else { 0 },
+        cutouts: mats().any(|m| m.is_cutout()),
+        transparency: mats().any(|m| m.opacity.is_some() && !m.is_cutout()),
+        emission: mats().any(|m| m.emission.is_some()),
+        normal_maps: mats().any(|m| m.normal_map.is_some()),
+        instances: tracer.instance_count(),
+        prototypes: scene.prototypes.len(),
+        default_camera: scene.default_camera,
+    };
+    let transparent = surfaces.iter().flatten().any(Surface::transparent);
+    let area = matches!(opts.filter, Filter::Fragment | Filter::Mip | Filter::Ewa);
+    let grid_len = (u64::from(x1 - x0) + 1) * (u64::from(y1 - y0) + 1);
+    let stacks = if transparent && area {
+        (0..grid_len).map(|_| OnceLock::new()).collect()
+    } else {
+        Vec::new()
     };
     let ctx = Ctx {
         scene,
@@ -322,6 +467,10 @@ pub fn render(
         tex,
         opts,
         lit,
+        surfaces,
+        transparent,
+        env,
+        stacks,
     };
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
@@ -346,6 +495,7 @@ pub fn render(
                                     f64::from(x0 + i),
                                     f64::from(y0 + j),
                                     Kind::Corner,
+                                    0,
                                     &mut c,
                                 )
                             })
@@ -378,14 +528,16 @@ pub fn render(
                                     &corners[((j + dj) * (w + 1) + i + di) as usize]
                                 };
                                 let s = [k(0, 0), k(1, 0), k(1, 1), k(0, 1)];
-                                ctx.area_pixel(
-                                    [*s[0], *s[1], *s[2], *s[3]],
-                                    f64::from(px),
-                                    f64::from(py),
-                                    1.0,
-                                    0,
-                                    &mut c,
-                                )
+                                let id = |di: u32, dj: u32| ((j + dj) * (w + 1) + i + di) as usize;
+                                let part = Part {
+                                    x: f64::from(px),
+                                    y: f64::from(py),
+                                    size: 1.0,
+                                    depth: 0,
+                                    layer: 0,
+                                    grid: Some([id(0, 0), id(1, 0), id(1, 1), id(0, 1)]),
+                                };
+                                ctx.area_pixel([*s[0], *s[1], *s[2], *s[3]], part, &mut c)
                             }
                             _ => ctx.sampled_pixel(px, py, &mut c),
                         };
@@ -413,6 +565,8 @@ pub fn render(
         subdivision: counts.subdivision,
         sample: counts.sample,
         shadow: counts.shadow,
+        continuation: counts.continuation,
+        ambient: counts.ambient,
     };
     stats.lookups = counts.lookups;
     stats.fragments = counts.fragments;
@@ -456,67 +610,81 @@ fn tree_rgb(c: [f64; 4], channels: u8) -> [f64; 3] {
     }
 }
 
+/// The colour's alpha (coverage of the texture's own alpha channel): 1
+/// without one.
+fn tree_alpha(c: [f64; 4], channels: u8) -> f64 {
+    match channels {
+        2 => c[1],
+        4 => c[3],
+        _ => 1.0,
+    }
+}
+
+/// A ray parameter just past a hit at `t`, where a continuation ray starts
+/// (relative, so scenes of any scale keep clear of the surface).
+fn past(t: f64) -> f64 {
+    t + t.abs() * 1e-9 + 1e-12
+}
+
+/// `a * (front) + (1 - a) * back` for premultiplied RGBA.
+fn over(front: [f64; 4], alpha: f64, back: [f64; 4]) -> [f64; 4] {
+    let mut out = [0.0; 4];
+    for k in 0..4 {
+        out[k] = alpha * front[k] + (1.0 - alpha) * back[k];
+    }
+    out
+}
+
+/// A layer's straight RGB after its scale and bias.
+fn layer_rgb(l: &Layer, raw: [f64; 4]) -> [f64; 3] {
+    let c = straight_rgb(raw.map(|v| v as f32), l.tex.tree().channels());
+    [
+        c[0] * l.scale[0] + l.bias[0],
+        c[1] * l.scale[1] + l.bias[1],
+        c[2] * l.scale[2] + l.bias[2],
+    ]
+}
+
 impl Ctx<'_> {
-    fn trace(&self, x: f64, y: f64, kind: Kind, c: &mut Counts) -> Sample {
+    /// Trace the camera ray through `(x, y)` for a part at subdivision
+    /// `depth` (its shading takes that part's share of the light samples).
+    fn trace(&self, x: f64, y: f64, kind: Kind, depth: u32, c: &mut Counts) -> Sample {
         match kind {
             Kind::Subdivision => c.subdivision += 1,
             Kind::Sample => c.sample += 1,
             Kind::Corner => {}
         }
         let ray = self.camera.ray(x, y);
-        let hit = self.tracer.closest(&ray);
+        self.trace_ray(&ray, depth, c)
+    }
+
+    /// The camera ray through `(x, y)` traced on past the surface it hit at
+    /// `after` (a continuation ray).
+    fn trace_behind(&self, x: f64, y: f64, after: &Hit, depth: u32, c: &mut Counts) -> Sample {
+        c.continuation += 1;
+        let mut ray = self.camera.ray(x, y);
+        ray.tmin = ray.tmin.max(past(after.t));
+        self.trace_ray(&ray, depth, c)
+    }
+
+    fn trace_ray(&self, ray: &Ray, depth: u32, c: &mut Counts) -> Sample {
+        let hit = self.tracer.closest(ray);
         let shade = match (&hit, self.lit) {
-            (Some(h), true) => self.shade(h, c),
+            (Some(h), true) if !self.shaded_per_pixel(h.prim) => {
+                self.shade_at(h, h.normal, depth, c)
+            }
             _ => [1.0; 3],
         };
         Sample { hit, shade }
     }
 
-    fn shade(&self, h: &Hit, c: &mut Counts) -> [f64; 3] {
-        let mut out = [0.0; 3];
-        for l in &self.scene.lights {
-            let (dir, dist) = match l.kind {
-                LightKind::Distant { to_light } => (to_light, f64::INFINITY),
-                LightKind::Sphere { position, .. } => {
-                    let v = position - h.point;
-                    let d = v.length();
-                    if d <= 0.0 {
-                        continue;
-                    }
-                    (v / d, d)
-                }
-            };
-            let ndl = h.normal.dot(dir);
-            if ndl <= 0.0 {
-                continue;
-            }
-            if l.shadows {
-                c.shadow += 1;
-                let origin = shadow_origin(h);
-                let ray = Ray {
-                    origin,
-                    dir,
-                    tmin: 0.0,
-                    tmax: if dist.is_finite() {
-                        dist * (1.0 - 1e-9)
-                    } else {
-                        f64::INFINITY
-                    },
-                };
-                if self.tracer.occluded(&ray) {
-                    continue;
-                }
-            }
-            let k = if dist.is_finite() {
-                ndl / (dist * dist)
-            } else {
-                ndl
-            };
-            for (o, r) in out.iter_mut().zip(l.radiance) {
-                *o += r * k;
-            }
-        }
-        out
+    /// Whether prim `prim` is shaded per pixel (with its filtered normal
+    /// map) rather than at each traced hit.
+    fn shaded_per_pixel(&self, prim: u32) -> bool {
+        self.surfaces
+            .get(prim as usize)
+            .and_then(Option::as_ref)
+            .is_some_and(|s| s.normal.is_some())
     }
 
     /// The texture `prim`'s material reads, its tree and pyramid; or the
@@ -538,24 +706,28 @@ impl Ctx<'_> {
         }
     }
 
-    /// Texture colour over a quad of USD `st` (F1 output) on prim `prim`.
-    fn quad_colour(&self, prim: u32, st: &[DVec2; 4], depth: u32, c: &mut Counts) -> [f64; 3] {
-        let (t, tree, mip) = match self.texture(prim) {
-            Ok(x) => x,
-            Err(colour) => return colour,
-        };
-        c.lookups += 1;
-        let q = st.map(|s| to_filter(t.transform.apply(s)));
-        let raw = match (self.opts.filter, mip) {
-            (Filter::Mip, Some(m)) => m.lookup(&q, t.wrap),
-            (Filter::Ewa, Some(m)) => fragtex::yardstick::ewa::lookup(m, &q, t.wrap),
+    /// One lookup of `tree` over a quad in texture-plane coordinates (the
+    /// filter the options ask for; the budget shrinks with the part's
+    /// subdivision depth).
+    fn lookup_q(
+        &self,
+        tree: &Texture,
+        mip: Option<&Mip>,
+        wrap: [Wrap; 2],
+        q: &[[f64; 2]; 4],
+        depth: u32,
+        c: &mut Counts,
+    ) -> [f64; 4] {
+        match (self.opts.filter, mip) {
+            (Filter::Mip, Some(m)) => m.lookup(q, wrap),
+            (Filter::Ewa, Some(m)) => fragtex::yardstick::ewa::lookup(m, q, wrap),
             _ => {
                 let o = FilterOptions {
-                    wrap: t.wrap,
+                    wrap,
                     budget: (self.opts.budget >> (2 * depth).min(31)).max(64.min(self.opts.budget)),
                     ..FilterOptions::default()
                 };
-                match filter_footprint(&q, tree, self.opts.delta, &o) {
+                match filter_footprint(q, tree, self.opts.delta, &o) {
                     Ok(f) => {
                         c.fragments += u64::from(f.fragments);
                         f.colour.map(f64::from)
@@ -567,96 +739,500 @@ impl Ctx<'_> {
                             (q[0][1] + q[1][1] + q[2][1] + q[3][1]) * 0.25,
                         ];
                         if m[0].is_finite() && m[1].is_finite() {
-                            reference::point(tree.tree(), m, t.wrap).map(f64::from)
+                            reference::point(tree.tree(), m, wrap).map(f64::from)
                         } else {
                             tree.tree().mean().map(f64::from)
                         }
                     }
                 }
             }
+        }
+    }
+
+    /// One lookup of `tree` at a texture-plane point.
+    fn lookup_point(
+        &self,
+        tree: &Texture,
+        mip: Option<&Mip>,
+        wrap: [Wrap; 2],
+        q: [f64; 2],
+        bilinear: bool,
+    ) -> [f64; 4] {
+        // every sampling filter loads the pyramid; the fragment filter's
+        // point samples (deepest subdivision) walk the tree
+        match (mip, bilinear) {
+            (Some(m), true) => m.bilinear_point(q, wrap),
+            (Some(m), false) => m.point(q, wrap),
+            (None, _) => reference::point(tree.tree(), q, wrap).map(f64::from),
+        }
+    }
+
+    /// Diffuse colour (after scale/bias) and the texture's own alpha over a
+    /// quad of USD `st` (F1 output) on prim `prim`.
+    fn diffuse_quad(
+        &self,
+        prim: u32,
+        st: &[DVec2; 4],
+        depth: u32,
+        c: &mut Counts,
+    ) -> ([f64; 3], f64) {
+        let (t, tree, mip) = match self.texture(prim) {
+            Ok(x) => x,
+            Err(colour) => return (colour, 1.0),
         };
-        finish(t, tree_rgb(raw, tree.tree().channels()))
+        c.lookups += 1;
+        let q = st.map(|s| to_filter(t.transform.apply(s)));
+        let raw = self.lookup_q(tree, mip.as_deref(), t.wrap, &q, depth, c);
+        let ch = tree.tree().channels();
+        (finish(t, tree_rgb(raw, ch)), tree_alpha(raw, ch))
+    }
+
+    /// Diffuse colour and alpha at one USD `st`.
+    fn diffuse_point(
+        &self,
+        prim: u32,
+        st: DVec2,
+        bilinear: bool,
+        c: &mut Counts,
+    ) -> ([f64; 3], f64) {
+        let (t, tree, mip) = match self.texture(prim) {
+            Ok(x) => x,
+            Err(colour) => return (colour, 1.0),
+        };
+        c.lookups += 1;
+        let q = to_filter(t.transform.apply(st));
+        let raw = self.lookup_point(tree, mip.as_deref(), t.wrap, q, bilinear);
+        let ch = tree.tree().channels();
+        (finish(t, tree_rgb(raw, ch)), tree_alpha(raw, ch))
+    }
+
+    /// A surface layer over a quad of USD `st` (raw tree colour).
+    fn layer_quad(&self, l: &Layer, st: &[DVec2; 4], depth: u32, c: &mut Counts) -> [f64; 4] {
+        c.lookups += 1;
+        let q = st.map(|s| to_filter(l.transform.apply(s)));
+        self.lookup_q(&l.tex, l.mip.as_deref(), l.wrap, &q, depth, c)
+    }
+
+    /// A surface layer at one USD `st` (raw tree colour).
+    fn layer_point(&self, l: &Layer, st: DVec2, bilinear: bool, c: &mut Counts) -> [f64; 4] {
+        c.lookups += 1;
+        let q = to_filter(l.transform.apply(st));
+        self.lookup_point(&l.tex, l.mip.as_deref(), l.wrap, q, bilinear)
+    }
+
+    /// The diffuse colour of a cutout whose mask is in its colour layer
+    /// (`RGB = c·m`, `A = m`): `∫c·m / ∫m` after the diffuse texture's
+    /// scale and bias, and `∫m`.
+    fn cutout_colour(&self, prim: u32, raw: [f64; 4]) -> ([f64; 3], f64) {
+        let rgb = tree_rgb(raw, 4);
+        match &self.scene.prims[prim as usize].material.texture {
+            Some(t) => (finish(t, rgb), raw[3]),
+            None => (rgb, raw[3]),
+        }
+    }
+
+    /// Colour, coverage and emission of a surface over a quad (or, `st`
+    /// `None`, at the point `point_st`).
+    #[allow(clippy::too_many_arguments)]
+    fn surface_terms(
+        &self,
+        prim: u32,
+        sf: &Surface,
+        quad: Option<&[DVec2; 4]>,
+        point_st: DVec2,
+        bilinear: bool,
+        depth: u32,
+        c: &mut Counts,
+    ) -> ([f64; 3], f64, [f64; 3]) {
+        let get = |l: &Layer, c: &mut Counts| match quad {
+            Some(st) => self.layer_quad(l, st, depth, c),
+            None => self.layer_point(l, point_st, bilinear, c),
+        };
+        let (albedo, alpha) = match (&sf.cutout_colour, quad) {
+            (Some(l), _) => {
+                let raw = get(l, c);
+                self.cutout_colour(prim, raw)
+            }
+            (None, Some(st)) => self.diffuse_quad(prim, st, depth, c),
+            (None, None) => self.diffuse_point(prim, point_st, bilinear, c),
+        };
+        let coverage = match &sf.coverage {
+            None => 1.0,
+            Some(Coverage::Constant(v)) => *v,
+            Some(Coverage::DiffuseAlpha | Coverage::CutoutAlpha) => alpha,
+            Some(Coverage::Layer(l)) => get(l, c)[0],
+        };
+        let coverage = if coverage.is_finite() {
+            coverage.clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let emission = match &sf.emission {
+            None => [0.0; 3],
+            Some(Emission::Constant(e)) => *e,
+            Some(Emission::Layer(l)) => {
+                let raw = get(l, c);
+                layer_rgb(l, raw)
+            }
+        };
+        (albedo, coverage, emission)
+    }
+
+    /// The tangent-space normal a normal-map layer gives (after its scale
+    /// and bias, renormalised; `+Z` if it is degenerate).
+    fn tangent_normal(&self, l: &Layer, raw: [f64; 4]) -> glam::DVec3 {
+        let n = layer_rgb(l, raw);
+        glam::DVec3::from_array(n)
+            .try_normalize()
+            .unwrap_or(glam::DVec3::Z)
+    }
+
+    /// The shading normal at a hit for a tangent-space normal `nt`: `nt` in
+    /// the frame `(T, B, N)` of the hit (`T`, `B` its `∂P/∂s`, `∂P/∂t`
+    /// made orthonormal to `N` and to each other, `B` keeping its side so
+    /// mirrored charts stay right); the geometric normal where the frame is
+    /// undefined or the result would face away.
+    pub(crate) fn mapped_normal(&self, h: &Hit, nt: glam::DVec3) -> glam::DVec3 {
+        let n = h.normal;
+        let Some((ds, dt)) = self.tracer.derivatives(h) else {
+            return n;
+        };
+        let Some(t) = (ds - n * n.dot(ds)).try_normalize() else {
+            return n;
+        };
+        let b0 = dt - n * n.dot(dt) - t * t.dot(dt);
+        let b = b0.try_normalize().unwrap_or_else(|| n.cross(t));
+        match (t * nt.x + b * nt.y + n * nt.z).try_normalize() {
+            Some(m) if m.dot(n) > 1e-6 => m,
+            _ => n,
+        }
+    }
+
+    /// The coverage of the surface at a hit (1 for opaque surfaces): what
+    /// a shadow ray sees of a cutout or transparent surface.
+    pub(crate) fn coverage_at(&self, h: &Hit, c: &mut Counts) -> f64 {
+        let Some(sf) = self.surfaces.get(h.prim as usize).and_then(Option::as_ref) else {
+            return 1.0;
+        };
+        if !sf.transparent() {
+            return 1.0;
+        }
+        let st = h.chart.st;
+        let a = match &sf.coverage {
+            None => 1.0,
+            Some(Coverage::Constant(v)) => *v,
+            Some(Coverage::DiffuseAlpha) => self.diffuse_point(h.prim, st, false, c).1,
+            Some(Coverage::CutoutAlpha) => match &sf.cutout_colour {
+                Some(l) => self.layer_point(l, st, false, c)[3],
+                None => 1.0,
+            },
+            Some(Coverage::Layer(l)) => self.layer_point(l, st, false, c)[0],
+        };
+        if a.is_finite() {
+            a.clamp(0.0, 1.0)
+        } else {
+            1.0
+        }
+    }
+
+    /// Texture colour over a quad of USD `st` (F1 output) on prim `prim`.
+    fn quad_colour(&self, prim: u32, st: &[DVec2; 4], depth: u32, c: &mut Counts) -> [f64; 3] {
+        self.diffuse_quad(prim, st, depth, c).0
     }
 
     /// Texture colour at one USD `st`.
     fn point_colour(&self, prim: u32, st: DVec2, bilinear: bool, c: &mut Counts) -> [f64; 3] {
-        let (t, tree, mip) = match self.texture(prim) {
-            Ok(x) => x,
-            Err(colour) => return colour,
-        };
-        c.lookups += 1;
-        let q = to_filter(t.transform.apply(st));
-        // every sampling filter loads the pyramid; the fragment filter's
-        // point samples (deepest subdivision) walk the tree
-        let raw = match (mip, bilinear) {
-            (Some(m), true) => m.bilinear_point(q, t.wrap),
-            (Some(m), false) => m.point(q, t.wrap),
-            (None, _) => reference::point(tree.tree(), q, t.wrap).map(f64::from),
-        };
-        finish(t, tree_rgb(raw, tree.tree().channels()))
+        self.diffuse_point(prim, st, bilinear, c).0
     }
 
     fn shaded(&self, col: [f64; 3], shade: [f64; 3]) -> [f64; 4] {
         [col[0] * shade[0], col[1] * shade[1], col[2] * shade[2], 1.0]
     }
 
-    /// Area-based pixel (fragment, MIP and EWA filters).
-    fn area_pixel(
+    /// The background of a part `[x, x + size]²` whose corners all miss:
+    /// the dome over the quad of its corner directions (module docs), else
+    /// nothing.
+    fn background_quad(&self, x: f64, y: f64, size: f64, depth: u32, c: &mut Counts) -> [f64; 4] {
+        let Some(env) = &self.env else {
+            return [0.0; 4];
+        };
+        let rgb = match &env.map {
+            None => env.radiance,
+            Some((tex, mip)) => {
+                let d = |a: f64, b: f64| self.camera.direction(a, b);
+                let q = env.footprint([
+                    d(x, y),
+                    d(x + size, y),
+                    d(x + size, y + size),
+                    d(x, y + size),
+                ]);
+                c.lookups += 1;
+                let raw = self.lookup_q(
+                    tex,
+                    mip.as_deref(),
+                    [Wrap::Repeat, Wrap::Clamp],
+                    &q,
+                    depth,
+                    c,
+                );
+                env.radiance_of(raw)
+            }
+        };
+        [rgb[0], rgb[1], rgb[2], 1.0]
+    }
+
+    /// The background seen along the camera ray through `(x, y)`.
+    fn background_point(&self, x: f64, y: f64, bilinear: bool, c: &mut Counts) -> [f64; 4] {
+        let Some(env) = &self.env else {
+            return [0.0; 4];
+        };
+        let rgb = match &env.map {
+            None => env.radiance,
+            Some((tex, mip)) => {
+                c.lookups += 1;
+                let q = env.point(self.camera.direction(x, y));
+                let raw = self.lookup_point(
+                    tex,
+                    mip.as_deref(),
+                    [Wrap::Repeat, Wrap::Clamp],
+                    q,
+                    bilinear,
+                );
+                env.radiance_of(raw)
+            }
+        };
+        [rgb[0], rgb[1], rgb[2], 1.0]
+    }
+
+    /// A part whose four corners hit one chart of one prim, `st` its quad.
+    fn surface_quad(
         &self,
-        s: [Sample; 4],
+        a: &Hit,
+        s: &[Sample; 4],
+        st: &[DVec2; 4],
+        p: Part,
+        c: &mut Counts,
+    ) -> [f64; 4] {
+        let depth = p.depth;
+        let Some(sf) = self.surfaces[a.prim as usize].as_ref() else {
+            // a plain opaque surface
+            let col = self.quad_colour(a.prim, st, depth, c);
+            let mut sh = [0.0; 3];
+            for x in s {
+                for (o, v) in sh.iter_mut().zip(x.shade) {
+                    *o += 0.25 * v;
+                }
+            }
+            return self.shaded(col, sh);
+        };
+        let (albedo, coverage, emission) =
+            self.surface_terms(a.prim, sf, Some(st), DVec2::ZERO, false, depth, c);
+        if coverage <= 0.0 {
+            return self.behind_quad(s, p, c);
+        }
+        let sh = match (&sf.normal, self.lit) {
+            (Some(l), true) => {
+                // shaded once per part, at its first corner, with the
+                // footprint-filtered normal
+                let raw = self.layer_quad(l, st, depth, c);
+                let nt = self.tangent_normal(l, raw);
+                let n = self.mapped_normal(a, nt);
+                self.shade_at(a, n, depth, c)
+            }
+            _ => {
+                let mut sh = [0.0; 3];
+                for x in s {
+                    for (o, v) in sh.iter_mut().zip(x.shade) {
+                        *o += 0.25 * v;
+                    }
+                }
+                sh
+            }
+        };
+        let front = [
+            albedo[0] * sh[0] + emission[0],
+            albedo[1] * sh[1] + emission[1],
+            albedo[2] * sh[2] + emission[2],
+            1.0,
+        ];
+        if coverage >= 1.0 {
+            return front;
+        }
+        let back = self.behind_quad(s, p, c);
+        over(front, coverage, back)
+    }
+
+    /// What lies behind a part's surface: its four corner rays traced on
+    /// past their hits (for a whole pixel, its grid corners' shared
+    /// stacks), the part rendered again there.
+    fn behind_quad(&self, s: &[Sample; 4], p: Part, c: &mut Counts) -> [f64; 4] {
+        if p.layer + 1 >= MAX_LAYERS {
+            return [0.0; 4];
+        }
+        let at = p.corners();
+        let mut b = *s;
+        for k in 0..4 {
+            let Some(h) = &s[k].hit else {
+                continue;
+            };
+            b[k] = match p.grid {
+                Some(g) if !self.stacks.is_empty() => {
+                    let stack =
+                        self.stacks[g[k]].get_or_init(|| self.stack_behind(at[k].0, at[k].1, h, c));
+                    match stack.get(p.layer as usize) {
+                        Some(x) => *x,
+                        None => Sample {
+                            hit: None,
+                            shade: [1.0; 3],
+                        },
+                    }
+                }
+                _ => self.trace_behind(at[k].0, at[k].1, h, p.depth, c),
+            };
+        }
+        self.area_pixel(
+            b,
+            Part {
+                layer: p.layer + 1,
+                ..p
+            },
+            c,
+        )
+    }
+
+    /// The samples behind a grid corner's first hit `first`: one per
+    /// surface crossed, until a miss, an opaque surface or [`MAX_LAYERS`].
+    fn stack_behind(&self, x: f64, y: f64, first: &Hit, c: &mut Counts) -> Vec<Sample> {
+        let mut out = Vec::new();
+        let mut last = *first;
+        while (out.len() as u32) + 1 < MAX_LAYERS {
+            let next = self.trace_behind(x, y, &last, 0, c);
+            out.push(next);
+            match next.hit {
+                Some(h) if self.coverage_may_be_partial(h.prim) => last = h,
+                _ => break,
+            }
+        }
+        out
+    }
+
+    /// Whether a surface can be partly covered somewhere.
+    fn coverage_may_be_partial(&self, prim: u32) -> bool {
+        self.surfaces
+            .get(prim as usize)
+            .and_then(Option::as_ref)
+            .is_some_and(Surface::transparent)
+    }
+
+    /// One sample along the camera ray through `(x, y)` whose trace is `m`:
+    /// the surface there (point lookups; looking through it where it is
+    /// not fully covered), else the background.
+    #[allow(clippy::too_many_arguments)]
+    fn point_sample(
+        &self,
+        m: Sample,
         x: f64,
         y: f64,
-        size: f64,
+        bilinear: bool,
+        layer: u32,
         depth: u32,
         c: &mut Counts,
     ) -> [f64; 4] {
+        let Some(h) = m.hit else {
+            return self.background_point(x, y, bilinear, c);
+        };
+        let Some(sf) = self.surfaces[h.prim as usize].as_ref() else {
+            let col = self.point_colour(h.prim, h.chart.st, bilinear, c);
+            return self.shaded(col, m.shade);
+        };
+        let (albedo, coverage, emission) =
+            self.surface_terms(h.prim, sf, None, h.chart.st, bilinear, 0, c);
+        let behind = |c: &mut Counts| {
+            if layer + 1 >= MAX_LAYERS {
+                return [0.0; 4];
+            }
+            let next = self.trace_behind(x, y, &h, depth, c);
+            self.point_sample(next, x, y, bilinear, layer + 1, depth, c)
+        };
+        if coverage <= 0.0 {
+            return behind(c);
+        }
+        let sh = match (&sf.normal, self.lit) {
+            (Some(l), true) => {
+                let raw = self.layer_point(l, h.chart.st, bilinear, c);
+                let nt = self.tangent_normal(l, raw);
+                let n = self.mapped_normal(&h, nt);
+                self.shade_at(&h, n, depth, c)
+            }
+            _ => m.shade,
+        };
+        let front = [
+            albedo[0] * sh[0] + emission[0],
+            albedo[1] * sh[1] + emission[1],
+            albedo[2] * sh[2] + emission[2],
+            1.0,
+        ];
+        if coverage >= 1.0 {
+            return front;
+        }
+        over(front, coverage, behind(c))
+    }
+
+    /// Area-based pixel (fragment, MIP and EWA filters): the part `p`,
+    /// its corner samples `s`.
+    fn area_pixel(&self, s: [Sample; 4], p: Part, c: &mut Counts) -> [f64; 4] {
+        let Part {
+            x,
+            y,
+            size,
+            depth,
+            layer,
+            ..
+        } = p;
         let hits = [s[0].hit, s[1].hit, s[2].hit, s[3].hit];
         if hits.iter().all(Option::is_none) {
-            return [0.0; 4];
+            return self.background_quad(x, y, size, depth, c);
         }
         if let [Some(a), Some(b), Some(d), Some(e)] = hits {
-            let same = [b, d, e]
-                .iter()
-                .all(|h| h.prim == a.prim && h.chart.chart == a.chart.chart);
+            let same = [b, d, e].iter().all(|h| {
+                h.prim == a.prim && h.instance == a.instance && h.chart.chart == a.chart.chart
+            });
             if same {
                 let mut st = [a.chart.st, b.chart.st, d.chart.st, e.chart.st];
                 if !a.chart.periodic || unwrap_periodic(&mut st) {
-                    let col = self.quad_colour(a.prim, &st, depth, c);
-                    let mut sh = [0.0; 3];
-                    for x in &s {
-                        for (o, v) in sh.iter_mut().zip(x.shade) {
-                            *o += 0.25 * v;
-                        }
-                    }
-                    return self.shaded(col, sh);
+                    return self.surface_quad(&a, &s, &st, p, c);
                 }
             }
         }
-        if depth == 0 {
+        if depth == 0 && layer == 0 {
             c.subdivided += 1;
         }
         let hs = size * 0.5;
         if depth >= self.opts.max_depth {
-            let m = self.trace(x + hs, y + hs, Kind::Subdivision, c);
-            return match m.hit {
-                Some(h) => {
-                    let col = self.point_colour(h.prim, h.chart.st, false, c);
-                    self.shaded(col, m.shade)
-                }
-                None => [0.0; 4],
-            };
+            let m = self.trace(x + hs, y + hs, Kind::Subdivision, depth + 1, c);
+            return self.point_sample(m, x + hs, y + hs, false, layer, depth + 1, c);
         }
-        let t = |dx: f64, dy: f64, c: &mut Counts| self.trace(x + dx, y + dy, Kind::Subdivision, c);
+        let t = |dx: f64, dy: f64, c: &mut Counts| {
+            self.trace(x + dx, y + dy, Kind::Subdivision, depth + 1, c)
+        };
         let top = t(hs, 0.0, c);
         let left = t(0.0, hs, c);
         let mid = t(hs, hs, c);
         let right = t(size, hs, c);
         let bottom = t(hs, size, c);
+        let child = |x: f64, y: f64| Part {
+            x,
+            y,
+            size: hs,
+            depth: depth + 1,
+            layer,
+            grid: None,
+        };
         let parts = [
-            self.area_pixel([s[0], top, mid, left], x, y, hs, depth + 1, c),
-            self.area_pixel([top, s[1], right, mid], x + hs, y, hs, depth + 1, c),
-            self.area_pixel([mid, right, s[2], bottom], x + hs, y + hs, hs, depth + 1, c),
-            self.area_pixel([left, mid, bottom, s[3]], x, y + hs, hs, depth + 1, c),
+            self.area_pixel([s[0], top, mid, left], child(x, y), c),
+            self.area_pixel([top, s[1], right, mid], child(x + hs, y), c),
+            self.area_pixel([mid, right, s[2], bottom], child(x + hs, y + hs), c),
+            self.area_pixel([left, mid, bottom, s[3]], child(x, y + hs), c),
         ];
         let mut out = [0.0; 4];
         for p in parts {
@@ -682,6 +1258,8 @@ impl Ctx<'_> {
                 ^ (u64::from(py) << 32 | u64::from(px)).wrapping_mul(0x9E37_79B9_7F4A_7C15),
         );
         let nf = f64::from(n);
+        // a sample is 1/n² of the pixel: the share of a part `log2 n` deep
+        let sample_depth = n.max(1).ilog2();
         let mut out = [0.0; 4];
         for j in 0..n {
             for i in 0..n {
@@ -692,10 +1270,10 @@ impl Ctx<'_> {
                 };
                 let x = f64::from(px) + (f64::from(i) + jx) / nf;
                 let y = f64::from(py) + (f64::from(j) + jy) / nf;
-                let s = self.trace(x, y, Kind::Sample, c);
-                if let Some(h) = s.hit {
-                    let col = self.point_colour(h.prim, h.chart.st, bil, c);
-                    for (o, v) in out.iter_mut().zip(self.shaded(col, s.shade)) {
+                let s = self.trace(x, y, Kind::Sample, sample_depth, c);
+                if s.hit.is_some() || self.env.is_some() {
+                    let v = self.point_sample(s, x, y, bil, 0, sample_depth, c);
+                    for (o, v) in out.iter_mut().zip(v) {
                         *o += v;
                     }
                 }

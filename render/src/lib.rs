@@ -25,6 +25,8 @@ pub use frame::{Filter, Image, RenderOptions, Stats, render};
 /// The pinhole and orthographic cameras: continuous image coordinates to
 /// rays.
 pub mod camera;
+/// The dome light's lat-long map: background footprints, ambient light.
+pub mod environment;
 /// One frame: shared corner rays, pixel quads, subdivision, lookups.
 pub mod frame;
 /// Texture mappings: `F = F2 ∘ F1`, from a hit to texture coordinates.
@@ -34,9 +36,14 @@ pub mod output;
 /// USD scenes to the renderer's flat description (prims, materials,
 /// camera, lights).
 pub mod scene;
+/// Diffuse shading: distant, area and dome lights, shadow visibility.
+pub mod shading;
 /// `fragtex study`: what accuracy costs in time, against the peers.
 #[cfg(feature = "cli")]
 pub mod study;
+/// What materials add to the diffuse colour at render time: coverage,
+/// emission and normal-map layers.
+pub mod surfaces;
 /// The scene's texture files, loaded once per frame.
 pub mod textures;
 /// Ray casting: a BVH of triangles (obvhs) and analytic quadrics and planes.

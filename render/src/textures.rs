@@ -73,7 +73,7 @@ pub(crate) fn load_textures(
 }
 
 /// Read a texture file, also from inside a `.usdz` (`package.usdz[inner]`).
-fn read_texture(t: &TextureRef) -> Result<Texture, String> {
+pub(crate) fn read_texture(t: &TextureRef) -> Result<Texture, String> {
     if t.authored.is_empty() {
         return Err("inputs:file is empty".into());
     }

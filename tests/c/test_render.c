@@ -7,6 +7,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "fragtex.h"
@@ -169,6 +170,29 @@ static void test_horizon(void) {
     CHECK_STATUS(fragtex_render(NULL, &o, crop, 4 * 16 * 8, NULL), FRAGTEX_ERR_NULL_POINTER);
     st.struct_size = 4;
     CHECK_STATUS(fragtex_render(s, &o, crop, 4 * 16 * 8, &st), FRAGTEX_ERR_STRUCT_SIZE);
+    /* version 2 fields: the horizon calls for none of the new effects */
+    stats_init(&st);
+    CHECK_STATUS(fragtex_render(s, &o, crop, 4 * 16 * 8, &st), FRAGTEX_OK);
+    CHECK(st.rays_continuation == 0 && st.rays_ambient == 0 && st.instances == 0);
+    CHECK(st.dome == 0 && st.cutouts == 0 && st.transparency == 0 && st.emission == 0);
+    CHECK(st.normal_maps == 0 && st.area_lights == 0 && st.light_samples == 0);
+    CHECK(st.default_camera == 0 && st.prototypes == 0 && st.reserved == 0);
+    /* a caller compiled against version 1 (struct up to `triangles`): the
+     * library fills that much and leaves the rest of its memory alone */
+    {
+        const size_t v1 = offsetof(FragtexRenderStats, rays_continuation);
+        unsigned char *tail = (unsigned char *)&st + v1;
+        size_t k, untouched = 1;
+        memset(&st, 0xAB, sizeof st);
+        st.struct_size = (uint32_t)v1;
+        CHECK_STATUS(fragtex_render(s, &o, crop, 4 * 16 * 8, &st), FRAGTEX_OK);
+        CHECK(st.struct_size == v1 && st.rays_corner == 17 * 9 && st.triangles == 0);
+        for (k = 0; k < sizeof st - v1; k++)
+            if (tail[k] != 0xAB) untouched = 0;
+        CHECK(untouched);
+        st.struct_size = (uint32_t)v1 - 8;
+        CHECK_STATUS(fragtex_render(s, &o, crop, 4 * 16 * 8, &st), FRAGTEX_ERR_STRUCT_SIZE);
+    }
 
     /* supersampling: N x N sample rays per pixel, no corner grid */
     fragtex_render_options_default(&o);

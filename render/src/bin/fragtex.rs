@@ -3,9 +3,10 @@
 //!
 //! ```text
 //! fragtex render SCENE -o OUT.{png,exr} [--width W --height H --delta D
-//!     --filter fragment|mip|bilinear|point|supersample:N
+//!     --filter fragment|mip|bilinear|point|supersample:N --camera PATH
+//!     --light-samples N --dome-samples N
 //!     --region X0 Y0 X1 Y1 --threads T --stats FILE.json --quiet]
-//! fragtex inspect SCENE --json
+//! fragtex inspect SCENE --json [--camera PATH]
 //! fragtex pack INPUT -o OUT.ftree [--depth N --raw|--srgb]
 //! fragtex inspect FILE.ftree
 //! fragtex study [--quick] [--out docs/study] [--doc docs/study.md] ...
@@ -18,7 +19,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use fragtex_render::camera::Camera;
 use fragtex_render::frame::{Filter, Image, RenderOptions, render};
-use fragtex_render::scene::{LightKind, Scene, Shape};
+use fragtex_render::scene::{ColourInput, LightKind, Opacity, Scene, Shape, TextureRef};
 use serde_json::{Value, json};
 
 #[derive(Parser)]
@@ -53,6 +54,18 @@ enum Cmd {
         /// fragment | mip | bilinear | point | supersample:N
         #[arg(long, default_value = "fragment")]
         filter: Filter,
+        /// Render from this Camera prim (default: the RenderSettings camera,
+        /// else the first; with none, a camera framing the stage).
+        #[arg(long, value_name = "PATH")]
+        camera: Option<String>,
+        /// Stratified shadow rays per area light (sphere, rect, disk) at
+        /// each shaded point: soft shadows.
+        #[arg(long, default_value_t = fragtex_render::frame::DEFAULT_LIGHT_SAMPLES)]
+        light_samples: u32,
+        /// Occlusion rays of a dome light's ambient light at each shaded
+        /// point (0: unoccluded ambient).
+        #[arg(long, default_value_t = fragtex_render::frame::DEFAULT_DOME_SAMPLES)]
+        dome_samples: u32,
         /// Crop window X0 Y0 X1 Y1 (pixels, X1/Y1 exclusive); the output is
         /// the window only.
         #[arg(long, num_args = 4, value_names = ["X0", "Y0", "X1", "Y1"])]
@@ -104,6 +117,9 @@ enum Cmd {
         /// JSON output (the only format).
         #[arg(long)]
         json: bool,
+        /// Report as rendered from this Camera prim.
+        #[arg(long, value_name = "PATH")]
+        camera: Option<String>,
     },
 }
 
@@ -222,11 +238,14 @@ fn run(cli: Cli) -> Result<(), String> {
             raw,
             srgb: _,
         } => pack(&input, &output, depth, raw),
-        Cmd::Inspect { scene, json: _ } if fragtex::packed::is_packed_path(&scene) => {
+        Cmd::Inspect { scene, .. } if fragtex::packed::is_packed_path(&scene) => {
             inspect_packed(&scene)
         }
-        Cmd::Inspect { scene, json: _ } => {
-            let s = fragtex_render::scene::usd::load(&scene)?;
+        Cmd::Inspect { scene, camera, .. } => {
+            let mut s = fragtex_render::scene::usd::load(&scene)?;
+            if let Some(c) = &camera {
+                s.select_camera(c)?;
+            }
             let v = inspect(&s)?;
             println!(
                 "{}",
@@ -241,6 +260,9 @@ fn run(cli: Cli) -> Result<(), String> {
             height,
             delta,
             filter,
+            camera,
+            light_samples,
+            dome_samples,
             region,
             threads,
             max_depth,
@@ -261,7 +283,10 @@ fn run(cli: Cli) -> Result<(), String> {
                 return Err(format!("--png-bits must be 8 or 16, got {png_bits}"));
             }
             let t_load = std::time::Instant::now();
-            let s = fragtex_render::scene::usd::load(&scene)?;
+            let mut s = fragtex_render::scene::usd::load(&scene)?;
+            if let Some(c) = &camera {
+                s.select_camera(c)?;
+            }
             let load_s = t_load.elapsed().as_secs_f64();
             if !quiet {
                 for w in &s.warnings {
@@ -279,6 +304,8 @@ fn run(cli: Cli) -> Result<(), String> {
                 threads,
                 seed: 1,
                 budget,
+                light_samples,
+                dome_samples,
             };
             let rows = opts.region.map_or(h, |r| r[3].saturating_sub(r[1]));
             let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
@@ -321,8 +348,15 @@ fn run(cli: Cli) -> Result<(), String> {
                     eprintln!("fragtex: warning: {w}");
                 }
                 st.warnings.clear();
+                let more = |n: u64, what: &str| {
+                    if n > 0 {
+                        format!(" + {n} {what}")
+                    } else {
+                        String::new()
+                    }
+                };
                 eprintln!(
-                    "fragtex: {}x{} {} in {:.3} s ({} corner + {} subdivision + {} sample + {} shadow rays, {} lookups, {:.1} fragments/lookup, {} pixels subdivided) -> {}",
+                    "fragtex: {}x{} {} in {:.3} s ({} corner + {} subdivision + {} sample + {} shadow{}{} rays, {} lookups, {:.1} fragments/lookup, {} pixels subdivided) -> {}",
                     img.width,
                     img.height,
                     st.filter,
@@ -331,6 +365,8 @@ fn run(cli: Cli) -> Result<(), String> {
                     st.rays.subdivision,
                     st.rays.sample,
                     st.rays.shadow,
+                    more(st.rays.continuation, "continuation"),
+                    more(st.rays.ambient, "ambient"),
                     st.lookups,
                     st.mean_fragments,
                     st.pixels_subdivided,
@@ -473,7 +509,15 @@ fn v3(v: glam::DVec3) -> Value {
 /// `Gf.Matrix4d` from `ComputeLocalToWorldTransform`.
 fn inspect(s: &Scene) -> Result<Value, String> {
     let mut prims = Vec::new();
-    for p in &s.prims {
+    let mut member_of = vec![None; s.prims.len()];
+    for proto in &s.prototypes {
+        for &i in &proto.prims {
+            if let Some(m) = member_of.get_mut(i as usize) {
+                *m = Some(proto.path.clone());
+            }
+        }
+    }
+    for (index, p) in s.prims.iter().enumerate() {
         let m = p.to_world;
         let mut o = json!({
             "path": p.path,
@@ -530,70 +574,161 @@ fn inspect(s: &Scene) -> Result<Value, String> {
                 o["infinite"] = json!(infinite);
             }
         }
-        if let Some(t) = &p.material.texture {
-            o["material"]["texture"] = json!({
-                "shader": t.shader,
-                "file": t.authored,
-                "resolved": t.file.display().to_string(),
-                "exists": t.file.exists(),
-                "wrap": [wrap_name(t.wrap[0]), wrap_name(t.wrap[1])],
-                "fallback": t.fallback,
-                "scale": t.scale,
-                "bias": t.bias,
-                "colour_space": format!("{:?}", t.colour_space),
-                "varname": t.varname,
-                "transform2d": t.transform,
-            });
+        let mat = &p.material;
+        if let Some(t) = &mat.texture {
+            o["material"]["texture"] = texture_json(t);
+        }
+        match &mat.opacity {
+            None => {}
+            Some(Opacity::Constant(v)) => o["material"]["opacity"] = json!(v),
+            Some(Opacity::Texture { texture, channel }) => {
+                let mut t = texture_json(texture);
+                t["channel"] = json!(format!("{channel:?}").to_lowercase());
+                o["material"]["opacity"] = t;
+            }
+        }
+        if mat.opacity.is_some() {
+            o["material"]["opacity_threshold"] = json!(mat.opacity_threshold);
+            o["material"]["cutout"] = json!(mat.is_cutout());
+        }
+        match &mat.emission {
+            None => {}
+            Some(ColourInput::Constant(e)) => o["material"]["emission"] = json!(e),
+            Some(ColourInput::Texture(t)) => o["material"]["emission"] = texture_json(t),
+        }
+        if let Some(t) = &mat.normal_map {
+            o["material"]["normal_map"] = texture_json(t);
+        }
+        if let Some(proto) = &member_of[index] {
+            // to_world is in the prototype root's space
+            o["prototype"] = json!(proto);
         }
         prims.push(o);
     }
-    let c = &s.camera;
     let (w, h) = image_size(s, None, None);
-    let cam = Camera::from_usd(c, w, h)?;
+    let mut camera = camera_json(&s.camera, w, h)?;
+    camera["default"] = json!(s.default_camera);
+    let cameras = s
+        .cameras
+        .iter()
+        .map(|c| camera_json(c, w, h))
+        .collect::<Result<Vec<_>, _>>()?;
     let lights: Vec<Value> = s
         .lights
         .iter()
         .map(|l| {
-            let mut o = json!({"path": l.path, "radiance": l.radiance, "shadows": l.shadows});
-            match l.kind {
-                LightKind::Distant { to_light } => {
-                    o["type"] = json!("DistantLight");
-                    o["to_light"] = v3(to_light);
-                }
+            let mut o = json!({
+                "path": l.path,
+                "type": l.kind.type_name(),
+                "radiance": l.radiance,
+                "shadows": l.shadows,
+            });
+            match &l.kind {
+                LightKind::Distant { to_light } => o["to_light"] = v3(*to_light),
                 LightKind::Sphere { position, radius } => {
-                    o["type"] = json!("SphereLight");
-                    o["position"] = v3(position);
+                    o["position"] = v3(*position);
+                    o["radius"] = json!(radius);
+                }
+                LightKind::Rect {
+                    to_world,
+                    width,
+                    height,
+                } => {
+                    o["world_transform"] = json!(to_world.to_cols_array_2d());
+                    o["width"] = json!(width);
+                    o["height"] = json!(height);
+                }
+                LightKind::Disk { to_world, radius } => {
+                    o["world_transform"] = json!(to_world.to_cols_array_2d());
                     o["radius"] = json!(radius);
                 }
             }
             o
         })
         .collect();
+    let dome = s.dome.as_ref().map(|d| {
+        json!({
+            "path": d.path,
+            "radiance": d.radiance,
+            "texture": d.texture.as_ref().map(texture_json),
+            "world_transform": d.to_world.to_cols_array_2d(),
+            "shadows": d.shadows,
+        })
+    });
+    let instancing = json!({
+        "prototypes": s.prototypes.iter().map(|p| json!({
+            "path": p.path,
+            "prims": p.prims.iter().map(|&i| s.prims[i as usize].path.clone()).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+        "instances": s.instances.iter().map(|i| json!({
+            "path": i.path,
+            "prototype": s.prototypes.get(i.prototype as usize).map(|p| p.path.clone()),
+            "world_transform": i.to_world.to_cols_array_2d(),
+        })).collect::<Vec<_>>(),
+    });
+    let mats = || s.prims.iter().map(|p| &p.material);
     Ok(json!({
         "source": s.source.display().to_string(),
         "prims": prims,
-        "camera": {
-            "path": c.path,
-            "world_transform": c.to_world.to_cols_array_2d(),
-            "focal_length": c.focal_length,
-            "horizontal_aperture": c.horizontal_aperture,
-            "vertical_aperture": c.vertical_aperture,
-            "horizontal_aperture_offset": c.horizontal_aperture_offset,
-            "vertical_aperture_offset": c.vertical_aperture_offset,
-            "clipping_range": c.clipping_range,
-            "projection": format!("{:?}", c.projection).to_lowercase(),
-            "resolution": [w, h],
-            "eye": v3(cam.eye),
-            "forward": v3(cam.forward),
-            "right": v3(cam.right),
-            "up": v3(cam.up),
-            "tan_half_fov": [cam.tan_half_w, cam.tan_half_h],
-            "fov_deg": cam.fov_deg(),
-        },
+        "camera": camera,
+        "cameras": cameras,
         "lights": lights,
-        "effects": {"shading": s.is_lit(), "shadows": s.lights.iter().any(|l| l.shadows)},
+        "dome": dome,
+        "instancing": instancing,
+        "effects": {
+            "shading": s.is_lit(),
+            "shadows": s.lights.iter().any(|l| l.shadows) || s.dome.as_ref().is_some_and(|d| d.shadows),
+            "area_lights": s.lights.iter().filter(|l| l.kind.is_area()).count(),
+            "dome": s.dome.is_some(),
+            "cutouts": mats().any(|m| m.is_cutout()),
+            "transparency": mats().any(|m| m.opacity.is_some() && !m.is_cutout()),
+            "emission": mats().any(|m| m.emission.is_some()),
+            "normal_maps": mats().any(|m| m.normal_map.is_some()),
+            "instances": s.instances.len(),
+            "default_camera": s.default_camera,
+        },
         "warnings": s.warnings,
     }))
+}
+
+/// A camera as `inspect` reports it, bound to a `w x h` image.
+fn camera_json(c: &fragtex_render::camera::CameraDesc, w: u32, h: u32) -> Result<Value, String> {
+    let cam = Camera::from_usd(c, w, h)?;
+    Ok(json!({
+        "path": c.path,
+        "world_transform": c.to_world.to_cols_array_2d(),
+        "focal_length": c.focal_length,
+        "horizontal_aperture": c.horizontal_aperture,
+        "vertical_aperture": c.vertical_aperture,
+        "horizontal_aperture_offset": c.horizontal_aperture_offset,
+        "vertical_aperture_offset": c.vertical_aperture_offset,
+        "clipping_range": c.clipping_range,
+        "projection": format!("{:?}", c.projection).to_lowercase(),
+        "resolution": [w, h],
+        "eye": v3(cam.eye),
+        "forward": v3(cam.forward),
+        "right": v3(cam.right),
+        "up": v3(cam.up),
+        "tan_half_fov": [cam.tan_half_w, cam.tan_half_h],
+        "fov_deg": cam.fov_deg(),
+    }))
+}
+
+/// A texture input as `inspect` reports it.
+fn texture_json(t: &TextureRef) -> Value {
+    json!({
+        "shader": t.shader,
+        "file": t.authored,
+        "resolved": t.file.display().to_string(),
+        "exists": t.file.exists(),
+        "wrap": [wrap_name(t.wrap[0]), wrap_name(t.wrap[1])],
+        "fallback": t.fallback,
+        "scale": t.scale,
+        "bias": t.bias,
+        "colour_space": format!("{:?}", t.colour_space),
+        "varname": t.varname,
+        "transform2d": t.transform,
+    })
 }
 
 fn wrap_name(w: fragtex::Wrap) -> &'static str {

@@ -6,6 +6,10 @@
 //! USD `st` (tile units, `t` up); see [`crate::mapping`].
 
 pub mod charts;
+pub mod framing;
+pub mod instancing;
+pub mod lights;
+pub mod materials;
 pub mod shapes;
 pub mod usd;
 
@@ -17,15 +21,34 @@ use crate::camera::CameraDesc;
 use crate::mapping::{Affine2, Axis, Mapping};
 use fragtex::lookup::wrap::Wrap;
 use fragtex::texture::colour::ColourSpace;
+pub use instancing::{Instance, Prototype};
+pub use lights::DomeLight;
+pub use materials::{Channel, ColourInput, Opacity};
 
 /// A loaded scene.
 #[derive(Clone, Debug, Default)]
 pub struct Scene {
-    /// Renderable primitives, in traversal order.
+    /// Renderable primitives, in traversal order. The members of a
+    /// [`Prototype`] are here too, their `to_world` then in the prototype's
+    /// own space; only its [`Instance`]s place them in the world.
     pub prims: Vec<Prim>,
-    /// The camera the scene renders from.
+    /// The camera the scene renders from: the `RenderSettings` camera, else
+    /// the first `Camera` prim, else the default camera framing the stage
+    /// ([`framing`], `default_camera`).
     pub camera: CameraDesc,
+    /// Every `Camera` prim, in traversal order ([`Scene::select_camera`]).
+    pub cameras: Vec<CameraDesc>,
+    /// `camera` is the default framing camera (the scene has no `Camera`).
+    pub default_camera: bool,
+    /// Distant, sphere, rect and disk lights (the dome is `dome`).
     pub lights: Vec<Light>,
+    /// The `DomeLight`, if any (the first, if several).
+    pub dome: Option<DomeLight>,
+    /// Shared geometry of `PointInstancer`s and native (`instanceable`)
+    /// instancing.
+    pub prototypes: Vec<Prototype>,
+    /// Placements of the prototypes in the world.
+    pub instances: Vec<Instance>,
     /// Image size the scene asks for (`RenderSettings.resolution`).
     pub resolution: Option<[u32; 2]>,
     /// Things the loader skipped or approximated, each naming its prim.
@@ -100,7 +123,8 @@ pub struct MeshData {
     pub st_flat: Option<(String, Vec<DVec2>)>,
 }
 
-/// A material: `UsdPreviewSurface` with its diffuse colour.
+/// A material: `UsdPreviewSurface` with its diffuse colour, opacity,
+/// emission and normal map ([`materials`]).
 #[derive(Clone, Debug, Default)]
 pub struct Material {
     /// Material prim path, if bound.
@@ -108,6 +132,30 @@ pub struct Material {
     /// Constant diffuse colour (linear), used when no texture is connected.
     pub diffuse: [f64; 3],
     pub texture: Option<TextureRef>,
+    /// `inputs:opacity`; `None`: opaque (USD default 1).
+    pub opacity: Option<Opacity>,
+    /// `inputs:opacityThreshold` (USD default 0): above 0 the material is a
+    /// cutout, present where opacity >= threshold and absent elsewhere.
+    pub opacity_threshold: f64,
+    /// `inputs:emissiveColor` (linear RGB, added unlit); `None`: black.
+    pub emission: Option<ColourInput>,
+    /// `inputs:normal` from a `UsdUVTexture` (tangent space, after its
+    /// scale and bias); `None`: the geometric normal.
+    pub normal_map: Option<TextureRef>,
+}
+
+impl Material {
+    /// Whether anything beyond the diffuse colour matters: opacity,
+    /// emission or a normal map.
+    pub fn has_extras(&self) -> bool {
+        self.opacity.is_some() || self.emission.is_some() || self.normal_map.is_some()
+    }
+
+    /// Whether the material is a cutout (`opacityThreshold > 0` with an
+    /// opacity).
+    pub fn is_cutout(&self) -> bool {
+        self.opacity.is_some() && self.opacity_threshold > 0.0
+    }
 }
 
 /// A `UsdUVTexture` feeding the diffuse colour.
@@ -144,26 +192,91 @@ pub struct TextureRef {
 pub struct Light {
     pub path: String,
     pub kind: LightKind,
-    /// `intensity * 2^exposure * color`, linear RGB.
+    /// `intensity * 2^exposure * color`, linear RGB; for an area light
+    /// with `inputs:normalize` also divided by its world-space area. For
+    /// area lights this is the radiance of the emitting surface.
     pub radiance: [f64; 3],
     /// `inputs:shadow:enable` (USD default true).
     pub shadows: bool,
 }
 
+/// Light geometry, world space, scene units ([`lights`]).
 #[derive(Clone, Debug, PartialEq)]
 pub enum LightKind {
     /// Unit vector, world, pointing **towards** the light (the light's
-    /// local `+Z`).
+    /// local `+Z`). A hard light: one shadow ray.
     Distant { to_light: DVec3 },
-    /// Centre in world space; `radius` in scene units. Treated as a point
-    /// light with `1/d²` falloff.
+    /// A sphere emitting from its whole surface (an area light): centre,
+    /// radius (`inputs:radius` times the transform's mean scale).
     Sphere { position: DVec3, radius: f64 },
+    /// A rectangle `width x height` centred on the light's origin in its
+    /// local `XY` plane, emitting towards local `-Z` only; `to_world` is
+    /// the light's local-to-world.
+    Rect {
+        to_world: DMat4,
+        width: f64,
+        height: f64,
+    },
+    /// A disk of `radius` in the light's local `XY` plane, emitting towards
+    /// local `-Z` only.
+    Disk { to_world: DMat4, radius: f64 },
+}
+
+impl LightKind {
+    /// The UsdLux type name.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            LightKind::Distant { .. } => "DistantLight",
+            LightKind::Sphere { .. } => "SphereLight",
+            LightKind::Rect { .. } => "RectLight",
+            LightKind::Disk { .. } => "DiskLight",
+        }
+    }
+
+    /// Whether the light has an area (soft shadows by sampling).
+    pub fn is_area(&self) -> bool {
+        !matches!(self, LightKind::Distant { .. })
+    }
 }
 
 impl Scene {
-    /// Whether any effect beyond the texture runs.
+    /// Whether any effect beyond the texture runs: lights or a dome make
+    /// the renderer shade.
     pub fn is_lit(&self) -> bool {
-        !self.lights.is_empty()
+        !self.lights.is_empty() || self.dome.is_some()
+    }
+
+    /// Render from the `Camera` prim at `path` instead (`--camera`). Errors
+    /// name the cameras the scene has.
+    pub fn select_camera(&mut self, path: &str) -> Result<(), String> {
+        match self.cameras.iter().find(|c| c.path == path) {
+            Some(c) => {
+                self.camera = c.clone();
+                self.default_camera = false;
+                Ok(())
+            }
+            None => {
+                let have: Vec<&str> = self.cameras.iter().map(|c| c.path.as_str()).collect();
+                Err(if have.is_empty() {
+                    format!("no Camera prim {path}: the scene has no Camera prims")
+                } else {
+                    format!("no Camera prim {path}: the scene has {}", have.join(", "))
+                })
+            }
+        }
+    }
+
+    /// Whether prim `i` is a prototype member, placed only by instances.
+    pub fn prototype_members(&self) -> Vec<bool> {
+        let mut m = vec![false; self.prims.len()];
+        for p in &self.prototypes {
+            for &i in &p.prims {
+                if let Some(x) = m.get_mut(i as usize) {
+                    *x = true;
+                }
+            }
+        }
+        m
     }
 
     /// Image size in pixels for a requested width and/or height: both given

@@ -49,7 +49,7 @@ use crate::mapping::{Affine2, Axis, Mapping};
 use fragtex::lookup::wrap::Wrap;
 use fragtex::texture::colour::ColourSpace;
 
-type R<T> = std::result::Result<T, String>;
+pub(super) type R<T> = std::result::Result<T, String>;
 
 /// A `GeomSubset` binding a material to some faces of its parent mesh.
 struct Subset {
@@ -99,8 +99,20 @@ fn load_unguarded(path: &Path) -> R<Scene> {
         .map_err(|e| format!("{ps}: startTimeCode: {e:#}"))?
         .and_then(|v| scalar(&v))
         .filter(|t| t.is_finite());
+    let up_axis = match stage
+        .stage_metadata("upAxis")
+        .map_err(|e| format!("{ps}: upAxis: {e:#}"))?
+        .and_then(|v| token(&v))
+        .as_deref()
+    {
+        Some("Z") => Axis::Z,
+        _ => Axis::Y,
+    };
     let mut l = Loader {
         stage: &stage,
+        up_axis,
+        instancers: Vec::new(),
+        instance_keys: HashMap::new(),
         time: start.map_or(usd::TimeCode::EARLIEST, usd::TimeCode::new),
         start,
         sampled: Default::default(),
@@ -118,13 +130,24 @@ fn load_unguarded(path: &Path) -> R<Scene> {
         settings_camera: None,
     };
     for p in &paths {
+        // prims beneath a PointInstancer are its prototypes (or their
+        // parts): drawn only through its instances, as UsdImaging does
+        if l.instancers.iter().any(|i| p.has_prefix(i) && p != i) {
+            continue;
+        }
         l.prim(p)?;
     }
     l.finish()
 }
 
-struct Loader<'a> {
-    stage: &'a usd::Stage,
+pub(super) struct Loader<'a> {
+    pub(super) stage: &'a usd::Stage,
+    /// The stage's `upAxis` (Y unless it says Z).
+    pub(super) up_axis: Axis,
+    /// `PointInstancer` prims met so far: their subtrees are skipped.
+    pub(super) instancers: Vec<sdf::Path>,
+    /// Prototypes made so far, by what makes them equal ([`super::instancing`]).
+    pub(super) instance_keys: HashMap<String, u32>,
     /// The time every attribute is read at (module docs).
     time: usd::TimeCode,
     /// The authored `startTimeCode`, if any.
@@ -133,19 +156,19 @@ struct Loader<'a> {
     sampled: std::cell::RefCell<std::collections::BTreeSet<String>>,
     dir: PathBuf,
     usdz: Option<PathBuf>,
-    xf: HashMap<String, DMat4>,
-    scene: Scene,
+    pub(super) xf: HashMap<String, DMat4>,
+    pub(super) scene: Scene,
     cameras: Vec<CameraDesc>,
     settings_camera: Option<String>,
 }
 
 impl Loader<'_> {
-    fn warn(&mut self, msg: String) {
+    pub(super) fn warn(&mut self, msg: String) {
         self.scene.warnings.push(msg);
     }
 
     /// Attribute value, `None` if unauthored or blocked.
-    fn val(&self, prim: &usd::Prim, name: &str) -> R<Option<sdf::Value>> {
+    pub(super) fn val(&self, prim: &usd::Prim, name: &str) -> R<Option<sdf::Value>> {
         let attr = prim.attribute(name);
         let v = attr
             .get_at::<sdf::Value>(self.time)
@@ -158,14 +181,14 @@ impl Loader<'_> {
         Ok(v.filter(|v| !matches!(v, sdf::Value::None | sdf::Value::ValueBlock)))
     }
 
-    fn f64_or(&self, prim: &usd::Prim, name: &str, default: f64) -> R<f64> {
+    pub(super) fn f64_or(&self, prim: &usd::Prim, name: &str, default: f64) -> R<f64> {
         match self.val(prim, name)? {
             None => Ok(default),
             Some(v) => scalar(&v).ok_or_else(|| bad(prim, name, "a number", &v)),
         }
     }
 
-    fn vec_or(&self, prim: &usd::Prim, name: &str, default: &[f64]) -> R<Vec<f64>> {
+    pub(super) fn vec_or(&self, prim: &usd::Prim, name: &str, default: &[f64]) -> R<Vec<f64>> {
         match self.val(prim, name)? {
             None => Ok(default.to_vec()),
             Some(v) => vector(&v)
@@ -174,7 +197,7 @@ impl Loader<'_> {
         }
     }
 
-    fn token(&self, prim: &usd::Prim, name: &str) -> R<Option<String>> {
+    pub(super) fn token(&self, prim: &usd::Prim, name: &str) -> R<Option<String>> {
         match self.val(prim, name)? {
             None => Ok(None),
             Some(v) => token(&v)
@@ -183,7 +206,7 @@ impl Loader<'_> {
         }
     }
 
-    fn bool_or(&self, prim: &usd::Prim, name: &str, default: bool) -> R<bool> {
+    pub(super) fn bool_or(&self, prim: &usd::Prim, name: &str, default: bool) -> R<bool> {
         match self.val(prim, name)? {
             None => Ok(default),
             Some(sdf::Value::Bool(b)) => Ok(b),
@@ -194,7 +217,7 @@ impl Loader<'_> {
     }
 
     /// Local-to-parent of one prim and whether it resets the stack.
-    fn local_xform(&self, prim: &usd::Prim) -> R<(DMat4, bool)> {
+    pub(super) fn local_xform(&self, prim: &usd::Prim) -> R<(DMat4, bool)> {
         let pp = prim.path().as_str().to_string();
         let order: Vec<String> = match self.val(prim, "xformOpOrder")? {
             None => return Ok((DMat4::IDENTITY, false)),
@@ -290,7 +313,7 @@ impl Loader<'_> {
     }
 
     /// Local-to-world (memoised down the hierarchy).
-    fn world(&mut self, path: &sdf::Path) -> R<DMat4> {
+    pub(super) fn world(&mut self, path: &sdf::Path) -> R<DMat4> {
         if path.is_abs_root() {
             return Ok(DMat4::IDENTITY);
         }
@@ -311,7 +334,7 @@ impl Loader<'_> {
 
     /// Whether the prim or an ancestor is invisible or has a non-render
     /// purpose.
-    fn hidden(&self, path: &sdf::Path) -> R<bool> {
+    pub(super) fn hidden(&self, path: &sdf::Path) -> R<bool> {
         for a in path.ancestors() {
             if a.is_abs_root() {
                 break;
@@ -338,25 +361,54 @@ impl Loader<'_> {
             .map_err(|e| format!("{pp}: {e:#}"))?
             .map(|t| t.as_str().to_string())
             .unwrap_or_default();
-        match ty.as_str() {
+        // an instance's children are its prototype's (traversal stops here)
+        if prim.is_instance().map_err(|e| format!("{pp}: {e:#}"))? {
+            self.native_instance(&prim)?;
+        }
+        self.prim_of_type(&prim, path, &pp, &ty)
+    }
+
+    /// Read one prim by its type (geometry, camera, light, settings).
+    pub(super) fn prim_of_type(
+        &mut self,
+        prim: &usd::Prim,
+        path: &sdf::Path,
+        pp: &str,
+        ty: &str,
+    ) -> R<()> {
+        let prim = prim.clone();
+        match ty {
             "" | "Xform" | "Scope" | "Material" | "Shader" | "NodeGraph" | "RenderProduct"
             | "RenderVar" => Ok(()),
             "Mesh" | "Sphere" | "Cylinder" | "Plane" | "Cube" | "Cone" | "Capsule" => {
                 if self.hidden(path)? {
                     return Ok(());
                 }
-                self.geometry(&prim, &ty)
+                self.geometry(&prim, ty)
+            }
+            "PointInstancer" => {
+                self.instancers.push(path.clone());
+                if self.hidden(path)? {
+                    return Ok(());
+                }
+                self.point_instancer(&prim)
             }
             "Camera" => {
                 let cam = self.camera(&prim)?;
                 self.cameras.push(cam);
                 Ok(())
             }
-            "DistantLight" | "SphereLight" => {
+            "DistantLight" | "SphereLight" | "RectLight" | "DiskLight" => {
                 if self.hidden(path)? {
                     return Ok(());
                 }
-                self.light(&prim, &ty)
+                self.light(&prim, ty)
+            }
+            "DomeLight" | "DomeLight_1" => {
+                if self.hidden(path)? {
+                    return Ok(());
+                }
+                self.dome_light(&prim, ty)
             }
             "RenderSettings" => {
                 if let Some(v) = self.val(&prim, "resolution")? {
@@ -423,17 +475,11 @@ impl Loader<'_> {
         })
     }
 
-    fn light(&mut self, prim: &usd::Prim, ty: &str) -> R<()> {
+    /// `intensity * 2^exposure * color` of a UsdLux light (linear RGB).
+    pub(super) fn light_radiance(&mut self, prim: &usd::Prim) -> R<[f64; 3]> {
         let pp = prim.path().as_str().to_string();
-        // UsdLux inputs, with the pre-connectable names as fallbacks
-        let num = |l: &Self, n: &str, d: f64| -> R<f64> {
-            match l.val(prim, &format!("inputs:{n}"))? {
-                Some(_) => l.f64_or(prim, &format!("inputs:{n}"), d),
-                None => l.f64_or(prim, n, d),
-            }
-        };
-        let intensity = num(self, "intensity", 1.0)?;
-        let exposure = num(self, "exposure", 0.0)?;
+        let intensity = self.lux_f64(prim, "intensity", 1.0)?;
+        let exposure = self.lux_f64(prim, "exposure", 0.0)?;
         let colour = match self.val(prim, "inputs:color")? {
             Some(_) => self.vec_or(prim, "inputs:color", &[1.0; 3])?,
             None => self.vec_or(prim, "color", &[1.0; 3])?,
@@ -443,11 +489,28 @@ impl Loader<'_> {
                 "{pp}: colour temperature is not supported; ignored"
             ));
         }
-        let k = intensity * exposure.exp2();
+        // the LightAPI's diffuse multiplier (the renderer shades diffuse only)
+        let diffuse = self.lux_f64(prim, "diffuse", 1.0)?;
+        let k = intensity * exposure.exp2() * diffuse;
         let radiance = [colour[0] * k, colour[1] * k, colour[2] * k];
         if !radiance.iter().all(|x| x.is_finite()) {
             return Err(format!("{pp}: light intensity is not finite"));
         }
+        Ok(radiance)
+    }
+
+    /// A UsdLux number input (`inputs:NAME`, else the pre-connectable
+    /// `NAME`), `default` if neither is authored.
+    pub(super) fn lux_f64(&self, prim: &usd::Prim, name: &str, default: f64) -> R<f64> {
+        match self.val(prim, &format!("inputs:{name}"))? {
+            Some(_) => self.f64_or(prim, &format!("inputs:{name}"), default),
+            None => self.f64_or(prim, name, default),
+        }
+    }
+
+    fn light(&mut self, prim: &usd::Prim, ty: &str) -> R<()> {
+        let pp = prim.path().as_str().to_string();
+        let radiance = self.light_radiance(prim)?;
         let shadows = self.bool_or(prim, "inputs:shadow:enable", true)?;
         let m = self.world(prim.path())?;
         let kind = if ty == "DistantLight" {
@@ -457,11 +520,10 @@ impl Loader<'_> {
                 .ok_or_else(|| format!("{pp}: light transform is singular"))?;
             LightKind::Distant { to_light: d }
         } else {
-            LightKind::Sphere {
-                position: m.transform_point3(DVec3::ZERO),
-                radius: num(self, "radius", 0.5)?,
-            }
+            // SphereLight, RectLight, DiskLight: area lights (super::lights)
+            self.area_light_kind(prim, ty, m)?
         };
+        let radiance = self.area_normalised(prim, &kind, radiance)?;
         self.scene.lights.push(Light {
             path: pp,
             kind,
@@ -471,7 +533,7 @@ impl Loader<'_> {
         Ok(())
     }
 
-    fn geometry(&mut self, prim: &usd::Prim, ty: &str) -> R<()> {
+    pub(super) fn geometry(&mut self, prim: &usd::Prim, ty: &str) -> R<()> {
         let pp = prim.path().as_str().to_string();
         let to_world = self.world(prim.path())?;
         let material = self.material(prim)?;
@@ -883,7 +945,7 @@ impl Loader<'_> {
     }
 
     /// Bound material (direct or inherited) as a `UsdPreviewSurface`.
-    fn material(&mut self, prim: &usd::Prim) -> R<Material> {
+    pub(super) fn material(&mut self, prim: &usd::Prim) -> R<Material> {
         let mut target = None;
         for a in prim.path().ancestors() {
             if a.is_abs_root() {
@@ -900,9 +962,8 @@ impl Loader<'_> {
             }
         }
         let default = Material {
-            path: None,
             diffuse: [0.18; 3],
-            texture: None,
+            ..Material::default()
         };
         let Some(mpath) = target else {
             return Ok(default);
@@ -928,13 +989,8 @@ impl Loader<'_> {
             ));
             return Ok(m);
         }
-        for unsupported in ["inputs:opacity", "inputs:emissiveColor", "inputs:normal"] {
-            if self.val(&shader, unsupported)?.is_some()
-                || self.source(&shader, unsupported)?.is_some()
-            {
-                self.warn(format!("{sp}: {unsupported} is not supported; ignored"));
-            }
-        }
+        // opacity, opacityThreshold, emissiveColor, normal (super::materials)
+        self.surface_extras(&shader, &mut m)?;
         match self.source(&shader, "inputs:diffuseColor")? {
             None => {
                 let d = self.vec_or(&shader, "inputs:diffuseColor", &[0.18; 3])?;
@@ -960,7 +1016,7 @@ impl Loader<'_> {
         Ok(m)
     }
 
-    fn texture(&mut self, tex: &usd::Prim) -> R<TextureRef> {
+    pub(super) fn texture(&mut self, tex: &usd::Prim) -> R<TextureRef> {
         let tp = tex.path().as_str().to_string();
         let (authored, file) = match self.val(tex, "inputs:file")? {
             Some(sdf::Value::AssetPath(a)) => {
@@ -1038,7 +1094,7 @@ impl Loader<'_> {
         })
     }
 
-    fn resolve(&self, authored: &str) -> PathBuf {
+    pub(super) fn resolve(&self, authored: &str) -> PathBuf {
         if let Some(z) = &self.usdz {
             return PathBuf::from(format!("{}[{authored}]", z.display()));
         }
@@ -1051,7 +1107,7 @@ impl Loader<'_> {
     }
 
     /// The prim and output name an input is connected to.
-    fn source(&self, prim: &usd::Prim, input: &str) -> R<Option<(usd::Prim, String)>> {
+    pub(super) fn source(&self, prim: &usd::Prim, input: &str) -> R<Option<(usd::Prim, String)>> {
         let c = prim
             .attribute(input)
             .connections()
@@ -1073,24 +1129,31 @@ impl Loader<'_> {
                 .find(|d| &d.path == c)
                 .cloned()
                 .ok_or_else(|| format!("RenderSettings camera {c} is not a Camera prim"))?,
-            None => {
-                let Some(first) = self.cameras.first().cloned() else {
-                    return Err(format!(
-                        "{}: the scene has no Camera prim",
+            None => match self.cameras.first().cloned() {
+                Some(first) => {
+                    if self.cameras.len() > 1 {
+                        let n = self.cameras.len();
+                        self.warn(format!(
+                            "{}: {n} cameras and no RenderSettings.camera; this one used (--camera picks another)",
+                            first.path
+                        ));
+                    }
+                    first
+                }
+                None => {
+                    // usdrecord's free camera (super::framing)
+                    let (cam, how) = super::framing::default_camera(&self.scene, self.up_axis);
+                    self.warn(format!(
+                        "{}: the scene has no Camera prim; {how}",
                         self.scene.source.display()
                     ));
-                };
-                if self.cameras.len() > 1 {
-                    let n = self.cameras.len();
-                    self.warn(format!(
-                        "{}: {n} cameras and no RenderSettings.camera; this one used",
-                        first.path
-                    ));
+                    self.scene.default_camera = true;
+                    cam
                 }
-                first
-            }
+            },
         };
         self.scene.camera = cam;
+        self.scene.cameras = std::mem::take(&mut self.cameras);
         let sampled = self.sampled.take();
         if let Some(first) = sampled.iter().next() {
             let at = match self.start {
@@ -1106,7 +1169,7 @@ impl Loader<'_> {
     }
 }
 
-fn bad(prim: &usd::Prim, name: &str, want: &str, got: &sdf::Value) -> String {
+pub(super) fn bad(prim: &usd::Prim, name: &str, want: &str, got: &sdf::Value) -> String {
     let mut g = format!("{got:?}");
     g.truncate(60);
     format!(
@@ -1115,7 +1178,7 @@ fn bad(prim: &usd::Prim, name: &str, want: &str, got: &sdf::Value) -> String {
     )
 }
 
-fn scalar(v: &sdf::Value) -> Option<f64> {
+pub(super) fn scalar(v: &sdf::Value) -> Option<f64> {
     use sdf::Value as V;
     Some(match v {
         V::Double(x) => *x,
@@ -1130,7 +1193,7 @@ fn scalar(v: &sdf::Value) -> Option<f64> {
 }
 
 /// Small vectors and quaternions as numbers (quaternions real part first).
-fn vector(v: &sdf::Value) -> Option<Vec<f64>> {
+pub(super) fn vector(v: &sdf::Value) -> Option<Vec<f64>> {
     use sdf::Value as V;
     Some(match v {
         V::Vec2f(a) => vec![a.x.into(), a.y.into()],
@@ -1161,7 +1224,7 @@ fn vector(v: &sdf::Value) -> Option<Vec<f64>> {
     })
 }
 
-fn token(v: &sdf::Value) -> Option<String> {
+pub(super) fn token(v: &sdf::Value) -> Option<String> {
     match v {
         sdf::Value::Token(t) => Some(t.as_str().to_string()),
         sdf::Value::String(s) => Some(s.clone()),
@@ -1169,7 +1232,7 @@ fn token(v: &sdf::Value) -> Option<String> {
     }
 }
 
-fn int_array(v: &sdf::Value) -> Option<Vec<i64>> {
+pub(super) fn int_array(v: &sdf::Value) -> Option<Vec<i64>> {
     use sdf::Value as V;
     Some(match v {
         V::IntVec(a) => a.iter().map(|&x| i64::from(x)).collect(),
@@ -1179,7 +1242,7 @@ fn int_array(v: &sdf::Value) -> Option<Vec<i64>> {
     })
 }
 
-fn vec3_array(v: &sdf::Value) -> Option<Vec<DVec3>> {
+pub(super) fn vec3_array(v: &sdf::Value) -> Option<Vec<DVec3>> {
     use sdf::Value as V;
     Some(match v {
         V::Vec3fVec(a) => a
