@@ -624,6 +624,68 @@ typedef struct {
    * Triangles in the BVH.
    */
   uint64_t triangles;
+  /**
+   * Rays traced on behind partly covered surfaces (cutouts,
+   * transparency).
+   */
+  uint64_t rays_continuation;
+  /**
+   * Occlusion rays of the dome's ambient light.
+   */
+  uint64_t rays_ambient;
+  /**
+   * Instances traced through their prototypes' BVHs.
+   */
+  uint64_t instances;
+  /**
+   * Sphere, rect and disk lights (soft shadows by sampling).
+   */
+  uint32_t area_lights;
+  /**
+   * Samples per area light and shaded point (0 without area lights).
+   */
+  uint32_t light_samples;
+  /**
+   * 1 when a dome light lights the scene and is its background.
+   */
+  uint32_t dome;
+  /**
+   * 1 when the dome has a lat-long map.
+   */
+  uint32_t dome_texture;
+  /**
+   * Occlusion rays of the dome per shaded point (0: unoccluded, no dome).
+   */
+  uint32_t dome_samples;
+  /**
+   * 1 when some material is a cutout (`opacityThreshold > 0`).
+   */
+  uint32_t cutouts;
+  /**
+   * 1 when some material is partly transparent.
+   */
+  uint32_t transparency;
+  /**
+   * 1 when some material emits.
+   */
+  uint32_t emission;
+  /**
+   * 1 when some material has a normal map.
+   */
+  uint32_t normal_maps;
+  /**
+   * 1 when the scene has no Camera prim and the default framing camera
+   * was used.
+   */
+  uint32_t default_camera;
+  /**
+   * Prototypes of the instances.
+   */
+  uint32_t prototypes;
+  /**
+   * Reserved, written as 0.
+   */
+  uint32_t reserved;
 } FragtexRenderStats;
 #endif
 
