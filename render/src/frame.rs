@@ -18,9 +18,11 @@
 //! ([`crate::shading`]: distant lights, sphere, rect and disk area lights,
 //! the dome's ambient light) the Lambert shading factor is evaluated at
 //! every traced ray hit and a pixel uses the mean over its 4 corners
-//! (normal-mapped surfaces: at the corners with the pixel's filtered normal);
-//! shadow rays are traced only for lights with `inputs:shadow:enable` (USD
-//! default true).
+//! (normal-mapped surfaces instead once per pixel or part, at its first
+//! corner, with the normal map filtered over its footprint); shadow rays
+//! are traced only for lights with `inputs:shadow:enable` (USD default
+//! true). A part subdivided `d` times takes `1 / 4^d` of the light and
+//! dome samples, its share of the pixel.
 //!
 //! Each effect runs only where the scene has it ([`Effects`] says which):
 //! - **coverage** ([`crate::surfaces`]): a quad on a cutout or partly

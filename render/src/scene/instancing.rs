@@ -178,17 +178,20 @@ impl Loader<'_> {
             orient.clear();
         }
         // mask: ids (else the index) in invisibleIds
-        let ids = ints(self, "ids")?;
         let invisible: std::collections::HashSet<i64> = ints(self, "invisibleIds")?
             .unwrap_or_default()
             .into_iter()
             .collect();
-        if let Some(ids) = &ids
-            && ids.len() != n
-            && !invisible.is_empty()
-        {
-            return skip(self, format!("{} ids for {n} instances", ids.len()));
-        }
+        let ids = match ints(self, "ids")? {
+            Some(ids) if ids.len() != n => {
+                if !invisible.is_empty() {
+                    return skip(self, format!("{} ids for {n} instances", ids.len()));
+                }
+                // ids only name instances for the mask: unused here
+                None
+            }
+            other => other,
+        };
         for unsupported in ["velocities", "angularVelocities", "accelerations"] {
             if self.val(prim, unsupported)?.is_some() {
                 self.warn(format!(
@@ -205,12 +208,12 @@ impl Loader<'_> {
                 continue;
             }
             let pi = pi as usize;
-            if !protos.contains_key(&pi) {
+            if let std::collections::hash_map::Entry::Vacant(slot) = protos.entry(pi) {
                 let root = targets[pi].clone();
                 let local = self.local_xform(&self.stage.prim(root.clone()))?.0;
                 let key = format!("instancer:{}", root.as_str());
                 let got = self.prototype(&key, &root, true)?.map(|k| (k, local));
-                protos.insert(pi, got);
+                slot.insert(got);
             }
             let Some((proto, local)) = protos[&pi] else {
                 continue;
@@ -308,10 +311,10 @@ impl Loader<'_> {
                 .map(|t| t.as_str().to_string())
                 .unwrap_or_default();
             match ty.as_str() {
-                "Mesh" | "Sphere" | "Cylinder" | "Plane" | "Cube" | "Cone" | "Capsule" => {
-                    if !self.hidden(&path)? {
-                        self.geometry(&prim, &ty)?;
-                    }
+                "Mesh" | "Sphere" | "Cylinder" | "Plane" | "Cube" | "Cone" | "Capsule"
+                    if !self.hidden(&path)? =>
+                {
+                    self.geometry(&prim, &ty)?;
                 }
                 "PointInstancer" => {
                     self.warn(format!(

@@ -22,14 +22,22 @@
 //! - `GeomSubset`s of a mesh in the `materialBind` family (face elements):
 //!   per-face materials, each subset becoming its own primitive named by
 //!   its path;
-//!   `DistantLight`, `SphereLight`;
+//! - `DistantLight`; `SphereLight`, `RectLight`, `DiskLight` as area lights
+//!   and `DomeLight` / `DomeLight_1` ([`super::lights`]);
 //! - material binding (`material:binding`, inherited from ancestors) to a
 //!   `UsdPreviewSurface` whose `diffuseColor` is a constant or a
-//!   `UsdUVTexture`, optionally through `UsdTransform2d`;
-//! - `RenderSettings.resolution` and its `camera` relationship.
+//!   `UsdUVTexture`, optionally through `UsdTransform2d`, with its
+//!   `opacity`, `opacityThreshold`, `emissiveColor` and `normal`
+//!   ([`super::materials`]);
+//! - `PointInstancer`s and native instancing ([`super::instancing`]);
+//! - `RenderSettings.resolution` and its `camera` relationship; every
+//!   `Camera` is kept ([`Scene::select_camera`]), and a stage without one
+//!   gets usdrecord's framing camera ([`super::framing`], with a warning).
 //!
-//! Everything else is skipped with a warning naming the prim; malformed data
-//! is an error naming the prim.
+//! Everything else is skipped with a warning naming the prim (MaterialX
+//! and other non-`UsdPreviewSurface` shaders, subdivision surfaces as their
+//! cage, curves, points, volumes, ...); malformed data is an error naming
+//! the prim.
 //!
 //! fragtex attributes (custom, optional): `bool fragtex:infinite` on a
 //! `Plane` makes it infinite; `token fragtex:mapping = "planar"` with
