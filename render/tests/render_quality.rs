@@ -249,9 +249,16 @@ fn bad_scenes_are_clear_errors() {
     assert!(e.contains("/M") && e.contains("faceVertexIndices"), "{e}");
     let e = fragtex_render::scene::usd::load(&dir.join("missing.usda")).unwrap_err();
     assert!(e.contains("no such file"), "{e}");
+    // no camera: not an error (issue 16) but usdrecord's framing camera,
+    // with a warning saying so
     std::fs::write(&p, "#usda 1.0\ndef Cone \"K\"\n{\n}\n").unwrap();
-    let e = fragtex_render::scene::usd::load(&p).unwrap_err();
-    assert!(e.contains("no Camera"), "{e}");
+    let s = fragtex_render::scene::usd::load(&p).unwrap();
+    assert!(s.default_camera && s.cameras.is_empty());
+    assert!(
+        s.warnings.iter().any(|w| w.contains("no Camera prim")),
+        "{:?}",
+        s.warnings
+    );
     std::fs::write(
         &p,
         "#usda 1.0\ndef Cone \"K\"\n{\n}\ndef Camera \"C\"\n{\n}\n",
