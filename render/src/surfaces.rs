@@ -124,11 +124,14 @@ enum LayerKind {
 
 type Key = (PathBuf, bool, LayerKind);
 
+/// A built layer tree and its pyramid (`None`: it could not be made).
+type Built = Option<(Arc<Texture>, Option<Arc<Mip>>)>;
+
 struct Loader<'a> {
     mip: bool,
     warnings: &'a mut Vec<String>,
     files: HashMap<(PathBuf, bool), Option<Arc<Texture>>>,
-    layers: HashMap<Key, Option<(Arc<Texture>, Option<Arc<Mip>>)>>,
+    layers: HashMap<Key, Built>,
 }
 
 /// Per prim, what its material adds (`None`: a plain opaque surface with

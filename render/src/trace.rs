@@ -99,6 +99,10 @@ pub struct Tracer<'s> {
     top: Option<Bvh2>,
 }
 
+/// A closest-hit candidate: `t`, the prim, and for a mesh its triangle and
+/// barycentrics (for an analytic prim its chart).
+type Candidate = (f64, u32, Option<(u32, DVec2)>);
+
 /// Triangles (in their level's space) of a prim with transform `m`.
 fn tris_of(prim: u32, mesh: &crate::scene::MeshData, m: DMat4, out: &mut Vec<WorldTri>) {
     let wp: Vec<DVec3> = mesh.points.iter().map(|q| m.transform_point3(*q)).collect();
@@ -233,7 +237,7 @@ impl<'s> Tracer<'s> {
                     inst.path, inst.prototype
                 ));
             };
-            if !(lo.x <= hi.x) {
+            if lo.x > hi.x {
                 continue;
             }
             let m = inst.to_world;
@@ -314,7 +318,7 @@ impl<'s> Tracer<'s> {
             }
         }
         if let Some(top) = &self.top {
-            let mut found: Option<(f64, u32, Option<(u32, DVec2)>, usize)> = None;
+            let mut found: Option<(Candidate, usize)> = None;
             let mut hit = obvhs::ray::RayHit::none();
             top.ray_traverse(f32_ray(&Ray { tmax, ..*ray }), &mut hit, |_r, id| {
                 let k = top.primitive_indices[id] as usize;
@@ -323,13 +327,13 @@ impl<'s> Tracer<'s> {
                 match self.closest_in(&self.prototypes[p.prototype as usize], &local, tmax) {
                     Some((t, prim, extra)) => {
                         tmax = t;
-                        found = Some((t, prim, extra, k));
+                        found = Some(((t, prim, extra), k));
                         t as f32
                     }
                     None => f32::INFINITY,
                 }
             });
-            if let Some((t, prim, extra, k)) = found {
+            if let Some(((t, prim, extra), k)) = found {
                 let p = &self.placed[k];
                 let local = local_ray(ray, &p.to_local);
                 let h = self.make_hit(&local, t, prim, extra)?;
@@ -351,12 +355,7 @@ impl<'s> Tracer<'s> {
     }
 
     /// Closest hit among one prototype's geometry, the ray in its space.
-    fn closest_in(
-        &self,
-        level: &Level,
-        ray: &Ray,
-        tmax: f64,
-    ) -> Option<(f64, u32, Option<(u32, DVec2)>)> {
+    fn closest_in(&self, level: &Level, ray: &Ray, tmax: f64) -> Option<Candidate> {
         let mut tmax = tmax;
         let mut best = None;
         if let Some(bvh) = &level.bvh {

@@ -58,7 +58,7 @@ pub enum Opacity {
     Constant(f64),
     /// One channel of a texture (its scale and bias apply to it).
     Texture {
-        texture: TextureRef,
+        texture: Box<TextureRef>,
         channel: Channel,
     },
 }
@@ -68,7 +68,7 @@ pub enum Opacity {
 pub enum ColourInput {
     /// Linear RGB.
     Constant([f64; 3]),
-    Texture(TextureRef),
+    Texture(Box<TextureRef>),
 }
 
 impl Loader<'_> {
@@ -87,7 +87,10 @@ impl Loader<'_> {
                         ));
                         Channel::R
                     });
-                    Some(Opacity::Texture { texture, channel })
+                    Some(Opacity::Texture {
+                        texture: Box::new(texture),
+                        channel,
+                    })
                 }
             },
             None => {
@@ -117,7 +120,7 @@ impl Loader<'_> {
                         "{sp}: emissiveColor reads output {out:?}; only outputs:rgb is supported, rgb used"
                     ));
                 }
-                t.map(ColourInput::Texture)
+                t.map(|t| ColourInput::Texture(Box::new(t)))
             }
             None => {
                 let e = self.vec_or(shader, "inputs:emissiveColor", &[0.0; 3])?;
