@@ -526,7 +526,11 @@ typedef struct {
 /**
  * What a render did. The caller sets `struct_size =
  * sizeof(FragtexRenderStats)` before the call; the library fills the rest
- * (and leaves `struct_size`). Times are wall-clock seconds.
+ * (and leaves `struct_size`). Times are wall-clock seconds. Version 2
+ * appended the fields from `rays_continuation` on (the effects that ran); a
+ * caller compiled against version 1 (`struct_size` =
+ * `offsetof(FragtexRenderStats, rays_continuation)`) gets the version-1
+ * fields and nothing is written past its struct.
  */
 typedef struct {
   /**
