@@ -616,7 +616,11 @@ typedef struct {
 /**
  * What a render did. The caller sets `struct_size =
  * sizeof(FragtexRenderStats)` before the call; the library fills the rest
- * (and leaves `struct_size`). Times are wall-clock seconds.
+ * (and leaves `struct_size`). Times are wall-clock seconds. Version 2
+ * appended the fields from `rays_continuation` on (the effects that ran); a
+ * caller compiled against version 1 (`struct_size` =
+ * `offsetof(FragtexRenderStats, rays_continuation)`) gets the version-1
+ * fields and nothing is written past its struct.
  */
 typedef struct {
   /**
@@ -714,6 +718,68 @@ typedef struct {
    * Triangles in the BVH.
    */
   uint64_t triangles;
+  /**
+   * Rays traced on behind partly covered surfaces (cutouts,
+   * transparency).
+   */
+  uint64_t rays_continuation;
+  /**
+   * Occlusion rays of the dome's ambient light.
+   */
+  uint64_t rays_ambient;
+  /**
+   * Instances traced through their prototypes' BVHs.
+   */
+  uint64_t instances;
+  /**
+   * Sphere, rect and disk lights (soft shadows by sampling).
+   */
+  uint32_t area_lights;
+  /**
+   * Samples per area light and shaded point (0 without area lights).
+   */
+  uint32_t light_samples;
+  /**
+   * 1 when a dome light lights the scene and is its background.
+   */
+  uint32_t dome;
+  /**
+   * 1 when the dome has a lat-long map.
+   */
+  uint32_t dome_texture;
+  /**
+   * Occlusion rays of the dome per shaded point (0: unoccluded, no dome).
+   */
+  uint32_t dome_samples;
+  /**
+   * 1 when some material is a cutout (`opacityThreshold > 0`).
+   */
+  uint32_t cutouts;
+  /**
+   * 1 when some material is partly transparent.
+   */
+  uint32_t transparency;
+  /**
+   * 1 when some material emits.
+   */
+  uint32_t emission;
+  /**
+   * 1 when some material has a normal map.
+   */
+  uint32_t normal_maps;
+  /**
+   * 1 when the scene has no Camera prim and the default framing camera
+   * was used.
+   */
+  uint32_t default_camera;
+  /**
+   * Prototypes of the instances.
+   */
+  uint32_t prototypes;
+  /**
+   * Reserved, written as 0.
+   */
+  uint32_t reserved;
 } FragtexRenderStats;
 #endif
 
