@@ -469,7 +469,10 @@ int main(int argc, char **argv) {
     TextureSystem::destroy(oiio);
 
     bool ok = checker_frag >= 0 && checker_frag < checker_tri;
-    std::printf("CHECK fragtex RMSE below horizon < oiio-trilinear on checker: %s (%.5f vs %.5f)\n",
-                ok ? "PASS" : "FAIL", checker_frag, checker_tri);
+    // only where it means something: asked for, or both modes ran on the
+    // checker with a reference (not in the study's reference-free runs)
+    if (check || (checker_frag >= 0 && checker_tri >= 0))
+        std::printf("CHECK fragtex RMSE below horizon < oiio-trilinear on checker: %s (%.5f vs %.5f)\n",
+                    ok ? "PASS" : "FAIL", checker_frag, checker_tri);
     return (check && !ok) ? 1 : 0;
 }
