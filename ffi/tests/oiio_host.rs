@@ -1,14 +1,16 @@
-//! Build and run `examples/oiio_host` (the OpenImageIO drop-in proof)
-//! against the static library of this test run, and assert, measured, that
-//! fragtex's RMSE on the checker (exact corner-ray quads, pixels below the
-//! horizon) is below OpenImageIO trilinear's (`oiio_host --check`).
+//! Build and run `examples/oiio_host` (the OpenImageIO drop-in proof: every
+//! lookup through `OIIO::TextureSystem::texture()`, the fragtex modes on
+//! the adapter of `ffi/oiio`) against the static library of this test run,
+//! and assert, measured, that fragtex's RMSE on the checker (pixels below
+//! the horizon) is below OpenImageIO trilinear's (`oiio_host --check`).
 //!
 //! Needs Debian's `libopenimageio-dev` and `pkg-config`. Without them the
 //! test prints SKIPPED and passes, unless `FRAGTEX_REQUIRE_OIIO=1` (CI sets
 //! it), which turns a missing OpenImageIO into a failure.
 //! It renders both textures with a 32 x 32 reference (self-error ~0.003
-//! checker, ~0.005 zoneplate), about 45 s on 2 cores; `FRAGTEX_OIIO_REF_N`
-//! and `FRAGTEX_OIIO_TEXTURES` (e.g. `checker`) override, e.g.
+//! checker, ~0.005 zoneplate), about a minute on 2 cores (75 s on a loaded
+//! one); `FRAGTEX_OIIO_REF_N` and `FRAGTEX_OIIO_TEXTURES` (e.g. `checker`)
+//! override, e.g.
 //! `FRAGTEX_OIIO_REF_N=16 FRAGTEX_OIIO_TEXTURES=checker` for a ~10 s run.
 
 mod support;
@@ -48,6 +50,7 @@ fn oiio_host_fragtex_beats_trilinear_on_checker() {
             .display()
             .to_string(),
     );
+    args.push(root.join("ffi/oiio/fragtex_oiio.cpp").display().to_string());
     args.extend(flags.split_whitespace().map(String::from));
     args.push(art.staticlib.display().to_string());
     args.extend(support::NATIVE_STATIC_LIBS.iter().map(|s| s.to_string()));
@@ -70,7 +73,7 @@ fn oiio_host_fragtex_beats_trilinear_on_checker() {
         "oiio_host",
     );
     assert!(
-        out.contains("CHECK fragtex-quad RMSE below horizon < oiio-trilinear on checker: PASS"),
+        out.contains("CHECK fragtex RMSE below horizon < oiio-trilinear on checker: PASS"),
         "fragtex did not beat OpenImageIO trilinear on the checker:\n{out}"
     );
     assert!(ok, "oiio_host failed:\n{out}");
