@@ -445,6 +445,62 @@ typedef struct FragtexTextureSystem FragtexTextureSystem;
 typedef struct FragtexTree FragtexTree;
 
 /**
+ * What the process's texture cache has done (`fragtex_texture_cache_stats`).
+ * The caller sets `struct_size = sizeof(FragtexCacheStats)`.
+ * "Resident" bytes are the process's file-backed resident pages beyond
+ * those it had when the cache was made: the pages of the textures'
+ * mapped files (see `docs/c-abi.md`, "Texture cache").
+ */
+typedef struct {
+  uint32_t struct_size;
+  /**
+   * Reserved, written 0.
+   */
+  uint32_t reserved;
+  /**
+   * The cap on resident texture bytes.
+   */
+  uint64_t max_bytes;
+  /**
+   * Textures held.
+   */
+  uint64_t textures;
+  /**
+   * Requests answered from the cache.
+   */
+  uint64_t hits;
+  /**
+   * Requests that loaded (or failed to load) a file.
+   */
+  uint64_t misses;
+  /**
+   * Page ranges dropped to stay under the cap.
+   */
+  uint64_t evictions;
+  /**
+   * Bytes of address range those drops covered.
+   */
+  uint64_t evicted_bytes;
+  /**
+   * Resident texture bytes at the last trim.
+   */
+  uint64_t resident_bytes;
+  /**
+   * Most resident texture bytes a trim saw.
+   */
+  uint64_t peak_resident_bytes;
+  /**
+   * Textures kept in memory because they could not be spilled to a
+   * file (not evictable).
+   */
+  uint64_t pinned;
+  /**
+   * Seconds spent loading, building and spilling textures.
+   */
+  double load_seconds;
+} FragtexCacheStats;
+
+/**
  * Options for a lookup. Initialise with `fragtex_filter_options_default`,
  * or zero it and set `struct_size = sizeof(FragtexFilterOptions)` (all-zero
  * fields are the defaults). Passing NULL means all defaults: repeat on both
@@ -1111,6 +1167,25 @@ uint32_t fragtex_abi_version(void);
 int fragtex_has_render(void);
 
 /**
+ * Set the cap on the process's resident texture memory, in MiB (default
+ * 1024). Shared by every texture system and render in the process; the
+ * last value set wins, and the cache trims to it at once. Below 4 MiB
+ * gives `FRAGTEX_ERR_INVALID_ARGUMENT` with the minimum in
+ * `fragtex_last_error()`.
+ */
+FragtexStatus fragtex_texture_cache_set_max_memory_mb(uint64_t mb);
+
+/**
+ * Copy the process's texture cache counters into `*out_stats` (its
+ * `struct_size` set by the caller).
+ *
+ * # Safety
+ * `out_stats` NULL or a writable `FragtexCacheStats` with `struct_size`
+ * set.
+ */
+FragtexStatus fragtex_texture_cache_stats(FragtexCacheStats *out_stats);
+
+/**
  * The message of the last failed call on this thread ("" if none yet).
  * Successful calls leave it unchanged. The pointer stays valid until the
  * next fragtex call on this thread; never NULL, never to be freed.
@@ -1233,10 +1308,11 @@ FragtexStatus fragtex_filter_batch(const FragtexTree *tree,
 /**
  * Open a packed tree file (`.ftree`, written by `fragtex pack` or
  * `fragtex_tree_save_packed`) in place: the file is memory-mapped read-only
- * and validated (header and node checksums, every child offset, counts)
- * before use, then lookups read its nodes where they lie, so only the
- * pages a lookup touches become resident and processes opening one file
- * share its page cache. The file must not be modified or truncated while
+ * and validated (header and section checksums, the tree's structure and
+ * means, the prefix tables recomputed and compared) before use, then
+ * lookups read the tree and tables where they lie, so only the pages a
+ * lookup touches become resident and processes opening one file share its
+ * page cache. The file must not be modified or truncated while
  * the tree is alive. A missing file gives `FRAGTEX_ERR_IO`; a truncated,
  * corrupt or crafted one `FRAGTEX_ERR_DECODE` with the reason in
  * `fragtex_last_error()`. (`fragtex_tree_from_file` also opens `.ftree`
@@ -1248,7 +1324,8 @@ FragtexStatus fragtex_filter_batch(const FragtexTree *tree,
 FragtexStatus fragtex_tree_open_packed(const char *path, FragtexTree **out_tree);
 
 /**
- * Write a tree to `path` in the packed format (created or replaced), for
+ * Write a tree (and its prefix tables, if it has them) to `path` in the
+ * packed format, version 2 (created or replaced), for
  * `fragtex_tree_open_packed` to open later. A file that cannot be written
  * gives `FRAGTEX_ERR_IO`.
  *

@@ -12,6 +12,7 @@
 //! - [`tree`]: `FragtexTree`, built from pixels or files, queried, freed;
 //! - [`lookup`]: `fragtex_filter_*`, the lookups, their options and stats;
 //! - [`packed`]: `.ftree` files opened in place and saved;
+//! - [`cache`]: the process's bounded texture cache: its cap and stats;
 //! - [`texture_system`]: `FragtexTextureSystem`, textures by file name
 //!   (search path, UDIM, handles, invalidation, stats), OpenImageIO-style
 //!   lookups;
@@ -20,6 +21,7 @@
 //!   boundary every entry point runs inside), [`ptr`] (pointer checks),
 //!   [`convert`] (C values to Rust ones).
 
+pub mod cache;
 mod convert;
 pub mod error;
 pub mod lookup;
@@ -33,6 +35,7 @@ pub mod scene;
 pub mod texture_system;
 pub mod tree;
 
+pub use cache::*;
 pub use error::*;
 pub use lookup::*;
 pub use packed::*;

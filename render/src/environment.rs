@@ -87,7 +87,7 @@ impl Environment {
         let map = dome.texture.as_ref().and_then(|t| match read_texture(t) {
             Ok(tex) => {
                 let mp = mip.then(|| Arc::new(Mip::from_tree(tex.tree())));
-                Some((Arc::new(tex), mp))
+                Some((tex, mp))
             }
             Err(e) => {
                 warnings.push(format!(

@@ -271,7 +271,7 @@ impl Loader<'_> {
             return f.clone();
         }
         let got = match read_texture(t) {
-            Ok(tex) => Some(Arc::new(tex)),
+            Ok(tex) => Some(tex),
             Err(e) => {
                 self.warnings.push(format!(
                     "{}: texture {:?} can't be read ({e}); fallback used",

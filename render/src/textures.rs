@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use fragtex::Texture;
-use fragtex::load::{LoadOptions, load_texture};
+use fragtex::load::LoadOptions;
+use fragtex::texture::cache::TextureCache;
 use fragtex::yardstick::mip::Mip;
 use fragtex::yardstick::reference::SplitMix;
 
@@ -54,7 +55,7 @@ pub(crate) fn load_textures(
         let entry = cache.entry(key).or_insert_with(|| match read_texture(t) {
             Ok(tree) => {
                 let m = mip.then(|| Arc::new(Mip::from_tree(tree.tree())));
-                Some((Arc::new(tree), m))
+                Some((tree, m))
             }
             Err(e) => {
                 warnings.push(format!(
@@ -72,8 +73,11 @@ pub(crate) fn load_textures(
     Ok(out)
 }
 
-/// Read a texture file, also from inside a `.usdz` (`package.usdz[inner]`).
-pub(crate) fn read_texture(t: &TextureRef) -> Result<Texture, String> {
+/// Read a texture file, also from inside a `.usdz` (`package.usdz[inner]`),
+/// through the process's bounded texture cache
+/// ([`fragtex::texture::cache::TextureCache::global`]): each file is loaded
+/// once and its pages stay under the cache's cap.
+pub(crate) fn read_texture(t: &TextureRef) -> Result<Arc<Texture>, String> {
     if t.authored.is_empty() {
         return Err("inputs:file is empty".into());
     }
@@ -104,9 +108,13 @@ pub(crate) fn read_texture(t: &TextureRef) -> Result<Texture, String> {
             SplitMix(s.len() as u64 ^ bytes.len() as u64).next_u64()
         ));
         std::fs::write(&tmp, &bytes).map_err(|e| format!("{}: {e}", tmp.display()))?;
-        let r = load_texture(&tmp, &opts, None).map_err(|e| e.to_string());
+        let r = TextureCache::global()
+            .get(&tmp, &opts)
+            .map_err(|e| e.to_string());
         let _ = std::fs::remove_file(&tmp);
         return r;
     }
-    load_texture(&t.file, &opts, None).map_err(|e| e.to_string())
+    TextureCache::global()
+        .get(&t.file, &opts)
+        .map_err(|e| e.to_string())
 }

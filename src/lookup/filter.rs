@@ -182,6 +182,7 @@ pub fn filter_normalised(
     delta: f64,
     options: &FilterOptions,
 ) -> Filtered {
+    texture.touch();
     let tree = texture.tree();
     let depth = i32::from(tree.depth());
     let k = split_level(delta, fp.area, fp.perimeter);

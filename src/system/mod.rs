@@ -49,8 +49,9 @@ use crate::error::{Error, Result};
 use crate::lookup::filter::{FilterOptions, Magnification, Mode, filter_footprint};
 use crate::lookup::wrap::Wrap;
 use crate::texture::Texture;
+use crate::texture::cache::TextureCache;
 use crate::texture::colour::ColourSpace;
-use crate::texture::load::{FileMeta, LoadOptions, load_texture_with_meta};
+use crate::texture::load::{FileMeta, LoadOptions};
 pub use footprint::{Channels, PixelFootprint, Widen};
 
 /// The default relative accuracy of a lookup (the paper's delta).
@@ -74,9 +75,12 @@ pub struct SystemOptions {
     /// gets `missing_colour[c]`, channels past 4 the lookup's fill), unless
     /// the lookup brings its own; `None`: every channel gets the fill.
     pub missing_colour: Option<[f32; 4]>,
-    /// Cap on texture memory in bytes; `0` means the default. Accepted and
-    /// reported, not enforced yet: every opened file stays resident until
-    /// invalidated.
+    /// Cap on resident texture memory in bytes; `0` keeps the cap in force.
+    /// Files are loaded through the process's one bounded texture cache
+    /// ([`TextureCache::global`], 1 GiB by default), so the cap is the
+    /// process's: shared with every other texture system and the renderer,
+    /// the last value set wins. Below
+    /// [`crate::texture::cache::MIN_MAX_BYTES`] is an error.
     pub max_memory_bytes: u64,
     /// Tree depth for SVG files; `None` is the library default.
     pub vector_depth: Option<u8>,
@@ -95,8 +99,8 @@ impl Default for SystemOptions {
     }
 }
 
-/// Default texture memory cap (1 GiB), reported when the options say 0.
-pub const DEFAULT_MAX_MEMORY_BYTES: u64 = 1 << 30;
+/// Default texture memory cap (1 GiB): the texture cache's.
+pub const DEFAULT_MAX_MEMORY_BYTES: u64 = crate::texture::cache::DEFAULT_MAX_BYTES;
 
 /// Options of one lookup (OpenImageIO's `TextureOpt`, in fragtex terms).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -390,6 +394,9 @@ impl TextureSystem {
     /// A texture system with `options` (checked: delta finite and > 0).
     pub fn new(options: SystemOptions) -> Result<TextureSystem> {
         check_delta(options.delta)?;
+        if options.max_memory_bytes != 0 {
+            TextureCache::global().set_max_bytes(options.max_memory_bytes)?;
+        }
         Ok(TextureSystem {
             delta: AtomicU64::new(options.delta.to_bits()),
             options: RwLock::new(options),
@@ -479,8 +486,7 @@ impl TextureSystem {
             vector_depth: o.vector_depth,
         };
         drop(o);
-        let (texture, meta) = load_texture_with_meta(path, &load, None)?;
-        Ok((Arc::new(texture), meta))
+        TextureCache::global().get_with_meta(path, &load)
     }
 
     /// Open `slot` (named `name`) unless it already is; the open state is
@@ -851,10 +857,7 @@ impl TextureSystem {
 
     /// The memory cap in force, in bytes (see [`SystemOptions::max_memory_bytes`]).
     pub fn max_memory_bytes(&self) -> u64 {
-        match read(&self.options).max_memory_bytes {
-            0 => DEFAULT_MAX_MEMORY_BYTES,
-            v => v,
-        }
+        TextureCache::global().max_bytes()
     }
 
     /// Zero the lookup and open counters (files stay open).
@@ -939,6 +942,9 @@ fn invalidate_slot(slot: &FileSlot, force: bool) -> bool {
         }
     };
     if go {
+        if let SlotState::Open(o) = &*st {
+            TextureCache::global().invalidate(&o.path);
+        }
         *st = SlotState::Unopened;
         slot.reported.store(false, Ordering::Relaxed);
         slot.invalidations.fetch_add(1, Ordering::Relaxed);

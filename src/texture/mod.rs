@@ -15,6 +15,7 @@
 //!   (TIFF and OpenImageIO `.tx`), [`load`] (PNG, JPEG, EXR, TIFF, SVG,
 //!   `.ftree`).
 
+pub mod cache;
 pub mod colour;
 pub mod dense;
 pub mod load;
@@ -40,13 +41,19 @@ use tree::Tree;
 pub struct Texture {
     tree: Tree,
     tables: Option<Arc<PrefixTables>>,
+    /// Set by a [`cache::TextureCache`]: lookups record their use here.
+    usage: Option<Arc<cache::Usage>>,
 }
 
 impl Texture {
     /// A texture of `tree` alone: every lookup takes the descent (the same
     /// integral, a cost that follows the outline in tree squares).
     pub fn new(tree: Tree) -> Texture {
-        Texture { tree, tables: None }
+        Texture {
+            tree,
+            tables: None,
+            usage: None,
+        }
     }
 
     /// Attach prefix tables for as many levels as fit in `max_bytes` (none
@@ -75,6 +82,21 @@ impl Texture {
         Texture {
             tree,
             tables: tables.map(Arc::new),
+            usage: None,
+        }
+    }
+
+    /// This texture, its lookups recorded in `usage` (by the cache).
+    pub(crate) fn with_usage(mut self, usage: Arc<cache::Usage>) -> Texture {
+        self.usage = Some(usage);
+        self
+    }
+
+    /// Record a lookup (for the cache's least-recently-used order).
+    #[inline]
+    pub(crate) fn touch(&self) {
+        if let Some(u) = &self.usage {
+            u.touch();
         }
     }
 

@@ -5,7 +5,8 @@
 //! fragtex render SCENE -o OUT.{png,exr} [--width W --height H --delta D
 //!     --filter fragment|mip|bilinear|point|supersample:N --camera PATH
 //!     --light-samples N --dome-samples N
-//!     --region X0 Y0 X1 Y1 --time T --threads T --stats FILE.json --quiet]
+//!     --region X0 Y0 X1 Y1 --time T --threads T --max-texture-memory-mb N
+//!     --stats FILE.json --quiet]
 //! fragtex inspect SCENE --json [--camera PATH --time T --width W --height H]
 //! fragtex pack INPUT -o OUT.ftree [--depth N --raw|--srgb]
 //! fragtex inspect FILE.ftree
@@ -86,6 +87,10 @@ enum Cmd {
         /// PNG bits per channel: 8 or 16.
         #[arg(long, default_value_t = 8)]
         png_bits: u8,
+        /// Cap on resident texture memory, MiB (all textures share it;
+        /// at least 4).
+        #[arg(long, default_value_t = 1024)]
+        max_texture_memory_mb: u64,
         /// Write render statistics as JSON.
         #[arg(long)]
         stats: Option<PathBuf>,
@@ -289,6 +294,7 @@ fn run(cli: Cli) -> Result<(), String> {
             max_depth,
             budget,
             png_bits,
+            max_texture_memory_mb,
             stats,
             quiet,
         } => {
@@ -303,6 +309,10 @@ fn run(cli: Cli) -> Result<(), String> {
             if png_bits != 8 && png_bits != 16 {
                 return Err(format!("--png-bits must be 8 or 16, got {png_bits}"));
             }
+            let cache = fragtex::texture::cache::TextureCache::global();
+            cache
+                .set_max_bytes(max_texture_memory_mb.saturating_mul(1 << 20))
+                .map_err(|e| format!("--max-texture-memory-mb: {e}"))?;
             let t_load = std::time::Instant::now();
             let mut s = fragtex_render::scene::usd::load_at(&scene, time)?;
             if let Some(c) = &camera {
@@ -359,6 +369,20 @@ fn run(cli: Cli) -> Result<(), String> {
                 v["time_code"] = json!(time);
                 v["output"] = json!(output.display().to_string());
                 v["peak_rss_bytes"] = json!(peak_rss_bytes());
+                cache.trim();
+                let c = cache.stats();
+                v["texture_cache"] = json!({
+                    "max_bytes": c.max_bytes,
+                    "textures": c.textures,
+                    "hits": c.hits,
+                    "misses": c.misses,
+                    "evictions": c.evictions,
+                    "evicted_bytes": c.evicted_bytes,
+                    "resident_bytes": c.resident_bytes,
+                    "peak_resident_bytes": c.peak_resident_bytes,
+                    "pinned": c.pinned,
+                    "load_s": c.load_seconds,
+                });
                 std::fs::write(
                     &p,
                     serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?,

@@ -255,6 +255,16 @@ pub fn open(path: &Path) -> Result<Texture> {
 
 /// [`open`], also returning the decoded header.
 pub fn open_with_header(path: &Path) -> Result<(Texture, Header)> {
+    open_map(path).map(|(t, h, _)| (t, h))
+}
+
+/// [`open`], also returning the map (for the texture cache to drop pages
+/// of).
+pub(crate) fn open_mapped(path: &Path) -> Result<(Texture, Arc<memmap2::Mmap>)> {
+    open_map(path).map(|(t, _, m)| (t, m))
+}
+
+fn open_map(path: &Path) -> Result<(Texture, Header, Arc<memmap2::Mmap>)> {
     let io = |source| Error::Io {
         path: path.to_owned(),
         source,
@@ -272,14 +282,14 @@ pub fn open_with_header(path: &Path) -> Result<(Texture, Header)> {
     // through our code; the documented contract is that the file is not
     // modified or truncated while mapped (the same contract as every mmap
     // reader). The length was checked to be non-zero above.
-    let map = unsafe { memmap2::Mmap::map(&file) }.map_err(io)?;
+    let map = Arc::new(unsafe { memmap2::Mmap::map(&file) }.map_err(io)?);
     let h = Header::parse(&map, map.len() as u64).map_err(|r| decode_err(path, r))?;
-    let mapped = Mapped::new(Arc::new(map), 0);
+    let mapped = Mapped::new(map.clone(), 0);
     mapped.advise_random();
     let whole = Storage::Mapped(mapped);
     let t = assemble(&h, &whole).map_err(|r| decode_err(path, r))?;
     whole.release();
-    Ok((t, h))
+    Ok((t, h, map))
 }
 
 /// Read a packed file whole into memory (no map) and validate it: for
