@@ -877,9 +877,11 @@ typedef struct {
    */
   uint32_t reserved;
   /**
-   * Texture memory cap in MB (OpenImageIO's `max_memory_MB`); 0 = 1024.
-   * Accepted and reported in the stats; not enforced yet: every opened
-   * file stays resident until invalidated or the system is freed.
+   * Texture memory cap in MB (OpenImageIO's `max_memory_MB`); 0 keeps
+   * the cap in force (1024 unless set). Files load through the process's
+   * one bounded texture cache, so the cap is the process's, shared with
+   * every texture system and render (the last value set wins; see
+   * `fragtex_texture_cache_set_max_memory_mb`). Below 4 is an error.
    */
   uint64_t max_memory_mb;
   /**

@@ -95,9 +95,10 @@ namespace fragtex {
 struct OiioOptions {
     /// Relative accuracy of fragtex's lookups (> 0); the paper's delta.
     float delta = 0.05f;
-    /// Texture memory cap of fragtex's side in MB (0 = 1024). Stored and
-    /// reported; not enforced yet (fragtex keeps every opened file until
-    /// invalidated). The inner system keeps its own `max_memory_MB`.
+    /// Texture memory cap of fragtex's side in MB (0 keeps the cap in
+    /// force, 1024 unless set): the cap of the process's one bounded
+    /// texture cache, shared with every fragtex texture system and render.
+    /// The inner system keeps its own `max_memory_MB`.
     uint64_t max_memory_mb = 0;
     /// Search path for relative names (`"dir1:dir2"`), set on both systems;
     /// the `"searchpath"` attribute changes it later.

@@ -304,8 +304,11 @@ impl TextureCache {
         let mut entry = slot.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(e) = entry.as_ref().filter(|e| e.stamp == stamp) {
             self.inner.counters.hits.fetch_add(1, Relaxed);
-            e.usage.touch();
-            return Ok((e.texture.clone(), e.meta.clone()));
+            let (texture, meta, usage) = (e.texture.clone(), e.meta.clone(), e.usage.clone());
+            // the slot is free again before touch() may trim
+            drop(entry);
+            usage.touch();
+            return Ok((texture, meta));
         }
         self.inner.counters.misses.fetch_add(1, Relaxed);
         let t0 = Instant::now();

@@ -28,7 +28,7 @@
 //! min(16, S)` squares on a side, row-major; inside a block, row-major. So a
 //! run of up to `b` squares along a row is contiguous and one along a column
 //! has stride `b`: the prefix-table integrator reads such runs
-//! ([`crate::texture::prefix_tables::CHECKPOINT`] is `b`). A tile is the
+//! ([`crate::texture::prefix_tables::CHECKPOINT`] is `b / 2`). A tile is the
 //! unit a texture cache pages in and out.
 //!
 //! # Memory

@@ -19,10 +19,13 @@
 //! strip (and at its far end), in f64. Between checkpoints they are
 //! rebuilt from the level-`g` means themselves, which the tree's dense
 //! layout already holds in O(1)-addressable runs ([`crate::texture::dense`]):
-//! at most `CHECKPOINT - 1` cells, contiguous along a row and of stride
-//! `CHECKPOINT` along a column, accumulated with exactly the recurrence the
-//! builder used (`G += F w + w² v / 2`, `F += v w`), so every value is
-//! bit-identical to a table holding `F` and `G` at every edge. The means a
+//! at most `CHECKPOINT / 2` cells of one block (contiguous along a row, of
+//! the block's stride along a column), from the nearer checkpoint: forward
+//! with exactly the recurrence the builder used (`G += F w + w² v / 2`, `F
+//! += v w`), so the value is bit-identical to a table holding `F` and `G`
+//! at every edge, or backward with its inverse, equal to f64 rounding (a
+//! few ulps of the strip's integral, 10^-16 relative: far below the f32
+//! results). The means a
 //! record-layout tree keeps in its nodes are copied into the same dense
 //! arrays for the tabled levels.
 //!
@@ -33,9 +36,9 @@
 //! over the tiled plane.
 //!
 //! # Memory
-//! 2 families x 16 bytes (`F`, `G`) per channel every 16 cells: 2 bytes
-//! per cell and channel per level, 2.7 over all levels, where today's
-//! predecessor stored 32 at every edge (42.7); the means are the tree's own.
+//! 2 families x 16 bytes (`F`, `G`) per channel every 8 cells: 4 bytes
+//! per cell and channel per level, 5.3 over all levels, where the previous
+//! tables stored 32 at every edge (42.7); the means are the tree's own.
 //! [`PrefixTables::build`] includes levels from 0 down while they fit a
 //! byte limit (none by default: [`DEFAULT_PREFIX_BYTES`]) and are not
 //! mostly covered by uniform squares ([`MAX_UNIFORM_SHARE`]); lookups at
@@ -48,9 +51,9 @@ use crate::texture::dense::{self, BLOCK, Dense, mean_at};
 use crate::texture::storage::{Storage, f64_at, f64_bytes};
 use crate::texture::tree::Tree;
 
-/// Cells between stored `F`, `G` values along a strip: the dense layout's
-/// block side, so a run between checkpoints lies in one block.
-pub const CHECKPOINT: usize = BLOCK as usize;
+/// Cells between stored `F`, `G` values along a strip: half the dense
+/// layout's block side, so a run between checkpoints lies in one block.
+pub const CHECKPOINT: usize = BLOCK as usize / 2;
 
 /// Default limit on the bytes of prefix tables built with a texture: none
 /// (every level that is not mostly uniform).
@@ -231,8 +234,11 @@ impl Strips {
     }
 
     /// `F`, `G` at edge `j` of strip `r` (`j` below the strip's length) and
-    /// the mean of cell `j`, per channel: the checkpoint at or before `j`,
-    /// then the cells between, with the builder's recurrence.
+    /// the mean of cell `j`, per channel: from the nearer of the
+    /// checkpoints around `j` (or the strip's far end), over the cells
+    /// between. Forward with the builder's recurrence (bit-identical to a
+    /// full table), backward with its inverse (`F -= v w`, `G -= F w +
+    /// w² v / 2`: equal to f64 rounding, a few ulps of the strip's `G`).
     #[inline]
     pub(crate) fn at_edge(
         &self,
@@ -240,31 +246,52 @@ impl Strips {
         r: usize,
         j: usize,
     ) -> ([f64; 4], [f64; 4], [f64; 4]) {
+        let na = self.along.cells();
         let c = j / CHECKPOINT;
         let start = c * CHECKPOINT;
-        let at = (r * self.per_strip + c) * self.ch;
-        let (mut f, mut g) = ([0.0f64; 4], [0.0f64; 4]);
-        let cp = self.checkpoints.bytes();
-        for k in 0..self.ch {
-            [f[k], g[k]] = pair(cp, at + k);
-        }
-        let (k0, stride) = self.index(cells, r, start);
+        let end = (start + CHECKPOINT).min(na);
         let e = &self.along.edges;
-        for m in 0..j - start {
-            let v = mean_at(cells.bytes, cells.channels, k0 + m as u32 * stride);
-            let w = e[start + m + 1] - e[start + m];
+        let (mut f, mut g) = ([0.0f64; 4], [0.0f64; 4]);
+        let (k0, stride) = self.index(cells, r, start);
+        let value = |m: usize| mean_at(cells.bytes, cells.channels, k0 + m as u32 * stride);
+        if 2 * (j - start) <= end - start {
+            let cp = self.checkpoints.bytes();
+            let at = (r * self.per_strip + c) * self.ch;
             for k in 0..self.ch {
-                let vk = f64::from(v[k]);
-                g[k] += f[k] * w + 0.5 * vk * w * w;
-                f[k] += vk * w;
+                [f[k], g[k]] = pair(cp, at + k);
+            }
+            for m in 0..j - start {
+                let v = value(m);
+                let w = e[start + m + 1] - e[start + m];
+                for k in 0..self.ch {
+                    let vk = f64::from(v[k]);
+                    g[k] += f[k] * w + 0.5 * vk * w * w;
+                    f[k] += vk * w;
+                }
+            }
+        } else {
+            if end == na {
+                for k in 0..self.ch {
+                    [f[k], g[k]] = self.total(r, k);
+                }
+            } else {
+                let cp = self.checkpoints.bytes();
+                let at = (r * self.per_strip + c + 1) * self.ch;
+                for k in 0..self.ch {
+                    [f[k], g[k]] = pair(cp, at + k);
+                }
+            }
+            for m in (j - start..end - start).rev() {
+                let v = value(m);
+                let w = e[start + m + 1] - e[start + m];
+                for k in 0..self.ch {
+                    let vk = f64::from(v[k]);
+                    f[k] -= vk * w;
+                    g[k] -= f[k] * w + 0.5 * vk * w * w;
+                }
             }
         }
-        let v = mean_at(
-            cells.bytes,
-            cells.channels,
-            k0 + (j - start) as u32 * stride,
-        );
-        (f, g, v.map(f64::from))
+        (f, g, value(j - start).map(f64::from))
     }
 
     fn bytes(&self) -> usize {
@@ -738,7 +765,23 @@ mod tests {
                             let (mut f, mut gg) = ([0.0f64; 4], [0.0f64; 4]);
                             for j in 0..st.along.cells() {
                                 let (fj, gj, v) = st.at_edge(cells, r, j);
-                                assert_eq!((fj, gj), (f, gg), "level {g} strip {r} edge {j}");
+                                let end = (j / CHECKPOINT * CHECKPOINT + CHECKPOINT)
+                                    .min(st.along.cells());
+                                if 2 * (j % CHECKPOINT) <= end - j / CHECKPOINT * CHECKPOINT {
+                                    // forward from a checkpoint: bit-identical
+                                    assert_eq!((fj, gj), (f, gg), "level {g} strip {r} edge {j}");
+                                } else {
+                                    // backward from the next one: to f64 rounding
+                                    let scale = st.total(r, 0)[0].abs().max(1e-300);
+                                    for k in 0..3 {
+                                        assert!(
+                                            (fj[k] - f[k]).abs() <= 1e-14 * scale
+                                                && (gj[k] - gg[k]).abs() <= 1e-14 * scale,
+                                            "level {g} strip {r} edge {j}: {fj:?} {f:?} {gj:?} {gg:?}"
+                                        );
+                                    }
+                                    // keep the forward recurrence's own values
+                                }
                                 let w = st.along.edges[j + 1] - st.along.edges[j];
                                 for k in 0..3 {
                                     gg[k] += f[k] * w + 0.5 * v[k] * w * w;

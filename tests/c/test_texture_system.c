@@ -340,6 +340,26 @@ int main(int argc, char **argv) {
         CHECK(st.lookups == 0 && st.files_open == 7);
     }
 
+    /* ---- the process's texture cache: the files above went through it */
+    {
+        FragtexCacheStats cs;
+        memset(&cs, 0, sizeof cs);
+        cs.struct_size = sizeof cs;
+        CHECK_STATUS(fragtex_texture_cache_stats(&cs), FRAGTEX_OK);
+        CHECK(cs.max_bytes == 64ull << 20); /* the system's max_memory_mb */
+        CHECK(cs.textures >= 7 && cs.misses >= 7 && cs.hits > 0 && cs.pinned == 0);
+        CHECK(cs.load_seconds > 0.0);
+        CHECK_STATUS(fragtex_texture_cache_set_max_memory_mb(3), FRAGTEX_ERR_INVALID_ARGUMENT);
+        CHECK(strstr(fragtex_last_error(), "minimum 4 MiB") != NULL);
+        CHECK_STATUS(fragtex_texture_cache_set_max_memory_mb(32), FRAGTEX_OK);
+        CHECK_STATUS(fragtex_texture_cache_stats(&cs), FRAGTEX_OK);
+        CHECK(cs.max_bytes == 32ull << 20 && cs.resident_bytes <= cs.max_bytes);
+        cs.struct_size = 8;
+        CHECK_STATUS(fragtex_texture_cache_stats(&cs), FRAGTEX_ERR_STRUCT_SIZE);
+        CHECK_STATUS(fragtex_texture_cache_stats(NULL), FRAGTEX_ERR_NULL_POINTER);
+        CHECK_STATUS(fragtex_texture_cache_set_max_memory_mb(64), FRAGTEX_OK);
+    }
+
     /* ---- bad arguments: statuses, never a crash */
     CHECK_STATUS(fragtex_texture(NULL, "red.png", &o, 0, 0, 0, 0, 0, 0, 1, out, NULL, NULL),
                  FRAGTEX_ERR_NULL_POINTER);
