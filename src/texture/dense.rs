@@ -47,6 +47,10 @@ pub const BLOCK: u32 = 16;
 /// Side, in squares, of a tile.
 pub const TILE: u32 = 64;
 
+/// Validation passes over a mapped file drop its pages every this many
+/// bytes read (see [`Dense::pace`]).
+pub(crate) const PACE_BYTES: u64 = 32 << 20;
+
 /// Largest number of stored squares (flat indices are `u32`).
 pub const MAX_SQUARES: u64 = u32::MAX as u64;
 
@@ -368,6 +372,7 @@ impl Dense {
         let ch = usize::from(self.channels);
         let depth = self.depth;
         let read = |k: u32| (self.mean(k), self.is_leaf(k));
+        let mut read_since = 0u64;
         // the last byte's bits past the last square are zero
         if !self.squares.is_multiple_of(8) {
             let last = self.leaves.bytes()[(self.squares / 8) as usize];
@@ -382,6 +387,7 @@ impl Dense {
             let side = 1u32 << l.tile_log;
             let (px, py) = (l.tiles_x * side, l.tiles_y * side);
             for j in 0..py {
+                self.pace(&mut read_since, u64::from(px));
                 let from = if j < l.ny { l.nx } else { 0 };
                 for i in from..px {
                     let k = l.index(i, j);
@@ -393,6 +399,7 @@ impl Dense {
         }
         let fine = self.levels[usize::from(depth)];
         for j in 0..fine.ny {
+            self.pace(&mut read_since, u64::from(fine.nx));
             for i in 0..fine.nx {
                 let (m, leaf) = read(fine.index(i, j));
                 if !leaf {
@@ -406,6 +413,8 @@ impl Dense {
         for g in (0..depth).rev() {
             let lv = self.levels[usize::from(g)];
             for j in 0..lv.ny {
+                // a square reads up to 4 children
+                self.pace(&mut read_since, 5 * u64::from(lv.nx));
                 for i in 0..lv.nx {
                     let want = square(&self.axes, &self.levels, g, i, j, ch, read);
                     let got = read(lv.index(i, j));
@@ -425,8 +434,26 @@ impl Dense {
         Ok(())
     }
 
+    /// Count `squares` more squares read by a validation pass and, every
+    /// [`PACE_BYTES`] of means, drop all mapped pages: a pass over a file of
+    /// any size keeps about that much resident (pages still needed fault
+    /// back in from the page cache).
+    pub(crate) fn pace(&self, since: &mut u64, squares: u64) {
+        *since += squares * 4 * u64::from(self.channels);
+        if *since >= PACE_BYTES {
+            *since = 0;
+            self.release_all();
+        }
+    }
+
+    /// Drop all mapped pages from the resident set.
+    pub(crate) fn release_all(&self) {
+        self.means.release();
+        self.leaves.release();
+    }
+
     /// Drop level `g`'s mapped pages from the resident set.
-    fn release_level(&self, g: u8) {
+    pub(crate) fn release_level(&self, g: u8) {
         let l = self.levels[usize::from(g)];
         let ch = 4 * usize::from(self.channels);
         let (a, b) = (l.base as usize, l.base_after() as usize);

@@ -176,38 +176,75 @@ impl Strips {
     }
 
     /// The checkpoints and totals of these strips over `cells`, as flat f64
-    /// (`[F, G]` pairs in storage order): what [`Strips::new`] stores, and
-    /// what a packed file's tables are checked against.
+    /// (`[F, G]` pairs in storage order): what [`Strips::new`] stores.
     fn compute(&self, cells: Cells<'_>) -> (Vec<f64>, Vec<f64>) {
         let ch = self.ch;
-        let (na, nc) = (self.along.cells(), self.across.cells());
-        let mut cp = vec![0.0; 2 * nc * self.per_strip * ch];
-        let mut tot = vec![0.0; 2 * nc * ch];
+        let nc = self.across.cells();
+        let (per_cp, per_tot) = (2 * self.per_strip * ch, 2 * ch);
+        let mut cp = vec![0.0; nc * per_cp];
+        let mut tot = vec![0.0; nc * per_tot];
         for r in 0..nc {
-            let mut f = [0.0f64; 4];
-            let mut g = [0.0f64; 4];
-            for j in 0..na {
-                if j % CHECKPOINT == 0 {
-                    let at = (r * self.per_strip + j / CHECKPOINT) * ch;
-                    for k in 0..ch {
-                        cp[2 * (at + k)] = f[k];
-                        cp[2 * (at + k) + 1] = g[k];
-                    }
-                }
-                let w = self.along.edges[j + 1] - self.along.edges[j];
-                let v = self.value(cells, r, j);
-                for k in 0..ch {
-                    let vk = f64::from(v[k]);
-                    g[k] += f[k] * w + 0.5 * vk * w * w;
-                    f[k] += vk * w;
-                }
-            }
-            for k in 0..ch {
-                tot[2 * (r * ch + k)] = f[k];
-                tot[2 * (r * ch + k) + 1] = g[k];
-            }
+            self.compute_strip(
+                cells,
+                r,
+                &mut cp[r * per_cp..(r + 1) * per_cp],
+                &mut tot[r * per_tot..(r + 1) * per_tot],
+            );
         }
         (cp, tot)
+    }
+
+    /// Strip `r`'s checkpoints and total into `cp` (`2 per_strip ch`
+    /// values) and `tot` (`2 ch`).
+    fn compute_strip(&self, cells: Cells<'_>, r: usize, cp: &mut [f64], tot: &mut [f64]) {
+        let ch = self.ch;
+        let mut f = [0.0f64; 4];
+        let mut g = [0.0f64; 4];
+        for j in 0..self.along.cells() {
+            if j % CHECKPOINT == 0 {
+                let at = j / CHECKPOINT * ch;
+                for k in 0..ch {
+                    cp[2 * (at + k)] = f[k];
+                    cp[2 * (at + k) + 1] = g[k];
+                }
+            }
+            let w = self.along.edges[j + 1] - self.along.edges[j];
+            let v = self.value(cells, r, j);
+            for k in 0..ch {
+                let vk = f64::from(v[k]);
+                g[k] += f[k] * w + 0.5 * vk * w * w;
+                f[k] += vk * w;
+            }
+        }
+        for k in 0..ch {
+            tot[2 * k] = f[k];
+            tot[2 * k + 1] = g[k];
+        }
+    }
+
+    /// Whether the stored checkpoints and totals are exactly (bit for bit)
+    /// what the means give, strip by strip (no allocation beyond a strip).
+    fn matches(&self, cells: Cells<'_>, pace: &dyn Fn()) -> bool {
+        let ch = self.ch;
+        let (per_cp, per_tot) = (2 * self.per_strip * ch, 2 * ch);
+        let (mut cp, mut tot) = (vec![0.0; per_cp], vec![0.0; per_tot]);
+        let (scp, stot) = (self.checkpoints.bytes(), self.totals.bytes());
+        let same = |want: &[f64], stored: &[u8], from: usize| {
+            want.iter()
+                .enumerate()
+                .all(|(i, v)| v.to_bits() == f64_at(stored, from + i).to_bits())
+        };
+        let mut since = 0u64;
+        (0..self.across.cells()).all(|r| {
+            self.compute_strip(cells, r, &mut cp, &mut tot);
+            since += (self.along.cells() * ch * 4 + per_cp * 8) as u64;
+            if since >= dense::PACE_BYTES {
+                since = 0;
+                pace();
+                self.checkpoints.release();
+            }
+            same(&cp, scp, r * per_cp) && same(&tot, stot, r * per_tot)
+        })
     }
 
     /// `[F, G]` of channel `k` at the far end of strip `r`.
@@ -337,7 +374,12 @@ pub fn uniform_shares(tree: &Tree) -> Vec<f64> {
     let depth = usize::from(tree.depth());
     let mut area = vec![0u64; depth + 2];
     let mut stack = vec![tree.root()];
+    let mut since = 0u64;
     while let Some(n) = stack.pop() {
+        if let Some(d) = tree.dense() {
+            // a mapped tree's pages are dropped as the walk goes
+            d.pace(&mut since, 4);
+        }
         match tree.children(&n) {
             Some(c) => stack.extend(c.into_iter().filter(|c| !c.rect.is_empty())),
             // counts for every level finer than the leaf's
@@ -651,19 +693,36 @@ impl PrefixTables {
                 return Err("table means disagree with the tree".into());
             }
         }
+        // drop the means' mapped pages now and then (see `Dense::pace`)
+        let pace = || match (&self.own, tree.dense()) {
+            (Some(own), _) => own.release(),
+            (None, Some(d)) => d.release_all(),
+            (None, None) => {}
+        };
         for g in 0..self.levels.len() {
             let cells = self.cells(tree, g);
             for (name, st) in [
                 ("row", &self.levels[g].rows),
                 ("column", &self.levels[g].cols),
             ] {
-                let (cp, tot) = st.compute(cells);
-                if f64_bytes(&cp) != st.checkpoints.bytes() || f64_bytes(&tot) != st.totals.bytes()
-                {
+                if !st.matches(cells, &pace) {
                     return Err(format!("level {g}'s {name} tables disagree with the means"));
                 }
                 st.checkpoints.release();
                 st.totals.release();
+            }
+            // the level's means are done with too
+            match (&self.own, tree.dense()) {
+                (Some(own), _) => {
+                    let l = &self.levels[g].geometry;
+                    let b = 4 * self.channels;
+                    own.release_range(
+                        l.base() as usize * b,
+                        (l.base_after() - u64::from(l.base())) as usize * b,
+                    );
+                }
+                (None, Some(d)) => d.release_level(g as u8),
+                (None, None) => {}
             }
         }
         Ok(())
