@@ -169,6 +169,9 @@ struct Entry {
     usage: Arc<Usage>,
     /// Where the next drop starts, bytes into the map.
     cursor: usize,
+    /// The trim ([`EPOCH`]) that last dropped all of the map: while the
+    /// texture is not used after it, nothing of it is resident to drop.
+    clean_at: u64,
 }
 
 #[derive(Default)]
@@ -330,6 +333,7 @@ impl TextureCache {
             map,
             usage,
             cursor: 0,
+            clean_at: 0,
         });
         drop(entry);
         self.trim();
@@ -495,6 +499,9 @@ fn trim(inner: &Inner) -> u64 {
         };
         let Some(e) = guard.as_mut() else { continue };
         let Some(map) = e.map.clone() else { continue };
+        if e.clean_at > e.usage.last.load(Relaxed) {
+            continue;
+        }
         let mut dropped = 0;
         while dropped < map.len() {
             if e.cursor >= map.len() {
@@ -512,6 +519,7 @@ fn trim(inner: &Inner) -> u64 {
                 return now;
             }
         }
+        e.clean_at = EPOCH.load(Relaxed);
     }
     c.resident.store(now, Relaxed);
     now

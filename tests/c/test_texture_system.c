@@ -347,7 +347,8 @@ int main(int argc, char **argv) {
         cs.struct_size = sizeof cs;
         CHECK_STATUS(fragtex_texture_cache_stats(&cs), FRAGTEX_OK);
         CHECK(cs.max_bytes == 64ull << 20); /* the system's max_memory_mb */
-        CHECK(cs.textures >= 7 && cs.misses >= 7 && cs.hits > 0 && cs.pinned == 0);
+        /* 7 open names, 6 files: red.png's two names share one texture (a hit) */
+        CHECK(cs.textures == 6 && cs.misses >= 6 && cs.hits >= 1 && cs.pinned == 0);
         CHECK(cs.load_seconds > 0.0);
         CHECK_STATUS(fragtex_texture_cache_set_max_memory_mb(3), FRAGTEX_ERR_INVALID_ARGUMENT);
         CHECK(strstr(fragtex_last_error(), "minimum 4 MiB") != NULL);
