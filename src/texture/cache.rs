@@ -142,7 +142,8 @@ pub struct CacheStats {
     pub resident_bytes: u64,
     /// Most resident texture bytes any trim saw.
     pub peak_resident_bytes: u64,
-    /// Seconds spent loading, building and spilling textures.
+    /// Seconds spent loading, building and spilling textures (the loads'
+    /// own time, not threads' waits for one).
     pub load_seconds: f64,
     /// Textures that could not be spilled and stay in memory (not evictable).
     pub pinned: u64,
@@ -314,13 +315,7 @@ impl TextureCache {
             return Ok((texture, meta));
         }
         self.inner.counters.misses.fetch_add(1, Relaxed);
-        let t0 = Instant::now();
-        let loaded = self.load(path, options);
-        self.inner
-            .counters
-            .load_nanos
-            .fetch_add(t0.elapsed().as_nanos() as u64, Relaxed);
-        let (texture, meta, map) = loaded?;
+        let (texture, meta, map) = self.load(path, options)?;
         let usage = Arc::new(Usage {
             last: AtomicU64::new(EPOCH.load(Relaxed)),
             cache: Arc::downgrade(&self.inner),
@@ -352,6 +347,9 @@ impl TextureCache {
         // build holds texels and tree), pages the cap does not see until
         // they are released.
         let _one = self.inner.build.lock().unwrap_or_else(|e| e.into_inner());
+        // the load's own time, not the wait for the lock
+        let t0 = Instant::now();
+        let _timed = Timed(&self.inner.counters.load_nanos, t0);
         if packed::is_packed_path(path) {
             let (t, map) = packed::open_mapped(path)?;
             let meta = FileMeta {
@@ -523,6 +521,15 @@ fn trim(inner: &Inner) -> u64 {
     }
     c.resident.store(now, Relaxed);
     now
+}
+
+/// Adds the time since `.1` to `.0` when dropped (on every way out).
+struct Timed<'a>(&'a AtomicU64, Instant);
+
+impl Drop for Timed<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_add(self.1.elapsed().as_nanos() as u64, Relaxed);
+    }
 }
 
 /// Drop `len` bytes of `map` from `offset` from the resident set.
