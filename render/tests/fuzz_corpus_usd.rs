@@ -42,16 +42,35 @@ fn usd_corpus() {
     replay("usd", targets::usd);
 }
 
-/// Binary usdc inputs are skipped by the `usd` target (see
-/// `fuzz/known-issues/README.md`); the one that made openusd panic is
-/// replayed here directly: the loader must turn the panic into an error.
+/// The usdc that made openusd's reader panic (an index out of range) is
+/// refused before openusd reads it, by name of the table at fault; the
+/// seed it was mutated from loads.
 #[test]
 fn usdc_reader_panic_is_an_error() {
     let root = fuzz_dir();
     let bad = root.join("regressions/usd/usdc-reader-index-panic.usdc");
     let e = fragtex_render::scene::usd::load(&bad).expect_err("crafted usdc");
-    assert!(e.contains("USD reader failed"), "{e}");
+    assert!(
+        e.contains("refused before reading") && e.contains("FIELDSETS"),
+        "{e}"
+    );
     let good = root.join("corpus/usd/tiny.usdc");
     let s = fragtex_render::scene::usd::load(&good).expect("seed usdc loads");
     assert!(!s.prims.is_empty());
+}
+
+/// Every seed loads through the fuzz target's bounds (a seed the checks
+/// refused would only teach the fuzzer the error path).
+#[test]
+fn usd_seeds_load_within_the_fuzz_limits() {
+    let dir = fuzz_dir().join("corpus/usd");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        let s = fragtex_render::scene::usd::load_with(&p, &targets::FUZZ_LIMITS)
+            .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        assert!(!s.prims.is_empty(), "{}", p.display());
+        n += 1;
+    }
+    assert!(n >= 10, "{n} seeds");
 }

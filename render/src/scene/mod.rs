@@ -6,6 +6,7 @@
 //! USD `st` (tile units, `t` up); see [`crate::mapping`].
 
 pub mod charts;
+pub mod guard;
 pub mod shapes;
 pub mod usd;
 

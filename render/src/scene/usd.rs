@@ -43,6 +43,7 @@ use glam::{DMat4, DVec2, DVec3};
 use openusd::{sdf, usd};
 
 use super::charts::charts;
+use super::guard::{Guard, Limits};
 use super::{Light, LightKind, Material, MeshData, Prim, Scene, Shape, TextureRef};
 use crate::camera::{CameraDesc, Projection};
 use crate::mapping::{Affine2, Axis, Mapping};
@@ -59,14 +60,24 @@ struct Subset {
     material: Material,
 }
 
-/// Load a USD file into a [`Scene`]. Errors are messages naming the file or
-/// prim.
+/// Load a USD file into a [`Scene`] in this process. Errors are messages
+/// naming the file or prim.
 ///
-/// openusd 0.6 can panic on crafted files (an index out of bounds in its
-/// usdc reader: `fuzz/regressions/usd/`); such a panic is caught here and
-/// becomes an error, so a bad scene file never takes the host down.
+/// Every layer is checked before openusd reads it ([`super::guard`], with
+/// the default [`Limits`]), and a panic inside openusd (an index out of
+/// bounds in its usdc reader: `fuzz/regressions/usd/`) is caught and
+/// becomes an error. What the checks cannot bound (fan-out across layers)
+/// only a child process can: hosts loading untrusted files use
+/// [`super::isolate::load`].
 pub fn load(path: &Path) -> R<Scene> {
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_unguarded(path))) {
+    load_with(path, &Limits::default())
+}
+
+/// [`load`] with the in-process checks' bounds given.
+pub fn load_with(path: &Path, limits: &Limits) -> R<Scene> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        load_unguarded(path, limits)
+    })) {
         Ok(r) => r,
         Err(payload) => {
             let what = payload
@@ -82,14 +93,19 @@ pub fn load(path: &Path) -> R<Scene> {
     }
 }
 
-fn load_unguarded(path: &Path) -> R<Scene> {
+fn load_unguarded(path: &Path, limits: &Limits) -> R<Scene> {
     let ps = path
         .to_str()
         .ok_or_else(|| format!("{}: path is not UTF-8", path.display()))?;
     if !path.exists() {
         return Err(format!("{ps}: no such file"));
     }
-    let stage = usd::Stage::open(ps).map_err(|e| format!("{ps}: cannot open USD stage: {e:#}"))?;
+    let guard = Guard::open(ps, limits)?;
+    // a layer opened while composing (a reference, a payload) may be refused
+    guard.finish(ps, read_stage(&guard.stage, path, ps))
+}
+
+fn read_stage(stage: &usd::Stage, path: &Path, ps: &str) -> R<Scene> {
     let mut paths = Vec::new();
     stage
         .traverse(usd::PrimPredicate::DEFAULT, |p| paths.push(p.clone()))
@@ -100,7 +116,7 @@ fn load_unguarded(path: &Path) -> R<Scene> {
         .and_then(|v| scalar(&v))
         .filter(|t| t.is_finite());
     let mut l = Loader {
-        stage: &stage,
+        stage,
         time: start.map_or(usd::TimeCode::EARLIEST, usd::TimeCode::new),
         start,
         sampled: Default::default(),

@@ -1,0 +1,324 @@
+//! What composition will walk in one parsed layer, checked before openusd
+//! composes it: the paths' `parent()` chains, and how many prim-index nodes
+//! the layer's own arcs make.
+//!
+//! **Paths.** openusd 0.6 trusts that every path's `parent()` chain gets
+//! strictly shorter down to `/`. A path ending in a stray `}` (`/World/M}`,
+//! or a path literal that ran over a broken `>`) is its own parent, and
+//! every ancestor walk in pcp then loops forever or recurses until the stack
+//! overflows. Every spec path and every path a composition arc, relationship
+//! or connection holds must have a chain that shortens at each step, at
+//! most `2 * max_depth` steps long, of at most [`MAX_PATH_BYTES`].
+//!
+//! **Fan-out.** Internal references, payloads, inherits and specializes copy
+//! a subtree's namespace under another prim; nested, a few dozen arcs make
+//! millions of prims (2.8 KB of valid USD took openusd 0.6 over 7 GB and
+//! 120 s). [`check`] simulates composition's namespace on the layer's own
+//! specs: each composed prim has the set of sites (spec paths) that
+//! contribute to it; a child's sites are its parent's sites' children of
+//! that name plus, transitively, the variants and arc targets of those
+//! sites. Every site is one prim-index node; the simulation stops with an
+//! error past `max_nodes` nodes or `max_depth` levels. It is an upper bound
+//! (all variants count, deleted items too) on what the layer composes by
+//! itself: arcs to other layers count one node each, and those layers are
+//! checked when they are opened. Cross-layer fan-out is bounded only by the
+//! isolated loader's limits ([`crate::scene::isolate`]).
+
+use std::collections::{HashMap, HashSet};
+
+use openusd::sdf::{self, AbstractData, SpecType, Value};
+
+/// Longest path accepted, in bytes.
+pub const MAX_PATH_BYTES: usize = 16 * 1024;
+
+type R<T> = Result<T, String>;
+
+/// Check that `p`'s `parent()` chain ends, getting shorter at each step,
+/// within `max_steps` steps.
+pub fn path_terminates(p: &sdf::Path, max_steps: usize) -> R<()> {
+    let s = p.as_str();
+    if s.len() > MAX_PATH_BYTES {
+        return Err(format!(
+            "path {}... is {} bytes long (at most {MAX_PATH_BYTES})",
+            head(s),
+            s.len()
+        ));
+    }
+    let mut cur = p.clone();
+    for _ in 0..=max_steps {
+        match cur.parent() {
+            None => return Ok(()),
+            Some(q) if q.as_str().len() < cur.as_str().len() => cur = q,
+            Some(_) => {
+                return Err(format!(
+                    "path <{}> never reaches the root: {:?} is its own parent",
+                    head(s),
+                    head(cur.as_str())
+                ));
+            }
+        }
+    }
+    Err(format!(
+        "path <{}> has more than {max_steps} elements",
+        head(s)
+    ))
+}
+
+fn head(s: &str) -> String {
+    let mut h: String = s.chars().take(80).collect();
+    if h.len() < s.len() {
+        h.push('…');
+    }
+    h
+}
+
+/// Fields whose values are paths that composition or the scene loader
+/// follows.
+const PATH_FIELDS: [&str; 9] = [
+    "references",
+    "payload",
+    "inheritPaths",
+    "specializes",
+    "connectionPaths",
+    "targetPaths",
+    "relocates",
+    "layerRelocates",
+    "defaultPrim",
+];
+
+fn items<T: Default + Clone + PartialEq>(l: &sdf::ListOp<T>) -> impl Iterator<Item = &T> {
+    [
+        &l.explicit_items,
+        &l.added_items,
+        &l.prepended_items,
+        &l.appended_items,
+        &l.deleted_items,
+        &l.ordered_items,
+    ]
+    .into_iter()
+    .flatten()
+}
+
+/// A path a field holds, and whether it is an arc in this layer
+/// (`Some(target)`), to another layer (`None` with `external`), or no arc.
+struct Held {
+    path: sdf::Path,
+    /// The asset path of a reference or payload (empty: this layer).
+    asset: Option<String>,
+    arc: bool,
+}
+
+fn held(field: &str, v: &Value, out: &mut Vec<Held>) {
+    let arc = matches!(
+        field,
+        "references" | "payload" | "inheritPaths" | "specializes"
+    );
+    let plain = |p: &sdf::Path| Held {
+        path: p.clone(),
+        asset: None,
+        arc,
+    };
+    match v {
+        Value::PathListOp(l) => out.extend(items(l).map(plain)),
+        Value::PathVec(v) => out.extend(v.iter().map(plain)),
+        Value::ReferenceListOp(l) => out.extend(items(l).map(|r| Held {
+            path: r.prim_path.clone(),
+            asset: Some(r.asset_path.clone()),
+            arc,
+        })),
+        Value::PayloadListOp(l) => out.extend(items(l).map(|r| Held {
+            path: r.prim_path.clone(),
+            asset: Some(r.asset_path.clone()),
+            arc,
+        })),
+        Value::Payload(p) => out.push(Held {
+            path: p.prim_path.clone(),
+            asset: Some(p.asset_path.clone()),
+            arc,
+        }),
+        Value::Relocates(r) => {
+            for (a, b) in r {
+                out.push(plain(a));
+                out.push(plain(b));
+            }
+        }
+        _ => {}
+    }
+}
+
+/// What one layer composes by itself.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Estimate {
+    /// Composed prims.
+    pub prims: u64,
+    /// Prim-index nodes (sites contributing to some composed prim).
+    pub nodes: u64,
+}
+
+/// Check a parsed layer: every path it holds, then its own fan-out.
+/// `is_self(asset)` says whether a reference's asset path names this same
+/// layer (an arc to oneself through a file name fans out like an internal
+/// one).
+pub fn check(
+    data: &dyn AbstractData,
+    max_depth: usize,
+    max_nodes: u64,
+    is_self: &dyn Fn(&str) -> bool,
+) -> R<Estimate> {
+    let max_steps = 2 * max_depth;
+    let specs = data.spec_paths();
+    let mut children: HashMap<sdf::Path, Vec<sdf::Path>> = HashMap::new();
+    let mut variants: HashMap<sdf::Path, Vec<sdf::Path>> = HashMap::new();
+    // internal arc targets, and the count of arcs to other layers, per site
+    let mut arcs: HashMap<sdf::Path, Vec<sdf::Path>> = HashMap::new();
+    let mut external: HashMap<sdf::Path, u64> = HashMap::new();
+    let default_prim = match data.try_field(&sdf::Path::abs_root(), "defaultPrim") {
+        Ok(Some(v)) => match v.as_ref() {
+            Value::Token(t) => Some(t.as_str().to_string()),
+            Value::String(s) => Some(s.clone()),
+            _ => None,
+        },
+        _ => None,
+    };
+    let mut found = Vec::new();
+    for p in &specs {
+        path_terminates(p, max_steps)?;
+        let ty = data.spec_type(p);
+        match ty {
+            Some(SpecType::Prim) => {
+                let parent = p.parent().unwrap_or_else(sdf::Path::abs_root);
+                children.entry(parent).or_default().push(p.clone());
+            }
+            Some(SpecType::Variant) => {
+                if let Some(parent) = p.parent() {
+                    variants.entry(parent).or_default().push(p.clone());
+                }
+            }
+            _ => {}
+        }
+        let Some(fields) = data.list_fields(p) else {
+            continue;
+        };
+        for f in fields.iter().filter(|f| PATH_FIELDS.contains(&f.as_str())) {
+            if f == "defaultPrim" {
+                continue;
+            }
+            let Ok(Some(v)) = data.try_field(p, f) else {
+                continue;
+            };
+            found.clear();
+            held(f, v.as_ref(), &mut found);
+            for h in &found {
+                if h.path.is_empty() && h.asset.is_none() {
+                    continue;
+                }
+                if !h.path.is_empty() {
+                    path_terminates(&h.path, max_steps)?;
+                }
+                if !h.arc || !matches!(ty, Some(SpecType::Prim | SpecType::Variant)) {
+                    continue;
+                }
+                let internal = h
+                    .asset
+                    .as_deref()
+                    .is_none_or(|a| a.is_empty() || is_self(a));
+                if !internal {
+                    *external.entry(p.clone()).or_default() += 1;
+                    continue;
+                }
+                let target = if h.path.is_empty() {
+                    match default_prim
+                        .as_deref()
+                        .map(|d| sdf::Path::new(&format!("/{d}")))
+                    {
+                        Some(Ok(t)) => t,
+                        _ => continue,
+                    }
+                } else {
+                    p.prim_path().make_absolute(&h.path).prim_path()
+                };
+                path_terminates(&target, max_steps)?;
+                arcs.entry(p.clone()).or_default().push(target);
+            }
+        }
+    }
+    simulate(&children, &variants, &arcs, &external, max_depth, max_nodes)
+}
+
+/// The namespace composition walk of [`check`]'s module docs.
+fn simulate(
+    children: &HashMap<sdf::Path, Vec<sdf::Path>>,
+    variants: &HashMap<sdf::Path, Vec<sdf::Path>>,
+    arcs: &HashMap<sdf::Path, Vec<sdf::Path>>,
+    external: &HashMap<sdf::Path, u64>,
+    max_depth: usize,
+    max_nodes: u64,
+) -> R<Estimate> {
+    let mut est = Estimate::default();
+    // depth-first: (depth, the sites of one composed prim)
+    let mut stack: Vec<(usize, Vec<sdf::Path>)> = vec![(0, vec![sdf::Path::abs_root()])];
+    let mut kids: Vec<(String, Vec<sdf::Path>)> = Vec::new();
+    let mut index: HashMap<String, usize> = HashMap::new();
+    while let Some((depth, sites)) = stack.pop() {
+        kids.clear();
+        index.clear();
+        for s in &sites {
+            for c in children.get(s).into_iter().flatten() {
+                let name = c.name().unwrap_or_default().to_string();
+                let k = *index.entry(name.clone()).or_insert_with(|| {
+                    kids.push((name, Vec::new()));
+                    kids.len() - 1
+                });
+                kids[k].1.push(c.clone());
+            }
+        }
+        if !kids.is_empty() && depth >= max_depth {
+            return Err(format!(
+                "composition: the composed namespace is deeper than {max_depth} levels"
+            ));
+        }
+        for (_, roots) in kids.drain(..) {
+            let closed = close(roots, variants, arcs);
+            est.prims += 1;
+            let ext: u64 = closed.iter().filter_map(|s| external.get(s)).sum();
+            est.nodes = est
+                .nodes
+                .saturating_add(closed.len() as u64)
+                .saturating_add(ext);
+            if est.nodes > max_nodes {
+                return Err(format!(
+                    "composition: more than {max_nodes} prim-index nodes ({} prims so far): the layer's references, payloads, inherits or specializes fan out too far",
+                    est.prims
+                ));
+            }
+            stack.push((depth + 1, closed));
+        }
+    }
+    Ok(est)
+}
+
+/// `sites` with, transitively, their variants and internal arc targets
+/// (each once; an arc to an ancestor-or-self of the site is a cycle pcp
+/// drops).
+fn close(
+    sites: Vec<sdf::Path>,
+    variants: &HashMap<sdf::Path, Vec<sdf::Path>>,
+    arcs: &HashMap<sdf::Path, Vec<sdf::Path>>,
+) -> Vec<sdf::Path> {
+    let mut seen: HashSet<sdf::Path> = HashSet::new();
+    let mut out = Vec::new();
+    let mut work = sites;
+    while let Some(s) = work.pop() {
+        if !seen.insert(s.clone()) {
+            continue;
+        }
+        if let Some(v) = variants.get(&s) {
+            work.extend(v.iter().cloned());
+        }
+        if let Some(t) = arcs.get(&s) {
+            work.extend(t.iter().filter(|t| !s.has_prefix(t)).cloned());
+        }
+        out.push(s);
+    }
+    out
+}
