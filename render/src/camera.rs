@@ -30,9 +30,10 @@
 //! 20` and `focalLength` plays no part. `t` is again the depth along `f`.
 
 use glam::{DMat4, DVec3};
+use serde::{Deserialize, Serialize};
 
 /// How image points become rays.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Projection {
     /// Rays from the eye through the image window at unit depth.
     #[default]
@@ -52,7 +53,7 @@ pub struct Ray {
 }
 
 /// What a USD `Camera` prim says, in its own units (see the module docs).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CameraDesc {
     /// Prim path, for messages.
     pub path: String,

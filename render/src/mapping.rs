@@ -27,7 +27,7 @@
 use glam::{DVec2, DVec3, DVec4};
 
 /// A primitive's axis (`UsdGeom` `axis` token).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Axis {
     X,
     Y,
@@ -67,7 +67,7 @@ impl Axis {
 }
 
 /// Which `F1` a primitive uses.
-#[derive(Clone, Debug, PartialEq, Default, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub enum Mapping {
     /// The primitive's own: spherical, cylindrical, planar for the quadrics
     /// and the plane, the `st` primvar for meshes.
@@ -163,7 +163,7 @@ pub fn plane(p: DVec3, width: f64, length: f64, axis: Axis) -> Chart {
 }
 
 /// `F2`: the affine `UsdTransform2d`, USD `st` to USD `st`.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Affine2 {
     /// Column-major 2x2 linear part `[m00, m10, m01, m11]`.
     pub linear: [f64; 4],

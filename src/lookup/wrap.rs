@@ -20,6 +20,7 @@ use crate::polygon::{Poly, Rect};
 
 /// Wrap mode of one texture axis.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[repr(u8)]
 pub enum Wrap {
     #[default]

@@ -7,6 +7,7 @@
 
 /// How stored code values relate to light.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum ColourSpace {
     /// Code values are sRGB-encoded (the usual 8-bit image): decode to linear.
     #[default]

@@ -4,20 +4,29 @@
 //! ```text
 //! fragtex render SCENE -o OUT.{png,exr} [--width W --height H --delta D
 //!     --filter fragment|mip|bilinear|point|supersample:N
-//!     --region X0 Y0 X1 Y1 --threads T --stats FILE.json --quiet]
-//! fragtex inspect SCENE --json
+//!     --region X0 Y0 X1 Y1 --threads T --stats FILE.json --quiet
+//!     --trusted-scene --scene-timeout SECS --scene-memory MIB]
+//! fragtex inspect SCENE --json [--trusted-scene ...]
 //! fragtex pack INPUT -o OUT.ftree [--depth N --raw|--srgb]
 //! fragtex inspect FILE.ftree
 //! fragtex study [--quick] [--out docs/study] [--doc docs/study.md] ...
 //! ```
+//!
+//! Scenes load in a child process under memory and time limits
+//! (`fragtex_render::scene::isolate`): this executable run with the hidden
+//! first argument `__load-scene`. `--trusted-scene` (or
+//! `FRAGTEX_SCENE_ISOLATION=off`) loads in this process instead.
 
+use std::ffi::OsString;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use fragtex_render::camera::Camera;
 use fragtex_render::frame::{Filter, Image, RenderOptions, render};
+use fragtex_render::scene::isolate::{self, Isolation, LoadOptions, Loader};
 use fragtex_render::scene::{LightKind, Scene, Shape};
 use serde_json::{Value, json};
 
@@ -75,6 +84,8 @@ enum Cmd {
         /// No progress bar, no warnings, no summary.
         #[arg(short, long)]
         quiet: bool,
+        #[command(flatten)]
+        load: SceneLoadArgs,
     },
     /// What accuracy costs in time: render references and every method of
     /// the comparison, write docs/study/results.csv, tables and plots
@@ -104,7 +115,59 @@ enum Cmd {
         /// JSON output (the only format).
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        load: SceneLoadArgs,
     },
+}
+
+/// How a USD scene is loaded (`fragtex_render::scene::isolate`).
+#[derive(clap::Args)]
+struct SceneLoadArgs {
+    /// Load the scene in this process, not in the isolated child process
+    /// (for trusted files: saves a process start; the in-process checks
+    /// still run). Also FRAGTEX_SCENE_ISOLATION=off.
+    #[arg(long)]
+    trusted_scene: bool,
+    /// Wall-clock limit of an isolated scene load, seconds.
+    #[arg(long, default_value_t = 120.0, value_name = "SECS")]
+    scene_timeout: f64,
+    /// Memory limit of an isolated scene load, MiB (default: 4096, or 3/4
+    /// of physical memory if less).
+    #[arg(long, value_name = "MIB")]
+    scene_memory: Option<u64>,
+}
+
+impl SceneLoadArgs {
+    fn options(&self) -> Result<LoadOptions, String> {
+        let mut o = LoadOptions::default().with_env();
+        if self.trusted_scene {
+            o.isolation = Isolation::InProcess;
+        }
+        if !(self.scene_timeout.is_finite() && self.scene_timeout > 0.0) {
+            return Err(format!(
+                "--scene-timeout must be > 0 seconds, got {}",
+                self.scene_timeout
+            ));
+        }
+        o.time_limit = Duration::from_secs_f64(self.scene_timeout.min(1e9));
+        if let Some(m) = self.scene_memory {
+            if m == 0 {
+                return Err("--scene-memory must be > 0 MiB".into());
+            }
+            o.memory_limit = m.saturating_mul(1 << 20);
+        }
+        if o.isolation == Isolation::Child {
+            o.loader = Some(
+                Loader::this_command()
+                    .map_err(|e| format!("cannot find this executable to load the scene: {e}"))?,
+            );
+        }
+        Ok(o)
+    }
+
+    fn load(&self, path: &Path) -> Result<Scene, String> {
+        Ok(isolate::load(path, &self.options()?)?)
+    }
 }
 
 #[derive(clap::Args)]
@@ -198,7 +261,13 @@ fn study(a: StudyArgs) -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let args: Vec<OsString> = std::env::args_os().collect();
+    // the isolated scene loader's child (hidden: not a clap subcommand, so
+    // the child starts without parsing the whole command line)
+    if args.get(1).is_some_and(|a| a == isolate::SUBCOMMAND) {
+        return isolate::serve(&args[2..]);
+    }
+    let cli = Cli::parse_from(args);
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -222,11 +291,11 @@ fn run(cli: Cli) -> Result<(), String> {
             raw,
             srgb: _,
         } => pack(&input, &output, depth, raw),
-        Cmd::Inspect { scene, json: _ } if fragtex::packed::is_packed_path(&scene) => {
+        Cmd::Inspect { scene, .. } if fragtex::packed::is_packed_path(&scene) => {
             inspect_packed(&scene)
         }
-        Cmd::Inspect { scene, json: _ } => {
-            let s = fragtex_render::scene::usd::load(&scene)?;
+        Cmd::Inspect { scene, load, .. } => {
+            let s = load.load(&scene)?;
             let v = inspect(&s)?;
             println!(
                 "{}",
@@ -248,6 +317,7 @@ fn run(cli: Cli) -> Result<(), String> {
             png_bits,
             stats,
             quiet,
+            load,
         } => {
             let ext = output
                 .extension()
@@ -261,7 +331,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 return Err(format!("--png-bits must be 8 or 16, got {png_bits}"));
             }
             let t_load = std::time::Instant::now();
-            let s = fragtex_render::scene::usd::load(&scene)?;
+            let s = load.load(&scene)?;
             let load_s = t_load.elapsed().as_secs_f64();
             if !quiet {
                 for w in &s.warnings {
@@ -306,6 +376,10 @@ fn run(cli: Cli) -> Result<(), String> {
             if let Some(p) = stats {
                 let mut v = serde_json::to_value(&st).map_err(|e| e.to_string())?;
                 v["time_s"]["load_scene"] = json!(load_s);
+                v["scene_loaded_in"] = json!(match load.options()?.isolation {
+                    Isolation::Child => "child process",
+                    Isolation::InProcess => "this process",
+                });
                 v["time_s"]["write_image"] = json!(write_s);
                 v["scene"] = json!(scene.display().to_string());
                 v["output"] = json!(output.display().to_string());

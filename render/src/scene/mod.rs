@@ -7,10 +7,13 @@
 
 pub mod charts;
 pub mod guard;
+pub mod isolate;
 pub mod shapes;
 pub mod usd;
 
 use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
 
 use glam::{DMat4, DVec2, DVec3};
 
@@ -19,8 +22,9 @@ use crate::mapping::{Affine2, Axis, Mapping};
 use fragtex::lookup::wrap::Wrap;
 use fragtex::texture::colour::ColourSpace;
 
-/// A loaded scene.
-#[derive(Clone, Debug, Default)]
+/// A loaded scene. Serialisable (postcard) so the isolated loader
+/// ([`isolate`]) can hand it back from its child process.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Scene {
     /// Renderable primitives, in traversal order.
     pub prims: Vec<Prim>,
@@ -36,7 +40,7 @@ pub struct Scene {
 }
 
 /// One renderable primitive.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Prim {
     /// Scene path (`/World/Plane`).
     pub path: String,
@@ -48,7 +52,7 @@ pub struct Prim {
 }
 
 /// Geometry in local space.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub enum Shape {
     Mesh(MeshData),
     Sphere {
@@ -83,7 +87,7 @@ impl Shape {
 }
 
 /// A triangulated mesh.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct MeshData {
     /// Local points.
     pub points: Vec<DVec3>,
@@ -102,7 +106,7 @@ pub struct MeshData {
 }
 
 /// A material: `UsdPreviewSurface` with its diffuse colour.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Material {
     /// Material prim path, if bound.
     pub path: Option<String>,
@@ -112,7 +116,7 @@ pub struct Material {
 }
 
 /// A `UsdUVTexture` feeding the diffuse colour.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TextureRef {
     /// Shader prim path.
     pub shader: String,
@@ -141,7 +145,7 @@ pub struct TextureRef {
 }
 
 /// A light (UsdLux).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Light {
     pub path: String,
     pub kind: LightKind,
@@ -151,7 +155,7 @@ pub struct Light {
     pub shadows: bool,
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum LightKind {
     /// Unit vector, world, pointing **towards** the light (the light's
     /// local `+Z`).
