@@ -110,6 +110,11 @@ typedef enum {
    * it with the message.
    */
   FRAGTEX_ERR_PANIC = 9,
+  /**
+   * A scene load went over its time or memory limit
+   * (`FragtexSceneLoadOptions`); the isolated loader was stopped.
+   */
+  FRAGTEX_ERR_LIMIT = 10,
 } FragtexStatus;
 
 /**
@@ -334,6 +339,41 @@ enum FragtexRenderFilter
 typedef enum FragtexRenderFilter FragtexRenderFilter;
 #else
 typedef uint32_t FragtexRenderFilter;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * Where a scene is loaded (`FragtexSceneLoadOptions.isolation`).
+ */
+enum FragtexSceneIsolation
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+#if defined(FRAGTEX_RENDER)
+  /**
+   * In a child process, the `fragtex-scene-loader` executable, under
+   * memory and time limits: a file that would crash, hang or exhaust
+   * the loader is an error, and the host process goes on. The default.
+   */
+  FRAGTEX_SCENE_ISOLATED = 0,
+#endif
+#if defined(FRAGTEX_RENDER)
+  /**
+   * In the calling process, with the in-process checks only (every layer
+   * checked before the USD reader sees it): for trusted files; saves a
+   * process start (a few milliseconds).
+   */
+  FRAGTEX_SCENE_IN_PROCESS = 1,
+#endif
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum FragtexSceneIsolation FragtexSceneIsolation;
+#else
+typedef uint32_t FragtexSceneIsolation;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 #endif
@@ -625,6 +665,54 @@ typedef struct {
    */
   uint64_t triangles;
 } FragtexRenderStats;
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * How `fragtex_scene_from_file_ex` loads a scene. Zero it and set
+ * `struct_size = sizeof(FragtexSceneLoadOptions)`, or use
+ * `fragtex_scene_load_options_default`; all-zero fields are the defaults.
+ * NULL means all defaults.
+ */
+typedef struct {
+  /**
+   * `sizeof(FragtexSceneLoadOptions)` as the caller compiled it.
+   */
+  uint32_t struct_size;
+  /**
+   * A `FragtexSceneIsolation`. The environment variable
+   * `FRAGTEX_SCENE_ISOLATION=off` also selects in-process loading.
+   */
+  uint32_t isolation;
+  /**
+   * Memory limit of the isolated loader (address space), bytes; 0 = 4
+   * GiB, or three quarters of physical memory if that is less.
+   */
+  uint64_t memory_limit;
+  /**
+   * Wall-clock limit of the isolated loader, milliseconds (its CPU limit
+   * is one second more); 0 = 120000.
+   */
+  uint32_t time_limit_ms;
+  /**
+   * Must be 0.
+   */
+  uint32_t reserved;
+  /**
+   * Most prim-index nodes one layer's own references, payloads,
+   * inherits and specializes may compose (an in-process check, also in
+   * the child); 0 = 524288.
+   */
+  uint64_t max_prim_index_nodes;
+  /**
+   * The `fragtex-scene-loader` executable, a NUL-terminated path; NULL =
+   * the `FRAGTEX_SCENE_LOADER` environment variable, else beside the
+   * shared library, else `../libexec/fragtex/` from it, else the
+   * `libexec` directory `ffi/install.sh` built the library for. `PATH`
+   * is never searched.
+   */
+  const char *loader_path;
+} FragtexSceneLoadOptions;
 #endif
 
 /**
@@ -947,12 +1035,31 @@ FragtexStatus fragtex_image_write(const char *path,
 
 #if defined(FRAGTEX_RENDER)
 /**
+ * The default scene load options (isolated, default limits, loader looked
+ * up), with `struct_size` set.
+ *
+ * # Safety
+ * `out` NULL (then `FRAGTEX_ERR_NULL_POINTER`) or writable for one
+ * `FragtexSceneLoadOptions`.
+ */
+FragtexStatus fragtex_scene_load_options_default(FragtexSceneLoadOptions *out);
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
  * Load a USD scene (`.usda`, `.usdc`, `.usdz`): geometry, camera,
  * materials and lights as `fragtex render` understands them (textures are
  * read at render time). Unsupported prims are skipped with a warning
  * (`fragtex_scene_warning`). `path` is a NUL-terminated UTF-8 file name.
- * A missing or unreadable file gives `FRAGTEX_ERR_IO`; a file that is not a
- * usable scene (not USD, malformed data, no camera) `FRAGTEX_ERR_DECODE`.
+ *
+ * Loads with the default `FragtexSceneLoadOptions`: in an isolated child
+ * process (see `fragtex_scene_from_file_ex`).
+ *
+ * A missing or unreadable file, or no isolated loader found, gives
+ * `FRAGTEX_ERR_IO`; a file that is not a usable scene (not USD, refused by
+ * the checks, malformed data, no camera, or the loader crashed on it)
+ * `FRAGTEX_ERR_DECODE`; a load over its time or memory limit
+ * `FRAGTEX_ERR_LIMIT`.
  *
  * On success `*out_scene` is a new scene (free it with
  * `fragtex_scene_free`); on failure it is set to NULL.
@@ -961,6 +1068,29 @@ FragtexStatus fragtex_image_write(const char *path,
  * `path` NULL or a NUL-terminated string; `out_scene` NULL or writable.
  */
 FragtexStatus fragtex_scene_from_file(const char *path, FragtexScene **out_scene);
+#endif
+
+#if defined(FRAGTEX_RENDER)
+/**
+ * `fragtex_scene_from_file` with load options (NULL: the defaults).
+ *
+ * Isolated loading (the default) runs the `fragtex-scene-loader`
+ * executable as a child process limited to `memory_limit` bytes and
+ * `time_limit_ms` of wall-clock time; it is killed when the limit
+ * passes. A crash, hang or memory blow-up of the USD reader on a hostile
+ * file is then an error, never the host's. The child is started with
+ * `posix_spawn` (no fork of the host) and inherits no descriptors but
+ * its pipes. Hosts that reap every child (`SIGCHLD` ignored, or
+ * `waitpid(-1)`) still get the scene: a complete reply is enough.
+ *
+ * # Safety
+ * `path` NULL or a NUL-terminated string; `options` NULL or valid for
+ * its `struct_size` bytes, its `loader_path` NULL or a NUL-terminated
+ * string; `out_scene` NULL or writable.
+ */
+FragtexStatus fragtex_scene_from_file_ex(const char *path,
+                                         const FragtexSceneLoadOptions *options,
+                                         FragtexScene **out_scene);
 #endif
 
 #if defined(FRAGTEX_RENDER)

@@ -41,6 +41,9 @@ pub enum FragtexStatus {
     /// An internal error (a caught panic): a bug in fragtex, please report
     /// it with the message.
     FragtexErrPanic = 9,
+    /// A scene load went over its time or memory limit
+    /// (`FragtexSceneLoadOptions`); the isolated loader was stopped.
+    FragtexErrLimit = 10,
 }
 
 /// A failed call: its status and the message for `fragtex_last_error`.
@@ -127,6 +130,7 @@ pub extern "C" fn fragtex_status_name(status: c_int) -> *const c_char {
             7 => c"FRAGTEX_ERR_DECODE",
             8 => c"FRAGTEX_ERR_CANCELLED",
             9 => c"FRAGTEX_ERR_PANIC",
+            10 => c"FRAGTEX_ERR_LIMIT",
             _ => c"unknown status",
         };
         s.as_ptr()

@@ -30,10 +30,12 @@ fn c_tests_under_sanitizers() {
         ("test_threads.c", false),
         ("test_packed.c", false),
         ("test_render.c", false),
+        ("test_scene_guard.c", false),
         ("test_cpp.cpp", true),
     ] {
-        if src == "test_render.c" && !cfg!(feature = "render") {
-            eprintln!("test_render.c not built: the `render` feature is off");
+        let renders = matches!(src, "test_render.c" | "test_scene_guard.c");
+        if renders && !cfg!(feature = "render") {
+            eprintln!("{src} not built: the `render` feature is off");
             continue;
         }
         let exe = dir.join(src.split('.').next().unwrap_or(src));
@@ -52,11 +54,19 @@ fn c_tests_under_sanitizers() {
         compile(cpp, &args);
 
         let mut cmd = Command::new(&exe);
-        // test_render.c reads the shipped scenes; the others ignore it
+        // test_render.c reads the shipped scenes, test_scene_guard.c the
+        // hostile ones too; the others ignore them
         cmd.arg(&dir)
             .arg(root.join("examples/scenes"))
+            .arg(root.join("fuzz/regressions/usd"))
+            .arg(root.join("render/tests/data/cross-layer-fan-out/scene.usda"))
             .env("ASAN_OPTIONS", "detect_leaks=1:halt_on_error=1")
             .env("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1");
+        // the isolated scene loader cargo built beside this test (a static
+        // libfragtex cannot find it from its own location)
+        if let Some(loader) = option_env!("CARGO_BIN_EXE_fragtex-scene-loader") {
+            cmd.env("FRAGTEX_SCENE_LOADER", loader);
+        }
         let (ok, out) = run(&mut cmd, src);
         match count_results(&out) {
             Some((passed, 0)) if ok && passed > 0 => {}

@@ -30,6 +30,7 @@ fn install_and_build_a_host_with_pkg_config() {
         "lib/libfragtex.a",
         "lib/libfragtex.so",
         "lib/pkgconfig/fragtex.pc",
+        "libexec/fragtex/fragtex-scene-loader",
     ] {
         assert!(prefix.join(f).exists(), "{f} not installed");
     }
@@ -77,7 +78,9 @@ fn install_and_build_a_host_with_pkg_config() {
     assert!(ok && out.contains(&lib.display().to_string()), "{out}");
 
     // the renderer example, through the installed library: the horizon
-    // scene at 64 x 48 has no lights, so no shadow rays
+    // scene at 64 x 48 has no lights, so no shadow rays. The scene loads
+    // in the installed isolated loader, which the shared library finds
+    // from its own location (../libexec/fragtex/)
     if !cfg!(feature = "render") {
         eprintln!("c_render not built: the `render` feature is off");
         return;
@@ -102,7 +105,9 @@ fn install_and_build_a_host_with_pkg_config() {
             .arg(root.join("examples/scenes/horizon.usda"))
             .arg(&png)
             .args(["64", "48"])
-            .env("LD_LIBRARY_PATH", &lib),
+            .env("LD_LIBRARY_PATH", &lib)
+            .env_remove("FRAGTEX_SCENE_LOADER")
+            .env_remove("FRAGTEX_SCENE_ISOLATION"),
         "c_render",
     );
     assert!(ok, "c_render failed:\n{out}");
