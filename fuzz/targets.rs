@@ -52,11 +52,58 @@ pub fn packed(data: &[u8]) {
     probe(&Texture::new(tree));
 }
 
-/// Small trees of each kind for the filter target, built once. Values lie
-/// in [0, 1] and colour never exceeds alpha, so every mean (a convex
-/// combination) lies in [0, 1] too.
-fn trees() -> &'static [Texture; 3] {
-    static T: OnceLock<[Texture; 3]> = OnceLock::new();
+/// A texture for the lookup targets and the range of its texels per
+/// channel: every lookup's colour is a convex combination of texels (box or
+/// bilinear), so it lies in that range.
+struct Fixture {
+    texture: Texture,
+    lo: [f32; 4],
+    hi: [f32; 4],
+}
+
+impl Fixture {
+    /// `values` straight alpha (as `Texels::from_f32` takes them); the
+    /// range is of the premultiplied texels the tree holds. Channels past
+    /// the tree's are 0 in every lookup.
+    fn raster(values: &[f32], width: u32, height: u32, channels: u32) -> Fixture {
+        let c = channels as usize;
+        let mut lo = [0.0f32; 4];
+        let mut hi = [0.0f32; 4];
+        for k in 0..c {
+            let (mut l, mut h) = (f32::INFINITY, f32::NEG_INFINITY);
+            for px in values.chunks_exact(c) {
+                let alpha = if c == 2 || c == 4 { px[c - 1] } else { 1.0 };
+                let v = if k + 1 < c && (c == 2 || c == 4) {
+                    px[k] * alpha
+                } else {
+                    px[k]
+                };
+                (l, h) = (l.min(v), h.max(v));
+            }
+            (lo[k], hi[k]) = (l, h);
+        }
+        let texels = Texels::from_f32(values, width, height, channels, (width * channels) as usize)
+            .expect("fixture texels");
+        Fixture {
+            texture: build_texture(&texels, None).expect("fixture tree"),
+            lo,
+            hi,
+        }
+    }
+}
+
+/// SplitMix64, for reproducible fixture texels.
+fn mix(i: u64) -> f32 {
+    let mut z = i.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+}
+
+/// The `filter_extreme` target's small trees, built once (values in
+/// [0, 1], colour never above alpha).
+fn extreme_fixtures() -> &'static [Fixture; 3] {
+    static T: OnceLock<[Fixture; 3]> = OnceLock::new();
     T.get_or_init(|| {
         let grey: Vec<f32> = (0..13 * 9).map(|i| ((i * 7) % 11) as f32 / 10.0).collect();
         let rgba: Vec<f32> = (0..4 * 5 * 4).map(|i| ((i * 5) % 9) as f32 / 8.0).collect();
@@ -64,9 +111,55 @@ fn trees() -> &'static [Texture; 3] {
         let vector = fragtex::VectorTexture::checker(3, [1.0, 1.0, 0.0, 0.0], [0.0; 4], 2)
             .with_polygon(&[[0.1, 0.1], [0.8, 0.3], [0.4, 0.9]], [0.25, 0.5, 0.0, 0.0]);
         [
-            build_texture(&Texels::from_f32(&grey, 13, 9, 1, 13).unwrap(), None).unwrap(),
-            build_texture(&Texels::from_f32(&rgba, 4, 5, 4, 16).unwrap(), None).unwrap(),
-            Texture::new(fragtex::build_vector_tree(&vector, 6, None).unwrap()),
+            Fixture::raster(&grey, 13, 9, 1),
+            Fixture::raster(&rgba, 4, 5, 4),
+            Fixture {
+                texture: Texture::new(fragtex::build_vector_tree(&vector, 6, None).unwrap()),
+                lo: [0.0; 4],
+                hi: [1.0, 1.0, 0.0, 0.0],
+            },
+        ]
+    })
+}
+
+/// The `filter` target's textures, built once: a 64x64 grey of values in
+/// [0.25, 0.7] (a full-depth tree), a 37x23 RGBA whose channels have
+/// distinct ranges, and a vector texture.
+fn host_fixtures() -> &'static [Fixture; 3] {
+    static T: OnceLock<[Fixture; 3]> = OnceLock::new();
+    T.get_or_init(|| {
+        let grey: Vec<f32> = (0..64 * 64u64)
+            .map(|i| {
+                let (x, y) = (i % 64, i / 64);
+                let smooth = if (x / 8 + y / 8) % 2 == 0 { 0.6 } else { 0.35 };
+                smooth + 0.15 * (mix(i) - 0.5) * 2.0 / 1.5
+            })
+            .collect();
+        let rgba: Vec<f32> = (0..37 * 23u64)
+            .flat_map(|i| {
+                let a = 0.6 + 0.4 * mix(4 * i + 3);
+                [
+                    0.1 + 0.3 * mix(4 * i),
+                    0.3 + 0.25 * mix(4 * i + 1),
+                    0.2 * mix(4 * i + 2),
+                    a,
+                ]
+            })
+            .collect();
+        let vector =
+            fragtex::VectorTexture::checker(5, [0.9, 0.9, 0.0, 0.0], [0.2, 0.2, 0.0, 0.0], 1)
+                .with_polygon(
+                    &[[0.1, 0.2], [0.9, 0.35], [0.45, 0.95]],
+                    [0.5, 0.5, 0.0, 0.0],
+                );
+        [
+            Fixture::raster(&grey, 64, 64, 1),
+            Fixture::raster(&rgba, 37, 23, 4),
+            Fixture {
+                texture: Texture::new(fragtex::build_vector_tree(&vector, 9, None).unwrap()),
+                lo: [0.2, 0.0, 0.0, 0.0],
+                hi: [0.9, 0.0, 0.0, 0.0],
+            },
         ]
     })
 }
@@ -85,6 +178,9 @@ impl Bytes<'_> {
     fn u8(&mut self) -> u8 {
         self.take::<1>()[0]
     }
+    fn u16(&mut self) -> u16 {
+        u16::from_le_bytes(self.take())
+    }
     fn f64(&mut self) -> f64 {
         f64::from_le_bytes(self.take())
     }
@@ -99,12 +195,195 @@ impl Bytes<'_> {
     }
 }
 
-/// `filter_footprint` with arbitrary quads, delta and options.
+/// Which modes [`compare_modes`] runs beside the adaptive one, and their
+/// budgets (the paper's strips cost about 2 µs a strip, so fuzzing caps
+/// them to keep millions of executions an hour).
+#[derive(Clone, Copy)]
+struct Plan {
+    descent: Option<u32>,
+    strips: Option<u32>,
+}
+
+/// One footprint in the adaptive mode (with `budget`) and the modes `plan`
+/// names: all fail alike (with an input error) or all succeed; each colour
+/// is finite and within the texels' range (0 included where an axis wraps
+/// black); the adaptive and descent modes, which integrate the same
+/// level-`g` means with exact coverage, agree within 1e-5 when both cut at
+/// the same level (`outline_matches_descent` asks 1e-6 of ordinary
+/// footprints); strips, whose over-cover and truncation stay within
+/// `3 delta` of the exact integral as the adaptive mode's stay within
+/// `2 delta` (`error_within_what_delta_allows`), within `5 delta` times the
+/// channel's contrast of the descent (else of the adaptive result) when
+/// neither was coarsened.
+fn compare_modes(
+    quad: &fragtex::Quad,
+    fx: &Fixture,
+    delta: f64,
+    wrap: [Wrap; 2],
+    magnification: Magnification,
+    budget: u32,
+    plan: Plan,
+) {
+    let run = |mode, budget| {
+        let o = FilterOptions {
+            wrap,
+            mode,
+            magnification,
+            budget,
+        };
+        (o, filter_footprint(quad, &fx.texture, delta, &o))
+    };
+    let a = run(Mode::Adaptive, budget);
+    let d = plan.descent.map(|b| run(Mode::Descent, b));
+    let s = plan.strips.map(|b| run(Mode::Strips, b));
+    let what = |o: &FilterOptions| format!("{quad:?} delta {delta:e} {o:?}");
+    // outside the unit square a black axis reads transparent black
+    let lo = if wrap.contains(&Wrap::Black) {
+        fx.lo.map(|l| l.min(0.0))
+    } else {
+        fx.lo
+    };
+    let mut ok = 0;
+    let runs = [Some(&a), d.as_ref(), s.as_ref()];
+    for (o, r) in runs.iter().flatten().map(|x| (&x.0, &x.1)) {
+        match r {
+            Ok(f) => {
+                for (k, (&c, (&l, &h))) in f.colour.iter().zip(lo.iter().zip(&fx.hi)).enumerate() {
+                    assert!(
+                        c.is_finite() && c >= l - 2e-4 && c <= h + 2e-4,
+                        "channel {k} = {c} outside the texels' [{l}, {h}] for {}: {f:?}",
+                        what(o)
+                    );
+                }
+                ok += 1;
+            }
+            Err(Error::NonFinite(_) | Error::InvalidArgument(_)) => {}
+            Err(e) => panic!("unexpected error kind for {}: {e}", what(o)),
+        }
+    }
+    let ran = runs.iter().flatten().count();
+    assert!(
+        ok == 0 || ok == ran,
+        "some modes fail, some succeed for {}: {a:?} {d:?} {s:?}",
+        what(&a.0)
+    );
+    let Ok(fa) = &a.1 else { return };
+    let fd = d.as_ref().and_then(|d| d.1.as_ref().ok());
+    let fs = s.as_ref().and_then(|s| s.1.as_ref().ok());
+    if let Some(fd) = fd
+        && !fa.coarsened
+        && !fd.coarsened
+        && fa.level_used == fd.level_used
+    {
+        for k in 0..4 {
+            assert!(
+                (fa.colour[k] - fd.colour[k]).abs() <= 1e-5,
+                "adaptive {:?} and descent {:?} differ for {}",
+                fa.colour,
+                fd.colour,
+                what(&a.0)
+            );
+        }
+    }
+    let reference = fd
+        .filter(|f| !f.coarsened)
+        .or((!fa.coarsened).then_some(fa));
+    if let (Some(fs), Some(r)) = (fs, reference)
+        && !fs.coarsened
+        && delta <= 0.5
+    {
+        for (k, (&l, &h)) in lo.iter().zip(&fx.hi).enumerate() {
+            let bound = 5.0 * delta * f64::from(h - l) + 1e-5;
+            assert!(
+                f64::from((fs.colour[k] - r.colour[k]).abs()) <= bound,
+                "strips {:?} and the exact-coverage modes' {:?} differ by more than 5 delta for {}",
+                fs.colour,
+                r.colour,
+                what(&a.0)
+            );
+        }
+    }
+}
+
+const WRAPS: [Wrap; 4] = [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror, Wrap::Black];
+
+/// `filter_footprint` over footprints of the sizes hosts send: a
+/// parallelogram from a sixteenth of a texel to 512 texels long, up to 64
+/// times thinner, at any angle, its corners moved by up to 0.4 of its
+/// width (or, one input in eight, of its length: any quad), within three
+/// tiles of the origin; the deltas renderers use; the default budget
+/// (one input in eight a small one). Every input runs the adaptive mode
+/// (what hosts call); the descent runs on every footprint up to 32 texels
+/// long and one longer in 16, the strips on one input in 32
+/// ([`compare_modes`]): cheap per input, so the lookup's paths get
+/// millions of executions a minute.
 pub fn filter(data: &[u8]) {
     let mut b = Bytes(data);
     let sel = b.u8();
+    let fx = &host_fixtures()[usize::from(sel & 3) % 3];
+    let wrap = [
+        WRAPS[usize::from((sel >> 2) & 3)],
+        WRAPS[usize::from((sel >> 4) & 3)],
+    ];
+    let magnification = if sel & 0x40 == 0 {
+        Magnification::Box
+    } else {
+        Magnification::Bilinear
+    };
+    let wild = sel & 0x80 != 0 && b.0.first().is_some_and(|x| x & 7 == 0);
+    let dsel = b.u8();
+    let delta = [0.5, 0.2, 0.1, 0.05, 0.05, 0.02, 0.01, 0.005][usize::from(dsel & 7)];
+    let budget = if dsel >> 3 >= 28 {
+        1 << (dsel >> 3 & 3)
+    } else {
+        fragtex::lookup::filter::DEFAULT_BUDGET
+    };
+    let tree = fx.texture.tree();
+    let (w, h) = (f64::from(tree.width()), f64::from(tree.height()));
+    let centre = [
+        f64::from(b.u16()) / 65536.0 * 6.0 - 3.0,
+        f64::from(b.u16()) / 65536.0 * 6.0 - 3.0,
+    ];
+    // long side 2^-4 .. 2^9 texels, short side down to 1/64 of it
+    let long = (f64::from(b.u8()) / 255.0 * 13.0 - 4.0).exp2();
+    let short = long / (f64::from(b.u8()) / 255.0 * 6.0).exp2();
+    let angle = f64::from(b.u16()) / 65536.0 * std::f64::consts::TAU;
+    let (c, s) = (angle.cos(), angle.sin());
+    let u = [c * long / 2.0, s * long / 2.0];
+    let v = [-s * short / 2.0, c * short / 2.0];
+    let jitter = if wild { long } else { short } * 0.4 / 128.0;
+    let mut quad = [[0.0; 2]; 4];
+    for (k, (su, sv)) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let j = [f64::from(b.u8() as i8), f64::from(b.u8() as i8)];
+        let texels = [
+            su * u[0] + sv * v[0] + j[0] * jitter,
+            su * u[1] + sv * v[1] + j[1] * jitter,
+        ];
+        quad[k] = [centre[0] + texels[0] / w, centre[1] + texels[1] / h];
+    }
+    // descent on every footprint up to 32 texels long and one in 16
+    // longer; strips on one in 32 (up to 64 texels, delta >= 0.02)
+    let p = b.u8();
+    let plan = Plan {
+        descent: (long <= 32.0 || p & 15 == 0).then_some(budget),
+        strips: (p & 31 == 1 && long <= 64.0 && delta >= 0.02).then_some(budget.min(256)),
+    };
+    compare_modes(&quad, fx, delta, wrap, magnification, budget, plan);
+}
+
+/// `filter_footprint` with arbitrary quads (raw f64 bits: NaN, huge, tiny,
+/// far away), delta and options. Every input runs the three modes
+/// ([`compare_modes`]; the descent's budget capped at 4096, the strips' at
+/// 128); the input's mode byte, which chose one mode before the comparison
+/// existed, is unused.
+pub fn filter_extreme(data: &[u8]) {
+    let mut b = Bytes(data);
+    let sel = b.u8();
     let small = sel & 0x80 != 0;
-    let tree = &trees()[usize::from(sel & 0x7f) % 3];
+    let fx = &extreme_fixtures()[usize::from(sel & 0x7f) % 3];
     let mut quad = [[0.0; 2]; 4];
     for p in &mut quad {
         *p = [b.coord(small), b.coord(small)];
@@ -114,38 +393,22 @@ pub fn filter(data: &[u8]) {
     } else {
         b.f64()
     };
-    let wraps = [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror, Wrap::Black];
     let w = b.u8();
     let m = b.u8();
     // Budgets above 2^16 squares are the caller asking for long lookups.
     let budget = u32::from(u16::from_le_bytes(b.take()));
-    let opts = FilterOptions {
-        wrap: [wraps[usize::from(w & 3)], wraps[usize::from((w >> 2) & 3)]],
-        mode: match (m & 1, m & 4) {
-            (0, 0) => Mode::Adaptive,
-            (0, _) => Mode::Descent,
-            _ => Mode::Strips,
-        },
-        magnification: if m & 2 == 0 {
-            Magnification::Box
-        } else {
-            Magnification::Bilinear
-        },
-        budget,
+    let wrap = [WRAPS[usize::from(w & 3)], WRAPS[usize::from((w >> 2) & 3)]];
+    let magnification = if m & 2 == 0 {
+        Magnification::Box
+    } else {
+        Magnification::Bilinear
     };
-    match filter_footprint(&quad, tree, delta, &opts) {
-        Ok(f) => {
-            for c in f.colour {
-                assert!(
-                    c.is_finite() && (-1e-3..=1.0 + 1e-3).contains(&c),
-                    "colour {:?} outside [0, 1] for {quad:?} delta {delta} {opts:?}: {f:?}",
-                    f.colour
-                );
-            }
-        }
-        Err(Error::NonFinite(_) | Error::InvalidArgument(_)) => {}
-        Err(e) => panic!("unexpected error kind: {e}"),
-    }
+    // the descent's and the strips' budgets capped (strips cost ~2 us each)
+    let plan = Plan {
+        descent: Some(budget.min(4096)),
+        strips: Some(budget.min(128)),
+    };
+    compare_modes(&quad, fx, delta, wrap, magnification, budget, plan);
 }
 
 /// SVG parser and vector tree builder (depth 6, so each input is quick).

@@ -1,20 +1,22 @@
 #!/usr/bin/env bash
-# Short fuzzing campaign: runs every fuzz target (fuzz/fuzz_targets) for
-# SECONDS each (default 60) with cargo-fuzz on the stable toolchain
-# (`-s none`: libFuzzer with coverage, no sanitizer; optimised, with debug
+# Fuzzing campaign: runs every fuzz target (fuzz/fuzz_targets) for
+# SECONDS each (default 60; CI runs 20; `scripts/fuzz.sh 3600` is the long
+# campaign, whose counts docs/fuzzing.md records) with cargo-fuzz on the
+# stable toolchain (`-s none`: libFuzzer with coverage, no sanitizer; optimised, with debug
 # assertions and overflow checks). Starts from the seed
 # corpus fuzz/corpus/TARGET plus fuzz/regressions/TARGET; new inputs go to a
 # scratch corpus, not the repository. Prints executions per target; exits
 # non-zero if any target crashes (the input is saved under
 # fuzz/artifacts/TARGET/: fix the bug, then move it to fuzz/regressions/TARGET
-# so tests/fuzz_corpus.rs replays it on every test run).
+# so tests/fuzz_corpus.rs replays it on every test run). The summary line
+# gives libFuzzer's final coverage: cov (edges) and ft (features).
 # Usage: scripts/fuzz.sh [SECONDS] [TARGET...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-60}
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(packed filter svg image usd)
+[ ${#targets[@]} -gt 0 ] || targets=(packed filter filter_extreme svg image usd)
 
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --version 0.13.2 --locked --quiet
 # instrumented builds in their own target dir (FUZZ_TARGET_DIR overrides)
@@ -34,9 +36,11 @@ for t in "${targets[@]}"; do
   rc=$?
   set -e
   execs=$(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}' | tail -1 || true)
-  cov=$(grep -E '#[0-9]+[[:space:]]+(DONE|pulse|NEW|REDUCE)' "$log" | tail -1 | grep -oE 'cov: [0-9]+' || true)
+  last=$(grep -E '#[0-9]+[[:space:]]+(DONE|pulse|NEW|REDUCE|INITED)' "$log" | tail -1 || true)
+  cov=$(echo "$last" | grep -oE 'cov: [0-9]+' || true)
+  ft=$(echo "$last" | grep -oE 'ft: [0-9]+' || true)
   if [ $rc -eq 0 ]; then
-    echo "fuzz $t: ${execs:-?} executions in ${secs} s, ${cov:-cov: ?}, no crash"
+    echo "fuzz $t: ${execs:-?} executions in ${secs} s, ${cov:-cov: ?}, ${ft:-ft: ?}, no crash"
   else
     echo "fuzz $t: FAILED after ${execs:-?} executions (exit $rc); last lines:"
     tail -n 30 "$log"

@@ -46,6 +46,11 @@ fn filter_corpus() {
 }
 
 #[test]
+fn filter_extreme_corpus() {
+    replay("filter_extreme", targets::filter_extreme);
+}
+
+#[test]
 fn svg_corpus() {
     replay("svg", targets::svg);
 }
