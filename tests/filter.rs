@@ -558,6 +558,57 @@ fn hard_case_subnormal_and_tiny_coordinates_stay_in_range() {
     assert!(looked > 2_500, "{looked} lookups succeeded");
 }
 
+/// Bow-ties whose crossing lies a hair (1e-62 and less) from a corner, and
+/// corners a hair off an edge: fuzzing's `near-crossing-bow-tie-area` had
+/// its crossing missed by the ratio test, was split as a simple quad into
+/// overlapping triangles, and gave 0.498 where the footprint's mean is
+/// 0.139. Every such quad's adaptive result now matches the descent
+/// (1e-5) and point sampling of its outline (0.02: the sampling's noise).
+#[test]
+fn hard_case_near_degenerate_bow_ties_keep_their_area() {
+    let t = grey(13, 9, |x, y| ((x * 7 + y * 13 * 7) % 11) as f32 / 10.0);
+    let base = [0.0, 0.05, 0.3, 0.25, -0.25, 0.7];
+    let hair = [0.0, 1e-62, -4.67e-62, 1e-312, 5e-315, 1e-17, -1e-9];
+    let mut rng = fragtex::yardstick::reference::SplitMix(0x5eed_0015);
+    let mut pick = |n: usize| (rng.next_u64() % n as u64) as usize;
+    let mut quads: Vec<Quad> = vec![[
+        [0.300_000_000_000_010_5, 4.667_308_284_293_609e-62],
+        [1.039_778_002_35e-312, 1.039_777_937_573e-312],
+        [0.0, 0.299_999_999_813_735_5],
+        [0.05, 5.388_205_013e-315],
+    ]];
+    for _ in 0..600 {
+        quads.push(std::array::from_fn(|_| {
+            [
+                base[pick(base.len())] + hair[pick(hair.len())],
+                base[pick(base.len())] + hair[pick(hair.len())],
+            ]
+        }));
+    }
+    let mut compared = 0;
+    for q in &quads {
+        let Ok(fp) = Footprint::new(q) else { continue };
+        if fp.kind != fragtex::lookup::quad::Kind::Area || fp.area < 1e-3 {
+            continue;
+        }
+        let a = filter_footprint(q, &t, 0.01, &opts(Mode::Adaptive)).unwrap();
+        let d = filter_footprint(q, &t, 0.01, &opts(Mode::Descent)).unwrap();
+        let s = supersampled(t.tree(), q, REPEAT, 160, 1).unwrap()[0];
+        assert!(
+            (a.colour[0] - d.colour[0]).abs() < 1e-5,
+            "{q:?}: adaptive {a:?} descent {d:?}"
+        );
+        assert!(
+            (f64::from(a.colour[0]) - s).abs() < 0.02,
+            "{q:?}: adaptive {} sampled {s} (area {})",
+            a.colour[0],
+            fp.area
+        );
+        compared += 1;
+    }
+    assert!(compared > 150, "{compared} quads compared");
+}
+
 #[test]
 fn hard_case_grazing_sliver_is_bounded_and_flagged() {
     // a horizon-like sliver: 3 texels wide, 40 tiles long, at a tiny delta;

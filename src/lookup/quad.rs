@@ -96,23 +96,38 @@ pub struct Footprint {
     pub kind: Kind,
 }
 
+/// Orientation of `c` against the line `a -> b`: positive when `a, b, c`
+/// turn counter-clockwise (y up), negative clockwise, 0 collinear. The sign
+/// is exact (Shewchuk's adaptive predicate); the value is the determinant
+/// to about the last bit.
+fn orient(a: Pt, b: Pt, c: Pt) -> f64 {
+    let p = |p: Pt| robust::Coord { x: p[0], y: p[1] };
+    robust::orient2d(p(a), p(b), p(c))
+}
+
+/// Strictly opposite signs (a zero is on neither side).
+fn opposite(a: f64, b: f64) -> bool {
+    (a < 0.0 && b > 0.0) || (a > 0.0 && b < 0.0)
+}
+
 /// Proper crossing point of segments `p0-p1` and `q0-q1`, if they cross in
-/// their interiors.
+/// their interiors. Decided by exact orientation signs: a crossing a hair
+/// from a segment's end is still one (the ratio test `0 < u < 1` rounded
+/// such a `u` to 1, and the bow-tie was then split as a simple quad into
+/// overlapping triangles: found by fuzzing,
+/// `fuzz/regressions/filter_extreme/near-crossing-bow-tie-area`). The point
+/// is placed by the parameter along `p0-p1`, which the signs keep in
+/// `[0, 1]`.
 fn crossing(p0: Pt, p1: Pt, q0: Pt, q1: Pt) -> Option<Pt> {
-    let r = [p1[0] - p0[0], p1[1] - p0[1]];
-    let s = [q1[0] - q0[0], q1[1] - q0[1]];
-    let den = r[0] * s[1] - r[1] * s[0];
-    if den == 0.0 {
+    if !opposite(orient(p0, p1, q0), orient(p0, p1, q1)) {
         return None;
     }
-    let qp = [q0[0] - p0[0], q0[1] - p0[1]];
-    let t = (qp[0] * s[1] - qp[1] * s[0]) / den;
-    let u = (qp[0] * r[1] - qp[1] * r[0]) / den;
-    if t > 0.0 && t < 1.0 && u > 0.0 && u < 1.0 {
-        Some([p0[0] + t * r[0], p0[1] + t * r[1]])
-    } else {
-        None
+    let (d0, d1) = (orient(q0, q1, p0), orient(q0, q1, p1));
+    if !opposite(d0, d1) {
+        return None;
     }
+    let t = d0 / (d0 - d1);
+    Some([p0[0] + t * (p1[0] - p0[0]), p0[1] + t * (p1[1] - p0[1])])
 }
 
 fn ccw(pts: &[Pt]) -> Poly {
@@ -124,14 +139,13 @@ fn ccw(pts: &[Pt]) -> Poly {
 }
 
 /// A simple quad as convex CCW parts: itself, or two triangles split at
-/// the reflex corner.
+/// the reflex corner (found by exact orientation, so a corner a hair from
+/// straight is classified right).
 fn convex_parts(q: &[Pt; 4]) -> Vec<Poly> {
-    let orient = signed_area(q).signum();
-    let turn = |i: usize| {
-        let (a, b, c) = (q[(i + 3) % 4], q[i], q[(i + 1) % 4]);
-        (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
-    };
-    match (0..4).find(|&i| turn(i) * orient < 0.0) {
+    let area = signed_area(q);
+    // a straight corner (turn 0) is not reflex
+    let reflex = |i: usize| opposite(orient(q[(i + 3) % 4], q[i], q[(i + 1) % 4]), area);
+    match (0..4).find(|&i| reflex(i)) {
         None => vec![ccw(q)],
         Some(r) => vec![
             ccw(&[q[r], q[(r + 1) % 4], q[(r + 2) % 4]]),
@@ -339,6 +353,29 @@ mod tests {
         assert_eq!(f.polys().len(), 2);
         assert!((f.area - 1.0).abs() < 1e-15);
         assert!(f.areas.iter().all(|a| (a - 0.5).abs() < 1e-15));
+    }
+
+    /// A bow-tie whose crossing lies 1e-63 from a corner (fuzzing's
+    /// `near-crossing-bow-tie-area`): two lobes, the area of the triangle
+    /// they nearly are, not the 11 times larger area of two overlapping
+    /// triangles.
+    #[test]
+    fn bow_tie_crossing_a_hair_from_a_corner_is_a_bow_tie() {
+        let q: Quad = [
+            [0.300_000_000_000_010_5, 4.667_308_284_293_609e-62],
+            [1.039_778_002_35e-312, 1.039_777_937_573e-312],
+            [0.0, 0.299_999_999_813_735_5],
+            [0.05, 5.388_205_013e-315],
+        ];
+        let f = Footprint::new(&q).unwrap();
+        assert_eq!(f.kind, Kind::Area);
+        // the triangle (0, 0), (0, c.t), (0.05, 0)
+        let want = 0.5 * 0.05 * q[2][1];
+        assert!((f.area - want).abs() < 1e-15, "{} vs {want}", f.area);
+        // the same corners with the sliver gone: D on AB, the same triangle
+        let clean: Quad = [[0.3, 0.0], [0.0, 0.0], [0.0, 0.3], [0.05, 0.0]];
+        let f = Footprint::new(&clean).unwrap();
+        assert!((f.area - 0.0075).abs() < 1e-15, "{}", f.area);
     }
 
     #[test]
