@@ -181,9 +181,16 @@ fn deflated_package_entries_are_refused() {
 #[test]
 fn hostile_regressions_are_refused() {
     let want = [
-        ("usda-brace-reference-hang.usda", "is its own parent"),
-        ("usda-brace-target-stack-overflow.usda", "is its own parent"),
-        ("usda-self-parent-path-hang.usda", "is its own parent"),
+        ("usda-brace-reference-hang.usda", "not a valid USD path"),
+        (
+            "usda-brace-target-stack-overflow.usda",
+            "not a valid USD path",
+        ),
+        ("usda-self-parent-path-hang.usda", "not a valid USD path"),
+        (
+            "usda-variant-brace-target-stack-overflow.usda",
+            "not a valid USD path",
+        ),
         ("usda-deep-dictionary-1000.usda", "nest deeper than"),
         ("usda-reference-fan-out-bomb.usda", "prim-index nodes"),
         ("usdc-dict-backward-offset-hang.usdc", "dictionary"),
@@ -194,6 +201,7 @@ fn hostile_regressions_are_refused() {
         ("usdc-huge-decompressed-size.usdc", "FIELDSETS"),
         ("usdc-reader-index-panic.usdc", "FIELDSETS"),
         ("usdz-deflate-bomb.usdz", "must be stored uncompressed"),
+        ("usda-xform-op-token-hang.usda", "xformOpOrder: \"xformO"),
     ];
     let dir = fuzz_dir().join("regressions/usd");
     let mut files: Vec<String> = std::fs::read_dir(&dir)
@@ -293,12 +301,38 @@ fn fan_out_is_estimated_and_bounded() {
 fn path_elements_that_loop_are_refused() {
     use fragtex_render::scene::guard::composition::path_terminates;
     use openusd::sdf::Path as P;
-    for good in ["/A/B", "/A{v=x}B.c:d", "/A.rel", "/", "../X", "/A{v=}"] {
+    for good in [
+        "/A/B",
+        "/A{v=x}B.c:d",
+        "/A.rel",
+        "/",
+        "../X",
+        "../../X/Y.z",
+        ".",
+        ".outputs:rgb",
+        "A/B",
+        "/A{v=}",
+        "/A{v=x}{w=y-z}B{u=1}C",
+        "/A.rel[/B/C.d].e",
+    ] {
         path_terminates(&P::new(good).unwrap(), 512).unwrap_or_else(|e| panic!("{good}: {e}"));
     }
-    for bad in ["/A/M}", "/Foo}", "/A.b}"] {
+    // `/W{..}Aorld/M}` has a shortening parent() chain; stripped of its
+    // variant selection it is its own parent (fuzzing's stack overflow,
+    // fuzz/regressions/usd/usda-variant-brace-target-stack-overflow.usda)
+    for bad in [
+        "/A/M}",
+        "/Foo}",
+        "/A.b}",
+        "/W/World{size=big}Aorld/M}",
+        "/A{v}",
+        "/A//B",
+        "/A.b.c",
+        "/A.rel[B]",
+        "/A B",
+    ] {
         let e = path_terminates(&P::new(bad).unwrap(), 512).unwrap_err();
-        assert!(e.contains("its own parent"), "{bad}: {e}");
+        assert!(e.contains("not a valid USD path"), "{bad}: {e}");
     }
     let long = format!("/{}", vec!["a"; 600].join("/"));
     assert!(path_terminates(&P::new(&long).unwrap(), 512).is_err());

@@ -162,6 +162,8 @@ impl Loader<'_> {
 
     /// Attribute value, `None` if unauthored or blocked.
     fn val(&self, prim: &usd::Prim, name: &str) -> R<Option<sdf::Value>> {
+        // names can come from the file (xformOpOrder, varname)
+        super::guard::property_name(name).map_err(|e| format!("{}: {e}", prim.path().as_str()))?;
         let attr = prim.attribute(name);
         let v = attr
             .get_at::<sdf::Value>(self.time)

@@ -6,9 +6,12 @@
 //! strictly shorter down to `/`. A path ending in a stray `}` (`/World/M}`,
 //! or a path literal that ran over a broken `>`) is its own parent, and
 //! every ancestor walk in pcp then loops forever or recurses until the stack
-//! overflows. Every spec path and every path a composition arc, relationship
-//! or connection holds must have a chain that shortens at each step, at
-//! most `2 * max_depth` steps long, of at most [`MAX_PATH_BYTES`].
+//! overflows; a path that only becomes such once pcp strips its variant
+//! selections (`/W{v=x}A/M}`) overflows the stack too. Every spec path and
+//! every path a composition arc, relationship or connection holds must
+//! follow the Sdf path grammar ([`path_syntax`]) and have a chain that
+//! shortens at each step, at most `2 * max_depth` steps long, of at most
+//! [`MAX_PATH_BYTES`].
 //!
 //! **Fan-out.** Internal references, payloads, inherits and specializes copy
 //! a subtree's namespace under another prim; nested, a few dozen arcs make
@@ -33,8 +36,9 @@ pub const MAX_PATH_BYTES: usize = 16 * 1024;
 
 type R<T> = Result<T, String>;
 
-/// Check that `p`'s `parent()` chain ends, getting shorter at each step,
-/// within `max_steps` steps.
+/// Check that `p` is a well-formed path ([`path_syntax`]) and that its
+/// `parent()` chain ends, getting shorter at each step, within `max_steps`
+/// steps.
 pub fn path_terminates(p: &sdf::Path, max_steps: usize) -> R<()> {
     let s = p.as_str();
     if s.len() > MAX_PATH_BYTES {
@@ -44,6 +48,7 @@ pub fn path_terminates(p: &sdf::Path, max_steps: usize) -> R<()> {
             s.len()
         ));
     }
+    path_syntax(s).map_err(|e| format!("path <{}> is not a valid USD path: {e}", head(s)))?;
     let mut cur = p.clone();
     for _ in 0..=max_steps {
         match cur.parent() {
@@ -62,6 +67,151 @@ pub fn path_terminates(p: &sdf::Path, max_steps: usize) -> R<()> {
         "path <{}> has more than {max_steps} elements",
         head(s)
     ))
+}
+
+/// Check `s` against the Sdf path grammar: absolute (`/A/B`) or relative
+/// (`../A`, `A/B`, `.`, `.prop`); prim names are identifiers, each may be
+/// followed by variant selections `{set=sel}` (and a prim inside the
+/// variant: `/A{v=x}B`); one property at the end, a namespaced name, with
+/// at most one relationship target `[/path]` and a relational attribute
+/// `.name` after it.
+///
+/// openusd 0.6's usda parser accepts any text between `<` and `>` as a
+/// path, and its path operations assume the grammar: `/A/M}` is its own
+/// `parent()`, and `/W{v=x}A/M}` has a shortening parent chain but becomes
+/// such a path once pcp strips its variant selection (fuzzing: a stack
+/// overflow in composition, `fuzz/regressions/usd/`). Checking the grammar
+/// catches every such path, not just the ones whose own chain loops.
+pub fn path_syntax(s: &str) -> R<()> {
+    let mut p = Parser { s, at: 0 };
+    if s.is_empty() {
+        return Ok(());
+    }
+    if p.eat("/") {
+        if p.done() {
+            return Ok(());
+        }
+        p.prims()?;
+    } else {
+        while p.eat("..") {
+            if p.done() || p.peek() == Some('.') {
+                break;
+            }
+            p.expect("/")?;
+        }
+        if p.done() {
+            return Ok(());
+        }
+        if p.peek() == Some('.') {
+            if p.s[p.at..] == *"." {
+                return Ok(());
+            }
+        } else {
+            p.prims()?;
+        }
+    }
+    if p.eat(".") {
+        p.property()?;
+    }
+    p.end()
+}
+
+/// A cursor over a path's text for [`path_syntax`].
+struct Parser<'a> {
+    s: &'a str,
+    at: usize,
+}
+
+impl Parser<'_> {
+    fn peek(&self) -> Option<char> {
+        self.s[self.at..].chars().next()
+    }
+    fn done(&self) -> bool {
+        self.at == self.s.len()
+    }
+    fn eat(&mut self, t: &str) -> bool {
+        let ok = self.s[self.at..].starts_with(t);
+        if ok {
+            self.at += t.len();
+        }
+        ok
+    }
+    fn expect(&mut self, t: &str) -> R<()> {
+        if self.eat(t) {
+            Ok(())
+        } else {
+            Err(self.unexpected(&format!("`{t}`")))
+        }
+    }
+    fn unexpected(&self, want: &str) -> String {
+        match self.peek() {
+            Some(c) => format!("{c:?} at byte {} where {want} belongs", self.at),
+            None => format!("the path ends where {want} belongs"),
+        }
+    }
+    /// The longest run of identifier characters (with `:` if `colons`).
+    fn name(&mut self, colons: bool, what: &str) -> R<()> {
+        let rest = &self.s[self.at..];
+        let n = rest
+            .char_indices()
+            .find(|&(_, c)| !(c.is_alphanumeric() || c == '_' || (colons && c == ':')))
+            .map_or(rest.len(), |(i, _)| i);
+        if !super::usdc::ident(&rest[..n], colons) {
+            return Err(self.unexpected(what));
+        }
+        self.at += n;
+        Ok(())
+    }
+    /// Prim names separated by `/`, each with its variant selections.
+    fn prims(&mut self) -> R<()> {
+        loop {
+            self.name(false, "a prim name")?;
+            while self.eat("{") {
+                self.name(false, "a variant set name")?;
+                self.expect("=")?;
+                let rest = &self.s[self.at..];
+                let n = rest
+                    .char_indices()
+                    .find(|&(_, c)| !(c.is_alphanumeric() || "_-|.".contains(c)))
+                    .map_or(rest.len(), |(i, _)| i);
+                self.at += n;
+                self.expect("}")?;
+                // a prim inside the variant follows the selection directly
+                if self.peek().is_some_and(|c| c.is_alphabetic() || c == '_') {
+                    self.name(false, "a prim name")?;
+                }
+            }
+            if !self.eat("/") {
+                return Ok(());
+            }
+        }
+    }
+    /// A property name, a target `[path]`, a relational attribute.
+    fn property(&mut self) -> R<()> {
+        self.name(true, "a property name")?;
+        if self.eat("[") {
+            let close = self.s[self.at..]
+                .find(']')
+                .ok_or_else(|| self.unexpected("`]`"))?;
+            let target = &self.s[self.at..self.at + close];
+            if !target.starts_with('/') || target.contains('[') {
+                return Err(self.unexpected("an absolute target path"));
+            }
+            path_syntax(target)?;
+            self.at += close + 1;
+            if self.eat(".") {
+                self.name(true, "a property name")?;
+            }
+        }
+        Ok(())
+    }
+    fn end(&self) -> R<()> {
+        if self.done() {
+            Ok(())
+        } else {
+            Err(self.unexpected("the end of the path"))
+        }
+    }
 }
 
 fn head(s: &str) -> String {
@@ -184,6 +334,9 @@ pub fn check(
     for p in &specs {
         path_terminates(p, max_steps)?;
         let ty = data.spec_type(p);
+        if ty == Some(SpecType::Attribute) && p.as_str().ends_with(".xformOpOrder") {
+            xform_op_names(data, p)?;
+        }
         match ty {
             Some(SpecType::Prim) => {
                 let parent = p.parent().unwrap_or_else(sdf::Path::abs_root);
@@ -243,6 +396,28 @@ pub fn check(
         }
     }
     simulate(&children, &variants, &arcs, &external, max_depth, max_nodes)
+}
+
+/// The ops `xformOpOrder` names are attributes the loader reads: each must
+/// be a property name (`!invert!` and `!resetXformStack!` aside), else the
+/// path it makes cannot be walked ([`super::property_name`]).
+fn xform_op_names(data: &dyn AbstractData, p: &sdf::Path) -> R<()> {
+    let Ok(Some(v)) = data.try_field(p, "default") else {
+        return Ok(());
+    };
+    let names: Vec<&str> = match v.as_ref() {
+        Value::TokenVec(t) => t.iter().map(|t| t.as_str()).collect(),
+        Value::StringVec(s) => s.iter().map(String::as_str).collect(),
+        _ => return Ok(()),
+    };
+    for n in names {
+        if n == "!resetXformStack!" {
+            continue;
+        }
+        let n = n.strip_prefix("!invert!").unwrap_or(n);
+        super::property_name(n).map_err(|e| format!("{}: xformOpOrder: {e}", head(p.as_str())))?;
+    }
+    Ok(())
 }
 
 /// The namespace composition walk of [`check`]'s module docs.

@@ -179,6 +179,23 @@ pub fn check_package(bytes: &[u8], limits: &Limits) -> R<()> {
     Ok(())
 }
 
+/// Check a property name fragtex is about to query (a name can come from
+/// the file: `xformOpOrder`'s tokens, a texture's `varname`): a namespaced
+/// identifier. Anything else makes a path openusd cannot walk (a token
+/// holding `}` and newlines made a `parent()` loop inside pcp: fuzzing,
+/// `fuzz/regressions/usd/usda-xform-op-token-hang.usda`).
+pub fn property_name(name: &str) -> R<()> {
+    if usdc::ident(name, true) {
+        Ok(())
+    } else {
+        let mut shown: String = name.chars().take(60).collect();
+        if shown.len() < name.len() {
+            shown.push('…');
+        }
+        Err(format!("{shown:?} is not a valid property name"))
+    }
+}
+
 /// Read a whole regular file of at most `max` bytes, failing (not
 /// aborting) when it cannot be held. FIFOs and devices are refused: reading
 /// them could block forever or never end.

@@ -1012,7 +1012,9 @@ fn truncate(s: &str) -> String {
     s.chars().take(60).collect()
 }
 
-fn ident(s: &str, colons: bool) -> bool {
+/// A USD identifier (letter or `_`, then letters, digits, `_`); with
+/// `colons`, a namespaced property name (`a:b:c`).
+pub fn ident(s: &str, colons: bool) -> bool {
     let mut c = s.chars();
     matches!(c.next(), Some(ch) if ch.is_alphabetic() || ch == '_')
         && c.all(|ch| ch.is_alphanumeric() || ch == '_' || (colons && ch == ':'))
