@@ -32,15 +32,15 @@ if [ -x tests/usd/run.sh ]; then
 fi
 
 # A short fuzzing campaign (scripts/fuzz.sh): FRAGTEX_FUZZ_SECONDS per target
-# (default 20; 0 skips it), on FRAGTEX_FUZZ_TARGETS (default all but `usd`,
-# whose open crashes are inside openusd 0.6, see fuzz/known-issues/). The
-# corpora and regressions are also replayed by tests/fuzz_corpus.rs above.
+# (default 20; 0 skips it), on FRAGTEX_FUZZ_TARGETS (default all of them,
+# `usd` on .usda, .usdc and .usdz inputs). The corpora and regressions are
+# also replayed by tests/fuzz_corpus.rs and render/tests/fuzz_corpus_usd.rs.
 # The instrumented build costs ~10 min cold on 2 cores.
 fuzz_secs=${FRAGTEX_FUZZ_SECONDS:-20}
 if [ "$fuzz_secs" != 0 ]; then
   step "fuzzing campaign (${fuzz_secs} s per target)"
   # shellcheck disable=SC2086
-  scripts/fuzz.sh "$fuzz_secs" ${FRAGTEX_FUZZ_TARGETS:-packed filter svg image}
+  scripts/fuzz.sh "$fuzz_secs" ${FRAGTEX_FUZZ_TARGETS:-packed filter filter_extreme svg image usd}
 fi
 
 step "all tests passed"
