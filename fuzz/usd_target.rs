@@ -37,6 +37,6 @@ pub fn usd(data: &[u8]) {
     if std::fs::write(&path, data).is_err() {
         return;
     }
-    let _ = fragtex_render::scene::usd::load_with(&path, &FUZZ_LIMITS);
+    let _ = fragtex_render::scene::usd::load_with(&path, None, &FUZZ_LIMITS);
     let _ = std::fs::remove_file(&path);
 }

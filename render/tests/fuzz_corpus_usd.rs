@@ -67,7 +67,7 @@ fn usd_seeds_load_within_the_fuzz_limits() {
     let mut n = 0;
     for e in std::fs::read_dir(&dir).unwrap() {
         let p = e.unwrap().path();
-        let s = fragtex_render::scene::usd::load_with(&p, &targets::FUZZ_LIMITS)
+        let s = fragtex_render::scene::usd::load_with(&p, None, &targets::FUZZ_LIMITS)
             .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         assert!(!s.prims.is_empty(), "{}", p.display());
         n += 1;

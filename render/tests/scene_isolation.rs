@@ -114,6 +114,8 @@ fn scenes_round_trip_through_the_child() {
         scenes.join("objects.usda"),
         scenes.join("lit.usda"),
         scenes.join("horizon_zoneplate.usda"),
+        // dome light, PointInstancer, cutouts, normal maps (issue 16 types)
+        scenes.join("foliage.usda"),
         seeds.join("objects.usdz"),
         seeds.join("arcs.usdc"),
     ] {
@@ -128,6 +130,43 @@ fn scenes_round_trip_through_the_child() {
         );
         assert!(!a.prims.is_empty());
     }
+}
+
+/// `--time` reaches the child: a sphere sampled at time codes 1 and 11,
+/// loaded at 6 (and at a time that is not a whole number), comes back from
+/// the child as the in-process load at that time gives it, halfway.
+#[test]
+fn the_time_code_reaches_the_child() {
+    let dir = std::env::temp_dir().join(format!("fragtex-isolate-time-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("samples.usda");
+    std::fs::write(
+        &p,
+        "#usda 1.0\n(\n    startTimeCode = 1\n)\ndef Sphere \"Ball\"\n{\n    double radius.timeSamples = { 1: 0.5, 11: 1.5 }\n}\ndef Camera \"Cam\" {}\n",
+    )
+    .unwrap();
+    let radius = |s: &fragtex_render::scene::Scene| match s.prims[0].shape {
+        fragtex_render::scene::Shape::Sphere { radius } => radius,
+        _ => panic!("not a sphere"),
+    };
+    for (time, want) in [
+        (None, 0.5),
+        (Some(6.0), 1.0),
+        (Some(1.0 + 1.0 / 3.0), 0.5 + 1.0 / 30.0),
+    ] {
+        let mut o = options(Isolation::Child, 60);
+        o.time = time;
+        let a = isolate::load(&p, &o).unwrap();
+        o.isolation = Isolation::InProcess;
+        let b = isolate::load(&p, &o).unwrap();
+        assert_eq!(radius(&a).to_bits(), radius(&b).to_bits(), "{time:?}");
+        assert!(
+            (radius(&a) - want).abs() < 1e-12,
+            "{time:?}: {}",
+            radius(&a)
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

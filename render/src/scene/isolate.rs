@@ -100,7 +100,7 @@ impl Loader {
 }
 
 /// How to load a scene.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LoadOptions {
     pub isolation: Isolation,
     /// The child's address-space and data limit, bytes.
@@ -111,6 +111,9 @@ pub struct LoadOptions {
     pub loader: Option<Loader>,
     /// Bounds of the in-process checks (in the child too).
     pub limits: Limits,
+    /// USD time code attributes are read at (`None`: the stage's
+    /// `startTimeCode`, else the earliest samples; [`super::usd::load_at`]).
+    pub time: Option<f64>,
 }
 
 impl Default for LoadOptions {
@@ -122,6 +125,7 @@ impl Default for LoadOptions {
             time_limit: Duration::from_secs(120),
             loader: None,
             limits: Limits::default(),
+            time: None,
         }
     }
 }
@@ -215,7 +219,7 @@ pub fn load(path: &Path, opts: &LoadOptions) -> Result<Scene, LoadError> {
         )));
     }
     match opts.isolation {
-        Isolation::InProcess => load_in_process(path, &opts.limits).map_err(scene_error),
+        Isolation::InProcess => load_in_process(path, opts.time, &opts.limits).map_err(scene_error),
         Isolation::Child => {
             let loader = opts.loader.as_ref().ok_or_else(|| {
                 LoadError::Loader(format!(
@@ -230,12 +234,12 @@ pub fn load(path: &Path, opts: &LoadOptions) -> Result<Scene, LoadError> {
 
 /// [`super::usd::load_with`] on a thread with a [`LOAD_STACK_BYTES`]
 /// stack.
-pub fn load_in_process(path: &Path, limits: &Limits) -> Result<Scene, String> {
+pub fn load_in_process(path: &Path, time: Option<f64>, limits: &Limits) -> Result<Scene, String> {
     let (p, l) = (path.to_path_buf(), *limits);
     std::thread::Builder::new()
         .name("fragtex-scene-load".into())
         .stack_size(LOAD_STACK_BYTES)
-        .spawn(move || super::usd::load_with(&p, &l))
+        .spawn(move || super::usd::load_with(&p, time, &l))
         .map_err(|e| format!("{}: cannot start the loading thread: {e}", path.display()))?
         .join()
         .unwrap_or_else(|_| Err(format!("{}: the scene loader panicked", path.display())))
@@ -292,6 +296,12 @@ fn load_in_child(path: &Path, opts: &LoadOptions, loader: &Loader) -> Result<Sce
             "{},{},{},{}",
             l.max_depth, l.max_nesting, l.max_nodes, l.max_layer_bytes
         ))
+        .args(
+            opts.time
+                .map(|t| ["--time".into(), format!("{t:e}")])
+                .into_iter()
+                .flatten(),
+        )
         .arg("--")
         .arg(path)
         .stdin(Stdio::null())
@@ -552,7 +562,7 @@ pub fn check_scene(s: &Scene) -> Result<(), String> {
 }
 
 /// The child's side: `--memory BYTES --seconds S --limits D,N,NODES,BYTES
-/// -- PATH`. Limits itself, loads the scene in-process (the checks run
+/// [--time T] -- PATH`. Limits itself, loads the scene in-process (the checks run
 /// here too), writes the reply frame to stdout. Exit status 0 when a frame
 /// was written (the scene or the loader's error), 2 on bad arguments.
 pub fn serve(args: &[OsString]) -> ExitCode {
@@ -561,7 +571,7 @@ pub fn serve(args: &[OsString]) -> ExitCode {
         Err(e) => {
             eprintln!("{LOADER_NAME}: {e}");
             eprintln!(
-                "usage: {LOADER_NAME} --memory BYTES --seconds S --limits DEPTH,NESTING,NODES,BYTES -- SCENE"
+                "usage: {LOADER_NAME} --memory BYTES --seconds S --limits DEPTH,NESTING,NODES,BYTES [--time T] -- SCENE"
             );
             return ExitCode::from(2);
         }
@@ -570,7 +580,7 @@ pub fn serve(args: &[OsString]) -> ExitCode {
         eprintln!("{LOADER_NAME}: cannot set limits: {e}");
         return ExitCode::from(2);
     }
-    let r = load_in_process(&parsed.path, &parsed.limits);
+    let r = load_in_process(&parsed.path, parsed.time, &parsed.limits);
     let payload = postcard::to_allocvec(&r).or_else(|e| {
         postcard::to_allocvec(&Err::<Scene, String>(format!(
             "{}: the scene cannot be encoded: {e}",
@@ -602,6 +612,7 @@ struct Args {
     memory: u64,
     seconds: u64,
     limits: Limits,
+    time: Option<f64>,
     path: PathBuf,
 }
 
@@ -609,6 +620,7 @@ fn parse_args(args: &[OsString]) -> Result<Args, String> {
     let mut memory = None;
     let mut seconds = None;
     let mut limits = None;
+    let mut time = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let mut value = || {
@@ -621,6 +633,8 @@ fn parse_args(args: &[OsString]) -> Result<Args, String> {
             Some("--seconds") => {
                 seconds = Some(value()?.parse::<u64>().map_err(|e| e.to_string())?)
             }
+            // `{:e}` of an f64 reads back exactly
+            Some("--time") => time = Some(value()?.parse::<f64>().map_err(|e| e.to_string())?),
             Some("--limits") => {
                 let v: Vec<u64> = value()?
                     .split(',')
@@ -645,6 +659,7 @@ fn parse_args(args: &[OsString]) -> Result<Args, String> {
                     memory: memory.ok_or("no --memory")?,
                     seconds: seconds.ok_or("no --seconds")?,
                     limits: limits.ok_or("no --limits")?,
+                    time,
                     path: PathBuf::from(path),
                 });
             }

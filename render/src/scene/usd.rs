@@ -3,13 +3,14 @@
 //! `openusd` 0.6 composes the stage but applies no schema defaults, has no
 //! world-transform cache and no PrimvarsAPI: this module fills those in.
 //!
-//! One frame is loaded. Every attribute is read at the stage's
-//! `startTimeCode` when the root layer authors one, else at the **earliest
+//! One frame is loaded. Every attribute is read at one time code: the one
+//! [`load_at`] is given (`fragtex render --time T`), else the stage's
+//! `startTimeCode` when the root layer authors one, else the **earliest
 //! time** (pxr's `Usd.TimeCode.EarliestTime()`): a time-sampled attribute
 //! then gives its first sample, an unsampled one its default. Samples are
-//! interpolated as the stage says (linear by default) when `startTimeCode`
-//! falls between two; a scene with time samples gets one warning saying
-//! which time was read. What is read:
+//! interpolated as the stage says (linear by default) when the time falls
+//! between two, and held before the first and after the last; a scene with
+//! time samples gets one warning saying which time was read. What is read:
 //! - transforms: `xformOpOrder` composed per prim (translate, scale, rotate*,
 //!   orient, transform, `!invert!`, `!resetXformStack!`), multiplied down the
 //!   ancestors like `ComputeLocalToWorldTransform`;
@@ -22,14 +23,22 @@
 //! - `GeomSubset`s of a mesh in the `materialBind` family (face elements):
 //!   per-face materials, each subset becoming its own primitive named by
 //!   its path;
-//!   `DistantLight`, `SphereLight`;
+//! - `DistantLight`; `SphereLight`, `RectLight`, `DiskLight` as area lights
+//!   and `DomeLight` / `DomeLight_1` ([`super::lights`]);
 //! - material binding (`material:binding`, inherited from ancestors) to a
 //!   `UsdPreviewSurface` whose `diffuseColor` is a constant or a
-//!   `UsdUVTexture`, optionally through `UsdTransform2d`;
-//! - `RenderSettings.resolution` and its `camera` relationship.
+//!   `UsdUVTexture`, optionally through `UsdTransform2d`, with its
+//!   `opacity`, `opacityThreshold`, `emissiveColor` and `normal`
+//!   ([`super::materials`]);
+//! - `PointInstancer`s and native instancing ([`super::instancing`]);
+//! - `RenderSettings.resolution` and its `camera` relationship; every
+//!   `Camera` is kept ([`Scene::select_camera`]), and a stage without one
+//!   gets usdrecord's framing camera ([`super::framing`], with a warning).
 //!
-//! Everything else is skipped with a warning naming the prim; malformed data
-//! is an error naming the prim.
+//! Everything else is skipped with a warning naming the prim (MaterialX
+//! and other non-`UsdPreviewSurface` shaders, subdivision surfaces as their
+//! cage, curves, points, volumes, ...); malformed data is an error naming
+//! the prim.
 //!
 //! fragtex attributes (custom, optional): `bool fragtex:infinite` on a
 //! `Plane` makes it infinite; `token fragtex:mapping = "planar"` with
@@ -50,7 +59,7 @@ use crate::mapping::{Affine2, Axis, Mapping};
 use fragtex::lookup::wrap::Wrap;
 use fragtex::texture::colour::ColourSpace;
 
-type R<T> = std::result::Result<T, String>;
+pub(super) type R<T> = std::result::Result<T, String>;
 
 /// A `GeomSubset` binding a material to some faces of its parent mesh.
 struct Subset {
@@ -70,13 +79,26 @@ struct Subset {
 /// only a child process can: hosts loading untrusted files use
 /// [`super::isolate::load`].
 pub fn load(path: &Path) -> R<Scene> {
-    load_with(path, &Limits::default())
+    load_at(path, None)
 }
 
-/// [`load`] with the in-process checks' bounds given.
-pub fn load_with(path: &Path, limits: &Limits) -> R<Scene> {
+/// [`load`] with every attribute read at time code `time` (USD time codes,
+/// not seconds; `None`: `startTimeCode`, else the earliest samples). A time
+/// that is not finite is an error.
+pub fn load_at(path: &Path, time: Option<f64>) -> R<Scene> {
+    load_with(path, time, &Limits::default())
+}
+
+/// [`load_at`] with the in-process checks' bounds given.
+pub fn load_with(path: &Path, time: Option<f64>, limits: &Limits) -> R<Scene> {
+    if let Some(t) = time.filter(|t| !t.is_finite()) {
+        return Err(format!(
+            "{}: time code must be a finite number, got {t}",
+            path.display()
+        ));
+    }
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        load_unguarded(path, limits)
+        load_unguarded(path, time, limits)
     })) {
         Ok(r) => r,
         Err(payload) => {
@@ -93,7 +115,7 @@ pub fn load_with(path: &Path, limits: &Limits) -> R<Scene> {
     }
 }
 
-fn load_unguarded(path: &Path, limits: &Limits) -> R<Scene> {
+fn load_unguarded(path: &Path, time: Option<f64>, limits: &Limits) -> R<Scene> {
     let ps = path
         .to_str()
         .ok_or_else(|| format!("{}: path is not UTF-8", path.display()))?;
@@ -102,10 +124,10 @@ fn load_unguarded(path: &Path, limits: &Limits) -> R<Scene> {
     }
     let guard = Guard::open(ps, limits)?;
     // a layer opened while composing (a reference, a payload) may be refused
-    guard.finish(ps, read_stage(&guard.stage, path, ps))
+    guard.finish(ps, read_stage(&guard.stage, path, ps, time))
 }
 
-fn read_stage(stage: &usd::Stage, path: &Path, ps: &str) -> R<Scene> {
+fn read_stage(stage: &usd::Stage, path: &Path, ps: &str, time: Option<f64>) -> R<Scene> {
     let mut paths = Vec::new();
     stage
         .traverse(usd::PrimPredicate::DEFAULT, |p| paths.push(p.clone()))
@@ -115,10 +137,30 @@ fn read_stage(stage: &usd::Stage, path: &Path, ps: &str) -> R<Scene> {
         .map_err(|e| format!("{ps}: startTimeCode: {e:#}"))?
         .and_then(|v| scalar(&v))
         .filter(|t| t.is_finite());
+    let at = match (time, start) {
+        (Some(t), _) => ReadAt::Given(t),
+        (None, Some(t)) => ReadAt::Start(t),
+        (None, None) => ReadAt::Earliest,
+    };
+    let up_axis = match stage
+        .stage_metadata("upAxis")
+        .map_err(|e| format!("{ps}: upAxis: {e:#}"))?
+        .and_then(|v| token(&v))
+        .as_deref()
+    {
+        Some("Z") => Axis::Z,
+        _ => Axis::Y,
+    };
     let mut l = Loader {
         stage,
-        time: start.map_or(usd::TimeCode::EARLIEST, usd::TimeCode::new),
-        start,
+        up_axis,
+        instancers: Vec::new(),
+        instance_keys: HashMap::new(),
+        time: match at {
+            ReadAt::Given(t) | ReadAt::Start(t) => usd::TimeCode::new(t),
+            ReadAt::Earliest => usd::TimeCode::EARLIEST,
+        },
+        at,
         sampled: Default::default(),
         dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
         usdz: path
@@ -134,34 +176,56 @@ fn read_stage(stage: &usd::Stage, path: &Path, ps: &str) -> R<Scene> {
         settings_camera: None,
     };
     for p in &paths {
+        // prims beneath a PointInstancer are its prototypes (or their
+        // parts): drawn only through its instances, as UsdImaging does
+        if l.instancers.iter().any(|i| p.has_prefix(i) && p != i) {
+            continue;
+        }
         l.prim(p)?;
     }
     l.finish()
 }
 
-struct Loader<'a> {
-    stage: &'a usd::Stage,
+/// Which time code the attributes are read at (module docs).
+#[derive(Clone, Copy)]
+enum ReadAt {
+    /// Given by the caller ([`load_at`]).
+    Given(f64),
+    /// The stage's `startTimeCode`.
+    Start(f64),
+    /// `Usd.TimeCode.EarliestTime()`.
+    Earliest,
+}
+
+pub(super) struct Loader<'a> {
+    pub(super) stage: &'a usd::Stage,
+    /// The stage's `upAxis` (Y unless it says Z).
+    pub(super) up_axis: Axis,
+    /// `PointInstancer` prims met so far: their subtrees are skipped.
+    pub(super) instancers: Vec<sdf::Path>,
+    /// Prototypes made so far, by what makes them equal ([`super::instancing`]).
+    pub(super) instance_keys: HashMap<String, u32>,
     /// The time every attribute is read at (module docs).
     time: usd::TimeCode,
-    /// The authored `startTimeCode`, if any.
-    start: Option<f64>,
+    /// Where `time` came from, for the warning.
+    at: ReadAt,
     /// Time-sampled attributes read (paths), for the warning.
     sampled: std::cell::RefCell<std::collections::BTreeSet<String>>,
     dir: PathBuf,
     usdz: Option<PathBuf>,
-    xf: HashMap<String, DMat4>,
-    scene: Scene,
+    pub(super) xf: HashMap<String, DMat4>,
+    pub(super) scene: Scene,
     cameras: Vec<CameraDesc>,
     settings_camera: Option<String>,
 }
 
 impl Loader<'_> {
-    fn warn(&mut self, msg: String) {
+    pub(super) fn warn(&mut self, msg: String) {
         self.scene.warnings.push(msg);
     }
 
     /// Attribute value, `None` if unauthored or blocked.
-    fn val(&self, prim: &usd::Prim, name: &str) -> R<Option<sdf::Value>> {
+    pub(super) fn val(&self, prim: &usd::Prim, name: &str) -> R<Option<sdf::Value>> {
         // names can come from the file (xformOpOrder, varname)
         super::guard::property_name(name).map_err(|e| format!("{}: {e}", prim.path().as_str()))?;
         let attr = prim.attribute(name);
@@ -176,14 +240,14 @@ impl Loader<'_> {
         Ok(v.filter(|v| !matches!(v, sdf::Value::None | sdf::Value::ValueBlock)))
     }
 
-    fn f64_or(&self, prim: &usd::Prim, name: &str, default: f64) -> R<f64> {
+    pub(super) fn f64_or(&self, prim: &usd::Prim, name: &str, default: f64) -> R<f64> {
         match self.val(prim, name)? {
             None => Ok(default),
             Some(v) => scalar(&v).ok_or_else(|| bad(prim, name, "a number", &v)),
         }
     }
 
-    fn vec_or(&self, prim: &usd::Prim, name: &str, default: &[f64]) -> R<Vec<f64>> {
+    pub(super) fn vec_or(&self, prim: &usd::Prim, name: &str, default: &[f64]) -> R<Vec<f64>> {
         match self.val(prim, name)? {
             None => Ok(default.to_vec()),
             Some(v) => vector(&v)
@@ -192,7 +256,7 @@ impl Loader<'_> {
         }
     }
 
-    fn token(&self, prim: &usd::Prim, name: &str) -> R<Option<String>> {
+    pub(super) fn token(&self, prim: &usd::Prim, name: &str) -> R<Option<String>> {
         match self.val(prim, name)? {
             None => Ok(None),
             Some(v) => token(&v)
@@ -201,7 +265,7 @@ impl Loader<'_> {
         }
     }
 
-    fn bool_or(&self, prim: &usd::Prim, name: &str, default: bool) -> R<bool> {
+    pub(super) fn bool_or(&self, prim: &usd::Prim, name: &str, default: bool) -> R<bool> {
         match self.val(prim, name)? {
             None => Ok(default),
             Some(sdf::Value::Bool(b)) => Ok(b),
@@ -212,7 +276,7 @@ impl Loader<'_> {
     }
 
     /// Local-to-parent of one prim and whether it resets the stack.
-    fn local_xform(&self, prim: &usd::Prim) -> R<(DMat4, bool)> {
+    pub(super) fn local_xform(&self, prim: &usd::Prim) -> R<(DMat4, bool)> {
         let pp = prim.path().as_str().to_string();
         let order: Vec<String> = match self.val(prim, "xformOpOrder")? {
             None => return Ok((DMat4::IDENTITY, false)),
@@ -308,7 +372,7 @@ impl Loader<'_> {
     }
 
     /// Local-to-world (memoised down the hierarchy).
-    fn world(&mut self, path: &sdf::Path) -> R<DMat4> {
+    pub(super) fn world(&mut self, path: &sdf::Path) -> R<DMat4> {
         if path.is_abs_root() {
             return Ok(DMat4::IDENTITY);
         }
@@ -329,7 +393,7 @@ impl Loader<'_> {
 
     /// Whether the prim or an ancestor is invisible or has a non-render
     /// purpose.
-    fn hidden(&self, path: &sdf::Path) -> R<bool> {
+    pub(super) fn hidden(&self, path: &sdf::Path) -> R<bool> {
         for a in path.ancestors() {
             if a.is_abs_root() {
                 break;
@@ -356,25 +420,54 @@ impl Loader<'_> {
             .map_err(|e| format!("{pp}: {e:#}"))?
             .map(|t| t.as_str().to_string())
             .unwrap_or_default();
-        match ty.as_str() {
+        // an instance's children are its prototype's (traversal stops here)
+        if prim.is_instance().map_err(|e| format!("{pp}: {e:#}"))? {
+            self.native_instance(&prim)?;
+        }
+        self.prim_of_type(&prim, path, &pp, &ty)
+    }
+
+    /// Read one prim by its type (geometry, camera, light, settings).
+    pub(super) fn prim_of_type(
+        &mut self,
+        prim: &usd::Prim,
+        path: &sdf::Path,
+        pp: &str,
+        ty: &str,
+    ) -> R<()> {
+        let prim = prim.clone();
+        match ty {
             "" | "Xform" | "Scope" | "Material" | "Shader" | "NodeGraph" | "RenderProduct"
             | "RenderVar" => Ok(()),
             "Mesh" | "Sphere" | "Cylinder" | "Plane" | "Cube" | "Cone" | "Capsule" => {
                 if self.hidden(path)? {
                     return Ok(());
                 }
-                self.geometry(&prim, &ty)
+                self.geometry(&prim, ty)
+            }
+            "PointInstancer" => {
+                self.instancers.push(path.clone());
+                if self.hidden(path)? {
+                    return Ok(());
+                }
+                self.point_instancer(&prim)
             }
             "Camera" => {
                 let cam = self.camera(&prim)?;
                 self.cameras.push(cam);
                 Ok(())
             }
-            "DistantLight" | "SphereLight" => {
+            "DistantLight" | "SphereLight" | "RectLight" | "DiskLight" => {
                 if self.hidden(path)? {
                     return Ok(());
                 }
-                self.light(&prim, &ty)
+                self.light(&prim, ty)
+            }
+            "DomeLight" | "DomeLight_1" => {
+                if self.hidden(path)? {
+                    return Ok(());
+                }
+                self.dome_light(&prim, ty)
             }
             "RenderSettings" => {
                 if let Some(v) = self.val(&prim, "resolution")? {
@@ -441,17 +534,11 @@ impl Loader<'_> {
         })
     }
 
-    fn light(&mut self, prim: &usd::Prim, ty: &str) -> R<()> {
+    /// `intensity * 2^exposure * color` of a UsdLux light (linear RGB).
+    pub(super) fn light_radiance(&mut self, prim: &usd::Prim) -> R<[f64; 3]> {
         let pp = prim.path().as_str().to_string();
-        // UsdLux inputs, with the pre-connectable names as fallbacks
-        let num = |l: &Self, n: &str, d: f64| -> R<f64> {
-            match l.val(prim, &format!("inputs:{n}"))? {
-                Some(_) => l.f64_or(prim, &format!("inputs:{n}"), d),
-                None => l.f64_or(prim, n, d),
-            }
-        };
-        let intensity = num(self, "intensity", 1.0)?;
-        let exposure = num(self, "exposure", 0.0)?;
+        let intensity = self.lux_f64(prim, "intensity", 1.0)?;
+        let exposure = self.lux_f64(prim, "exposure", 0.0)?;
         let colour = match self.val(prim, "inputs:color")? {
             Some(_) => self.vec_or(prim, "inputs:color", &[1.0; 3])?,
             None => self.vec_or(prim, "color", &[1.0; 3])?,
@@ -461,11 +548,28 @@ impl Loader<'_> {
                 "{pp}: colour temperature is not supported; ignored"
             ));
         }
-        let k = intensity * exposure.exp2();
+        // the LightAPI's diffuse multiplier (the renderer shades diffuse only)
+        let diffuse = self.lux_f64(prim, "diffuse", 1.0)?;
+        let k = intensity * exposure.exp2() * diffuse;
         let radiance = [colour[0] * k, colour[1] * k, colour[2] * k];
         if !radiance.iter().all(|x| x.is_finite()) {
             return Err(format!("{pp}: light intensity is not finite"));
         }
+        Ok(radiance)
+    }
+
+    /// A UsdLux number input (`inputs:NAME`, else the pre-connectable
+    /// `NAME`), `default` if neither is authored.
+    pub(super) fn lux_f64(&self, prim: &usd::Prim, name: &str, default: f64) -> R<f64> {
+        match self.val(prim, &format!("inputs:{name}"))? {
+            Some(_) => self.f64_or(prim, &format!("inputs:{name}"), default),
+            None => self.f64_or(prim, name, default),
+        }
+    }
+
+    fn light(&mut self, prim: &usd::Prim, ty: &str) -> R<()> {
+        let pp = prim.path().as_str().to_string();
+        let radiance = self.light_radiance(prim)?;
         let shadows = self.bool_or(prim, "inputs:shadow:enable", true)?;
         let m = self.world(prim.path())?;
         let kind = if ty == "DistantLight" {
@@ -475,11 +579,10 @@ impl Loader<'_> {
                 .ok_or_else(|| format!("{pp}: light transform is singular"))?;
             LightKind::Distant { to_light: d }
         } else {
-            LightKind::Sphere {
-                position: m.transform_point3(DVec3::ZERO),
-                radius: num(self, "radius", 0.5)?,
-            }
+            // SphereLight, RectLight, DiskLight: area lights (super::lights)
+            self.area_light_kind(prim, ty, m)?
         };
+        let radiance = self.area_normalised(prim, &kind, radiance)?;
         self.scene.lights.push(Light {
             path: pp,
             kind,
@@ -489,7 +592,7 @@ impl Loader<'_> {
         Ok(())
     }
 
-    fn geometry(&mut self, prim: &usd::Prim, ty: &str) -> R<()> {
+    pub(super) fn geometry(&mut self, prim: &usd::Prim, ty: &str) -> R<()> {
         let pp = prim.path().as_str().to_string();
         let to_world = self.world(prim.path())?;
         let material = self.material(prim)?;
@@ -901,7 +1004,7 @@ impl Loader<'_> {
     }
 
     /// Bound material (direct or inherited) as a `UsdPreviewSurface`.
-    fn material(&mut self, prim: &usd::Prim) -> R<Material> {
+    pub(super) fn material(&mut self, prim: &usd::Prim) -> R<Material> {
         let mut target = None;
         for a in prim.path().ancestors() {
             if a.is_abs_root() {
@@ -918,9 +1021,8 @@ impl Loader<'_> {
             }
         }
         let default = Material {
-            path: None,
             diffuse: [0.18; 3],
-            texture: None,
+            ..Material::default()
         };
         let Some(mpath) = target else {
             return Ok(default);
@@ -946,13 +1048,8 @@ impl Loader<'_> {
             ));
             return Ok(m);
         }
-        for unsupported in ["inputs:opacity", "inputs:emissiveColor", "inputs:normal"] {
-            if self.val(&shader, unsupported)?.is_some()
-                || self.source(&shader, unsupported)?.is_some()
-            {
-                self.warn(format!("{sp}: {unsupported} is not supported; ignored"));
-            }
-        }
+        // opacity, opacityThreshold, emissiveColor, normal (super::materials)
+        self.surface_extras(&shader, &mut m)?;
         match self.source(&shader, "inputs:diffuseColor")? {
             None => {
                 let d = self.vec_or(&shader, "inputs:diffuseColor", &[0.18; 3])?;
@@ -978,7 +1075,7 @@ impl Loader<'_> {
         Ok(m)
     }
 
-    fn texture(&mut self, tex: &usd::Prim) -> R<TextureRef> {
+    pub(super) fn texture(&mut self, tex: &usd::Prim) -> R<TextureRef> {
         let tp = tex.path().as_str().to_string();
         let (authored, file) = match self.val(tex, "inputs:file")? {
             Some(sdf::Value::AssetPath(a)) => {
@@ -1056,7 +1153,7 @@ impl Loader<'_> {
         })
     }
 
-    fn resolve(&self, authored: &str) -> PathBuf {
+    pub(super) fn resolve(&self, authored: &str) -> PathBuf {
         if let Some(z) = &self.usdz {
             return PathBuf::from(format!("{}[{authored}]", z.display()));
         }
@@ -1069,7 +1166,7 @@ impl Loader<'_> {
     }
 
     /// The prim and output name an input is connected to.
-    fn source(&self, prim: &usd::Prim, input: &str) -> R<Option<(usd::Prim, String)>> {
+    pub(super) fn source(&self, prim: &usd::Prim, input: &str) -> R<Option<(usd::Prim, String)>> {
         let c = prim
             .attribute(input)
             .connections()
@@ -1091,29 +1188,37 @@ impl Loader<'_> {
                 .find(|d| &d.path == c)
                 .cloned()
                 .ok_or_else(|| format!("RenderSettings camera {c} is not a Camera prim"))?,
-            None => {
-                let Some(first) = self.cameras.first().cloned() else {
-                    return Err(format!(
-                        "{}: the scene has no Camera prim",
+            None => match self.cameras.first().cloned() {
+                Some(first) => {
+                    if self.cameras.len() > 1 {
+                        let n = self.cameras.len();
+                        self.warn(format!(
+                            "{}: {n} cameras and no RenderSettings.camera; this one used (--camera picks another)",
+                            first.path
+                        ));
+                    }
+                    first
+                }
+                None => {
+                    // usdrecord's free camera (super::framing)
+                    let (cam, how) = super::framing::default_camera(&self.scene, self.up_axis);
+                    self.warn(format!(
+                        "{}: the scene has no Camera prim; {how}",
                         self.scene.source.display()
                     ));
-                };
-                if self.cameras.len() > 1 {
-                    let n = self.cameras.len();
-                    self.warn(format!(
-                        "{}: {n} cameras and no RenderSettings.camera; this one used",
-                        first.path
-                    ));
+                    self.scene.default_camera = true;
+                    cam
                 }
-                first
-            }
+            },
         };
         self.scene.camera = cam;
+        self.scene.cameras = std::mem::take(&mut self.cameras);
         let sampled = self.sampled.take();
         if let Some(first) = sampled.iter().next() {
-            let at = match self.start {
-                Some(t) => format!("at startTimeCode {t}"),
-                None => "at their earliest samples (no startTimeCode)".to_string(),
+            let at = match self.at {
+                ReadAt::Given(t) => format!("at time code {t}"),
+                ReadAt::Start(t) => format!("at startTimeCode {t}"),
+                ReadAt::Earliest => "at their earliest samples (no startTimeCode)".to_string(),
             };
             let n = sampled.len();
             self.warn(format!(
@@ -1124,7 +1229,7 @@ impl Loader<'_> {
     }
 }
 
-fn bad(prim: &usd::Prim, name: &str, want: &str, got: &sdf::Value) -> String {
+pub(super) fn bad(prim: &usd::Prim, name: &str, want: &str, got: &sdf::Value) -> String {
     let mut g = format!("{got:?}");
     g.truncate(60);
     format!(
@@ -1133,7 +1238,7 @@ fn bad(prim: &usd::Prim, name: &str, want: &str, got: &sdf::Value) -> String {
     )
 }
 
-fn scalar(v: &sdf::Value) -> Option<f64> {
+pub(super) fn scalar(v: &sdf::Value) -> Option<f64> {
     use sdf::Value as V;
     Some(match v {
         V::Double(x) => *x,
@@ -1148,7 +1253,7 @@ fn scalar(v: &sdf::Value) -> Option<f64> {
 }
 
 /// Small vectors and quaternions as numbers (quaternions real part first).
-fn vector(v: &sdf::Value) -> Option<Vec<f64>> {
+pub(super) fn vector(v: &sdf::Value) -> Option<Vec<f64>> {
     use sdf::Value as V;
     Some(match v {
         V::Vec2f(a) => vec![a.x.into(), a.y.into()],
@@ -1179,7 +1284,7 @@ fn vector(v: &sdf::Value) -> Option<Vec<f64>> {
     })
 }
 
-fn token(v: &sdf::Value) -> Option<String> {
+pub(super) fn token(v: &sdf::Value) -> Option<String> {
     match v {
         sdf::Value::Token(t) => Some(t.as_str().to_string()),
         sdf::Value::String(s) => Some(s.clone()),
@@ -1187,7 +1292,7 @@ fn token(v: &sdf::Value) -> Option<String> {
     }
 }
 
-fn int_array(v: &sdf::Value) -> Option<Vec<i64>> {
+pub(super) fn int_array(v: &sdf::Value) -> Option<Vec<i64>> {
     use sdf::Value as V;
     Some(match v {
         V::IntVec(a) => a.iter().map(|&x| i64::from(x)).collect(),
@@ -1197,7 +1302,7 @@ fn int_array(v: &sdf::Value) -> Option<Vec<i64>> {
     })
 }
 
-fn vec3_array(v: &sdf::Value) -> Option<Vec<DVec3>> {
+pub(super) fn vec3_array(v: &sdf::Value) -> Option<Vec<DVec3>> {
     use sdf::Value as V;
     Some(match v {
         V::Vec3fVec(a) => a
