@@ -609,6 +609,66 @@ fn hard_case_near_degenerate_bow_ties_keep_their_area() {
     assert!(compared > 150, "{compared} quads compared");
 }
 
+/// A first corner a hair below a tile edge (-4.9e-63: its fraction of the
+/// tile rounded to 1) put every cell index of the local frame one cell
+/// off at the deep levels tiny footprints read: fuzzing's
+/// `frac-rounds-to-one` read texel 0 for a footprint lying in the last
+/// one. Footprints from 1e-59 to 1e-12 tiles (at 0; 1e-12 at 1 and -3)
+/// whose first corner sits just
+/// right of a tile edge in s and a hair below one in t lie in the texel
+/// below-left of the corner: every mode gives that texel (as a square well
+/// inside it does); 0.05-tile ones match point sampling of their outline.
+#[test]
+fn hard_case_first_corner_a_hair_below_a_tile_edge() {
+    let t = grey(13, 9, |x, y| ((x * 7 + y * 13 * 7) % 11) as f32 / 10.0);
+    let square = |c: [f64; 2], h: f64| -> Quad {
+        [
+            [c[0] - h, c[1] - h],
+            [c[0] + h, c[1] - h],
+            [c[0] + h, c[1] + h],
+            [c[0] - h, c[1] + h],
+        ]
+    };
+    let mut compared = 0;
+    for hair in [-4.861_730_686_041_259e-63, -1e-300, -1e-17] {
+        for edge in [0.0f64, 1.0, -3.0] {
+            let inside = square([edge - 0.5 / 13.0, edge - 0.5 / 9.0], 1e-4);
+            let texel = filter_footprint(&inside, &t, 0.01, &opts(Mode::Descent))
+                .unwrap()
+                .colour[0];
+            for size in [1.2e-59, 1e-30, 1e-12, 0.05] {
+                if size < 1e-15 && edge != 0.0 {
+                    continue; // 1 - 1e-30 is 1: no footprint left
+                }
+                // corner 0 just right of the edge in s (where it is
+                // representable), a hair below it in t; the rest below-left
+                let a = [edge + 2.4e-310, edge + hair];
+                let q: Quad = [
+                    a,
+                    [a[0] - size, a[1] - 0.3 * size],
+                    [a[0] - 1.2 * size, a[1] - size],
+                    [a[0] - 0.2 * size, a[1] - 0.9 * size],
+                ];
+                let want = if size < 1e-3 {
+                    f64::from(texel)
+                } else {
+                    supersampled(t.tree(), &q, REPEAT, 160, 1).unwrap()[0]
+                };
+                for mode in [Mode::Adaptive, Mode::Descent, Mode::Strips] {
+                    let f = filter_footprint(&q, &t, 0.01, &opts(mode)).unwrap();
+                    assert!(
+                        (f64::from(f.colour[0]) - want).abs() < 0.03,
+                        "{q:?} {mode:?}: {} want {want}",
+                        f.colour[0]
+                    );
+                }
+                compared += 1;
+            }
+        }
+    }
+    assert_eq!(compared, 24);
+}
+
 #[test]
 fn hard_case_grazing_sliver_is_bounded_and_flagged() {
     // a horizon-like sliver: 3 texels wide, 40 tiles long, at a tiny delta;

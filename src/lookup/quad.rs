@@ -35,13 +35,23 @@ pub struct Origin {
 
 impl Origin {
     /// The origin at point `p`, split into integer tile and fraction.
+    ///
+    /// A coordinate a hair below an integer (`-4.9e-63`) has `p - floor(p)
+    /// = 1 - 4.9e-63`, which rounds to 1, outside `[0, 1)`: the local frame
+    /// then sat a tile edge too high and the deep levels tiny footprints
+    /// read took their cells one off (fuzzing,
+    /// `fuzz/regressions/filter_extreme/frac-rounds-to-one`). The fraction
+    /// is kept below 1 (`1 - 2^-53`): the origin moves by at most 2^-53 of
+    /// a tile, less than the spacing of coordinates beyond 1, and stays in
+    /// its tile.
     pub fn at(p: Pt) -> Origin {
+        const BELOW_ONE: f64 = 1.0 - f64::EPSILON / 2.0;
         let f = [p[0].floor(), p[1].floor()];
         Origin {
             // Saturating casts: beyond 2^63 tiles nothing is precise anyway,
             // and only the parity of the tile index is ever used from it.
             tile: [f[0] as i64, f[1] as i64],
-            frac: [p[0] - f[0], p[1] - f[1]],
+            frac: [(p[0] - f[0]).min(BELOW_ONE), (p[1] - f[1]).min(BELOW_ONE)],
         }
     }
 }
@@ -353,6 +363,23 @@ mod tests {
         assert_eq!(f.polys().len(), 2);
         assert!((f.area - 1.0).abs() < 1e-15);
         assert!(f.areas.iter().all(|a| (a - 0.5).abs() < 1e-15));
+    }
+
+    #[test]
+    fn origin_a_hair_below_a_tile_edge_keeps_frac_below_one() {
+        let below_one = 1.0 - f64::EPSILON / 2.0;
+        for (v, tile, frac) in [
+            (-4.861_730_686_041_259e-63, -1, below_one),
+            (-1e-300, -1, below_one),
+            (-1e-17, -1, below_one),
+            (-0.25, -1, 0.75),
+            (3.0 - 1e-17, 3, 0.0),
+            (2.5, 2, 0.5),
+        ] {
+            let o = Origin::at([v, 0.5]);
+            assert_eq!((o.tile[0], o.frac[0]), (tile, frac), "{v:e}");
+            assert!(o.frac[0] < 1.0 && o.frac[1] == 0.5);
+        }
     }
 
     /// A bow-tie whose crossing lies 1e-63 from a corner (fuzzing's
