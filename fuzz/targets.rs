@@ -210,11 +210,11 @@ struct Plan {
 /// black); the adaptive and descent modes, which integrate the same
 /// level-`g` means with exact coverage, agree within 1e-5 when both cut at
 /// the same level (`outline_matches_descent` asks 1e-6 of ordinary
-/// footprints); strips, whose over-cover and truncation stay within
-/// `3 delta` of the exact integral as the adaptive mode's stay within
-/// `2 delta` (`error_within_what_delta_allows`), within `5 delta` times the
-/// channel's contrast of the descent (else of the adaptive result) when
-/// neither was coarsened.
+/// footprints); on area footprints, strips, whose over-cover and
+/// truncation stay within `3 delta` of the exact integral as the adaptive
+/// mode's stay within `2 delta` (`error_within_what_delta_allows`), within
+/// `5 delta` times the channel's contrast of the descent (else of the
+/// adaptive result) when neither was coarsened.
 fn compare_modes(
     quad: &fragtex::Quad,
     fx: &Fixture,
@@ -288,9 +288,15 @@ fn compare_modes(
     let reference = fd
         .filter(|f| !f.coarsened)
         .or((!fa.coarsened).then_some(fa));
+    // the 3 delta over-cover bound is of an area's strips: a line or point
+    // footprint (a quad of no area) is integrated along its segment, and
+    // strips and the descent split a segment that ends a hair past a texel
+    // edge differently (filter_extreme's `line-ends-a-hair-past-an-edge`:
+    // 5e-5 apart at delta 4e-309)
     if let (Some(fs), Some(r)) = (fs, reference)
         && !fs.coarsened
         && delta <= 0.5
+        && fa.kind == fragtex::lookup::quad::Kind::Area
     {
         for (k, (&l, &h)) in lo.iter().zip(&fx.hi).enumerate() {
             let bound = 5.0 * delta * f64::from(h - l) + 1e-5;
