@@ -558,6 +558,117 @@ fn hard_case_subnormal_and_tiny_coordinates_stay_in_range() {
     assert!(looked > 2_500, "{looked} lookups succeeded");
 }
 
+/// Bow-ties whose crossing lies a hair (1e-62 and less) from a corner, and
+/// corners a hair off an edge: fuzzing's `near-crossing-bow-tie-area` had
+/// its crossing missed by the ratio test, was split as a simple quad into
+/// overlapping triangles, and gave 0.498 where the footprint's mean is
+/// 0.139. Every such quad's adaptive result now matches the descent
+/// (1e-5) and point sampling of its outline (0.02: the sampling's noise).
+#[test]
+fn hard_case_near_degenerate_bow_ties_keep_their_area() {
+    let t = grey(13, 9, |x, y| ((x * 7 + y * 13 * 7) % 11) as f32 / 10.0);
+    let base = [0.0, 0.05, 0.3, 0.25, -0.25, 0.7];
+    let hair = [0.0, 1e-62, -4.67e-62, 1e-312, 5e-315, 1e-17, -1e-9];
+    let mut rng = fragtex::yardstick::reference::SplitMix(0x5eed_0015);
+    let mut pick = |n: usize| (rng.next_u64() % n as u64) as usize;
+    let mut quads: Vec<Quad> = vec![[
+        [0.300_000_000_000_010_5, 4.667_308_284_293_609e-62],
+        [1.039_778_002_35e-312, 1.039_777_937_573e-312],
+        [0.0, 0.299_999_999_813_735_5],
+        [0.05, 5.388_205_013e-315],
+    ]];
+    for _ in 0..600 {
+        quads.push(std::array::from_fn(|_| {
+            [
+                base[pick(base.len())] + hair[pick(hair.len())],
+                base[pick(base.len())] + hair[pick(hair.len())],
+            ]
+        }));
+    }
+    let mut compared = 0;
+    for q in &quads {
+        let Ok(fp) = Footprint::new(q) else { continue };
+        if fp.kind != fragtex::lookup::quad::Kind::Area || fp.area < 1e-3 {
+            continue;
+        }
+        let a = filter_footprint(q, &t, 0.01, &opts(Mode::Adaptive)).unwrap();
+        let d = filter_footprint(q, &t, 0.01, &opts(Mode::Descent)).unwrap();
+        let s = supersampled(t.tree(), q, REPEAT, 160, 1).unwrap()[0];
+        assert!(
+            (a.colour[0] - d.colour[0]).abs() < 1e-5,
+            "{q:?}: adaptive {a:?} descent {d:?}"
+        );
+        assert!(
+            (f64::from(a.colour[0]) - s).abs() < 0.02,
+            "{q:?}: adaptive {} sampled {s} (area {})",
+            a.colour[0],
+            fp.area
+        );
+        compared += 1;
+    }
+    assert!(compared > 150, "{compared} quads compared");
+}
+
+/// A first corner a hair below a tile edge (-4.9e-63: its fraction of the
+/// tile rounded to 1) put every cell index of the local frame one cell
+/// off at the deep levels tiny footprints read: fuzzing's
+/// `frac-rounds-to-one` read texel 0 for a footprint lying in the last
+/// one. Footprints from 1e-59 to 1e-12 tiles (at 0; 1e-12 at 1 and -3)
+/// whose first corner sits just
+/// right of a tile edge in s and a hair below one in t lie in the texel
+/// below-left of the corner: every mode gives that texel (as a square well
+/// inside it does); 0.05-tile ones match point sampling of their outline.
+#[test]
+fn hard_case_first_corner_a_hair_below_a_tile_edge() {
+    let t = grey(13, 9, |x, y| ((x * 7 + y * 13 * 7) % 11) as f32 / 10.0);
+    let square = |c: [f64; 2], h: f64| -> Quad {
+        [
+            [c[0] - h, c[1] - h],
+            [c[0] + h, c[1] - h],
+            [c[0] + h, c[1] + h],
+            [c[0] - h, c[1] + h],
+        ]
+    };
+    let mut compared = 0;
+    for hair in [-4.861_730_686_041_259e-63, -1e-300, -1e-17] {
+        for edge in [0.0f64, 1.0, -3.0] {
+            let inside = square([edge - 0.5 / 13.0, edge - 0.5 / 9.0], 1e-4);
+            let texel = filter_footprint(&inside, &t, 0.01, &opts(Mode::Descent))
+                .unwrap()
+                .colour[0];
+            for size in [1.2e-59, 1e-30, 1e-12, 0.05] {
+                if size < 1e-15 && edge != 0.0 {
+                    continue; // 1 - 1e-30 is 1: no footprint left
+                }
+                // corner 0 just right of the edge in s (where it is
+                // representable), a hair below it in t; the rest below-left
+                let a = [edge + 2.4e-310, edge + hair];
+                let q: Quad = [
+                    a,
+                    [a[0] - size, a[1] - 0.3 * size],
+                    [a[0] - 1.2 * size, a[1] - size],
+                    [a[0] - 0.2 * size, a[1] - 0.9 * size],
+                ];
+                let want = if size < 1e-3 {
+                    f64::from(texel)
+                } else {
+                    supersampled(t.tree(), &q, REPEAT, 160, 1).unwrap()[0]
+                };
+                for mode in [Mode::Adaptive, Mode::Descent, Mode::Strips] {
+                    let f = filter_footprint(&q, &t, 0.01, &opts(mode)).unwrap();
+                    assert!(
+                        (f64::from(f.colour[0]) - want).abs() < 0.03,
+                        "{q:?} {mode:?}: {} want {want}",
+                        f.colour[0]
+                    );
+                }
+                compared += 1;
+            }
+        }
+    }
+    assert_eq!(compared, 24);
+}
+
 #[test]
 fn hard_case_grazing_sliver_is_bounded_and_flagged() {
     // a horizon-like sliver: 3 texels wide, 40 tiles long, at a tiny delta;

@@ -38,7 +38,7 @@ use fragtex::lookup::wrap::Wrap;
 use fragtex::texture::colour::ColourSpace;
 
 /// The dome light: the environment at infinity (module docs).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct DomeLight {
     pub path: String,
     /// `color * intensity * 2^exposure * diffuse`, linear RGB: the

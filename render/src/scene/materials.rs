@@ -52,7 +52,7 @@ impl Channel {
 }
 
 /// `inputs:opacity` when it is not the default 1.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub enum Opacity {
     /// In `[0, 1]`.
     Constant(f64),
@@ -64,7 +64,7 @@ pub enum Opacity {
 }
 
 /// A colour input: a constant or a texture's `outputs:rgb`.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub enum ColourInput {
     /// Linear RGB.
     Constant([f64; 3]),

@@ -7,13 +7,17 @@
 
 pub mod charts;
 pub mod framing;
+pub mod guard;
 pub mod instancing;
+pub mod isolate;
 pub mod lights;
 pub mod materials;
 pub mod shapes;
 pub mod usd;
 
 use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
 
 use glam::{DMat4, DVec2, DVec3};
 
@@ -25,8 +29,9 @@ pub use instancing::{Instance, Prototype};
 pub use lights::DomeLight;
 pub use materials::{Channel, ColourInput, Opacity};
 
-/// A loaded scene.
-#[derive(Clone, Debug, Default)]
+/// A loaded scene. Serialisable (postcard) so the isolated loader
+/// ([`isolate`]) can hand it back from its child process.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Scene {
     /// Renderable primitives, in traversal order. The members of a
     /// [`Prototype`] are here too, their `to_world` then in the prototype's
@@ -58,7 +63,7 @@ pub struct Scene {
 }
 
 /// One renderable primitive.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Prim {
     /// Scene path (`/World/Plane`).
     pub path: String,
@@ -70,7 +75,7 @@ pub struct Prim {
 }
 
 /// Geometry in local space.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub enum Shape {
     Mesh(MeshData),
     Sphere {
@@ -105,7 +110,7 @@ impl Shape {
 }
 
 /// A triangulated mesh.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct MeshData {
     /// Local points.
     pub points: Vec<DVec3>,
@@ -125,7 +130,7 @@ pub struct MeshData {
 
 /// A material: `UsdPreviewSurface` with its diffuse colour, opacity,
 /// emission and normal map ([`materials`]).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Material {
     /// Material prim path, if bound.
     pub path: Option<String>,
@@ -159,7 +164,7 @@ impl Material {
 }
 
 /// A `UsdUVTexture` feeding the diffuse colour.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TextureRef {
     /// Shader prim path.
     pub shader: String,
@@ -188,7 +193,7 @@ pub struct TextureRef {
 }
 
 /// A light (UsdLux).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Light {
     pub path: String,
     pub kind: LightKind,
@@ -201,7 +206,7 @@ pub struct Light {
 }
 
 /// Light geometry, world space, scene units ([`lights`]).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum LightKind {
     /// Unit vector, world, pointing **towards** the light (the light's
     /// local `+Z`). A hard light: one shadow ray.

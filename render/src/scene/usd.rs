@@ -52,6 +52,7 @@ use glam::{DMat4, DVec2, DVec3};
 use openusd::{sdf, usd};
 
 use super::charts::charts;
+use super::guard::{Guard, Limits};
 use super::{Light, LightKind, Material, MeshData, Prim, Scene, Shape, TextureRef};
 use crate::camera::{CameraDesc, Projection};
 use crate::mapping::{Affine2, Axis, Mapping};
@@ -68,12 +69,15 @@ struct Subset {
     material: Material,
 }
 
-/// Load a USD file into a [`Scene`]. Errors are messages naming the file or
-/// prim.
+/// Load a USD file into a [`Scene`] in this process. Errors are messages
+/// naming the file or prim.
 ///
-/// openusd 0.6 can panic on crafted files (an index out of bounds in its
-/// usdc reader: `fuzz/regressions/usd/`); such a panic is caught here and
-/// becomes an error, so a bad scene file never takes the host down.
+/// Every layer is checked before openusd reads it ([`super::guard`], with
+/// the default [`Limits`]), and a panic inside openusd (an index out of
+/// bounds in its usdc reader: `fuzz/regressions/usd/`) is caught and
+/// becomes an error. What the checks cannot bound (fan-out across layers)
+/// only a child process can: hosts loading untrusted files use
+/// [`super::isolate::load`].
 pub fn load(path: &Path) -> R<Scene> {
     load_at(path, None)
 }
@@ -82,13 +86,20 @@ pub fn load(path: &Path) -> R<Scene> {
 /// not seconds; `None`: `startTimeCode`, else the earliest samples). A time
 /// that is not finite is an error.
 pub fn load_at(path: &Path, time: Option<f64>) -> R<Scene> {
+    load_with(path, time, &Limits::default())
+}
+
+/// [`load_at`] with the in-process checks' bounds given.
+pub fn load_with(path: &Path, time: Option<f64>, limits: &Limits) -> R<Scene> {
     if let Some(t) = time.filter(|t| !t.is_finite()) {
         return Err(format!(
             "{}: time code must be a finite number, got {t}",
             path.display()
         ));
     }
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| load_unguarded(path, time))) {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        load_unguarded(path, time, limits)
+    })) {
         Ok(r) => r,
         Err(payload) => {
             let what = payload
@@ -104,14 +115,19 @@ pub fn load_at(path: &Path, time: Option<f64>) -> R<Scene> {
     }
 }
 
-fn load_unguarded(path: &Path, time: Option<f64>) -> R<Scene> {
+fn load_unguarded(path: &Path, time: Option<f64>, limits: &Limits) -> R<Scene> {
     let ps = path
         .to_str()
         .ok_or_else(|| format!("{}: path is not UTF-8", path.display()))?;
     if !path.exists() {
         return Err(format!("{ps}: no such file"));
     }
-    let stage = usd::Stage::open(ps).map_err(|e| format!("{ps}: cannot open USD stage: {e:#}"))?;
+    let guard = Guard::open(ps, limits)?;
+    // a layer opened while composing (a reference, a payload) may be refused
+    guard.finish(ps, read_stage(&guard.stage, path, ps, time))
+}
+
+fn read_stage(stage: &usd::Stage, path: &Path, ps: &str, time: Option<f64>) -> R<Scene> {
     let mut paths = Vec::new();
     stage
         .traverse(usd::PrimPredicate::DEFAULT, |p| paths.push(p.clone()))
@@ -136,7 +152,7 @@ fn load_unguarded(path: &Path, time: Option<f64>) -> R<Scene> {
         _ => Axis::Y,
     };
     let mut l = Loader {
-        stage: &stage,
+        stage,
         up_axis,
         instancers: Vec::new(),
         instance_keys: HashMap::new(),
@@ -210,6 +226,8 @@ impl Loader<'_> {
 
     /// Attribute value, `None` if unauthored or blocked.
     pub(super) fn val(&self, prim: &usd::Prim, name: &str) -> R<Option<sdf::Value>> {
+        // names can come from the file (xformOpOrder, varname)
+        super::guard::property_name(name).map_err(|e| format!("{}: {e}", prim.path().as_str()))?;
         let attr = prim.attribute(name);
         let v = attr
             .get_at::<sdf::Value>(self.time)
