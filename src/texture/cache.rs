@@ -528,7 +528,8 @@ struct Timed<'a>(&'a AtomicU64, Instant);
 
 impl Drop for Timed<'_> {
     fn drop(&mut self) {
-        self.0.fetch_add(self.1.elapsed().as_nanos() as u64, Relaxed);
+        self.0
+            .fetch_add(self.1.elapsed().as_nanos() as u64, Relaxed);
     }
 }
 

@@ -248,8 +248,9 @@ fn load_exr(path: &Path, bytes: &[u8]) -> Result<(Texels, FileMeta)> {
 /// JPEG, EXR) as a tree with prefix tables ([`build_texture`]), SVG as a
 /// vector tree, or open a packed tree (`.ftree`,
 /// [`crate::texture::packed::open`]: memory-mapped, validated, `options`
-/// unused since the tree is already built). Vector and packed trees carry no
-/// prefix tables ([`Texture::with_prefix_tables`] adds them).
+/// unused since the tree is already built, with the tables the file
+/// carries). Vector trees carry no prefix tables
+/// ([`Texture::with_prefix_tables`] adds them).
 pub fn load_texture(
     path: &Path,
     options: &LoadOptions,

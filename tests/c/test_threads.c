@@ -177,20 +177,17 @@ int main(int argc, char **argv) {
     /* the derivative footprint is the quad's: same answers */
     for (i = 0, k = 0; i < LOOKUPS; i++) k += same4(expected[i], expected_derivs[i]);
     CHECK(k == LOOKUPS);
-    /* the mapped tree is the in-memory one. A packed file carries no
-     * prefix tables (tests/packed.rs: building them would read the whole
-     * file), so the adaptive mode integrates the
-     * mapped tree by descent, the in-memory one by its tables: equal to
-     * rounding only. The descent and strips modes read the same cells. */
+    /* the mapped tree is the in-memory one: the packed file carries its
+     * tree and prefix tables as they are in memory, so every mode reads
+     * the same values and gives the same bits */
     for (i = 3, k = 0, n = 0; i < LOOKUPS; i += TREES) {
         float rgba[4];
-        if (options[i].mode == FRAGTEX_MODE_ADAPTIVE) continue;
         n++;
         CHECK_STATUS(fragtex_filter_footprint(trees[0], quads[i], deltas[i], &options[i], rgba, NULL),
                      FRAGTEX_OK);
         k += !same4(rgba, expected[i]);
     }
-    CHECK(k == 0 && n > LOOKUPS / TREES / 2);
+    CHECK(k == 0 && n > 0);
     /* main thread's own error message, set before the workers run */
     {
         float rgba[4];
