@@ -461,10 +461,12 @@ pub fn svg(data: &[u8]) {
 }
 
 /// Image decoders (PNG, JPEG, EXR, TIFF and `.tx`) and the raster tree builder. Inputs whose
-/// header claims more than 2^20 pixels are skipped: decoding them is slow,
-/// not wrong, and libFuzzer would report it as a timeout.
+/// header claims more than 2^16 pixels (256 x 256: several TIFF tiles and
+/// PNG rows of every filter still fit) are skipped: decoding them is slow,
+/// not wrong, and costs the campaign most of its executions (34 k a minute
+/// at 2^20, docs/fuzzing.md).
 pub fn image(data: &[u8]) {
-    const MAX_PIXELS: u64 = 1 << 20;
+    const MAX_PIXELS: u64 = 1 << 16;
     if data.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
         if let Some((w, h)) = fragtex::load::exr_dimensions(data)
             && w as u64 * h as u64 > MAX_PIXELS
