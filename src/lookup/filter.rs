@@ -182,7 +182,6 @@ pub fn filter_normalised(
     delta: f64,
     options: &FilterOptions,
 ) -> Filtered {
-    texture.touch();
     let tree = texture.tree();
     let depth = i32::from(tree.depth());
     let k = split_level(delta, fp.area, fp.perimeter);
@@ -232,5 +231,8 @@ pub fn filter_normalised(
     for (c, v) in out.colour.iter_mut().zip(sum).take(ch) {
         *c = v as f32;
     }
+    // after the reads: a cache trim that started while they faulted pages
+    // back in sees this use (see `texture::cache`)
+    texture.touch();
     out
 }

@@ -78,7 +78,9 @@ pub(crate) struct Usage {
 }
 
 impl Usage {
-    /// Record a use now (called by every lookup); every [`TRIM_EVERY`]-th
+    /// Record a use now (called by every lookup once it has read what it
+    /// needs, so a use is never older than the pages it brought back);
+    /// every [`TRIM_EVERY`]-th
     /// lookup of a thread ([`TRIM_EVERY_PRESSED`]-th near the cap) trims, so
     /// lookups between two trims are bounded whatever the background
     /// thread's schedule.
@@ -500,6 +502,10 @@ fn trim(inner: &Inner) -> u64 {
         if e.clean_at > e.usage.last.load(Relaxed) {
             continue;
         }
+        // the epoch before the first page is dropped: a lookup during the
+        // sweep (other threads' trims move the epoch on) records at least
+        // this, so the texture is not skipped while it has pages back
+        let sweep = EPOCH.load(Relaxed);
         let mut dropped = 0;
         while dropped < map.len() {
             if e.cursor >= map.len() {
@@ -517,7 +523,7 @@ fn trim(inner: &Inner) -> u64 {
                 return now;
             }
         }
-        e.clean_at = EPOCH.load(Relaxed);
+        e.clean_at = sweep;
     }
     c.resident.store(now, Relaxed);
     now
