@@ -24,17 +24,9 @@ mod common;
 use std::hint::black_box;
 use std::time::Instant;
 
-use common::horizon_quads;
+use common::{arg, horizon_quads, opt_arg, status_mb};
 use fragtex::texture::colour::ColourSpace;
 use fragtex::{FilterOptions, Mode, Texels, build_texture, filter_footprint, packed};
-
-fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
 
 /// 8-bit code of texel `(x, y)` of an `n x n` texture of `kind`, channel `c`.
 fn code(kind: &str, x: u32, y: u32, n: u32, c: u32) -> u8 {
@@ -80,18 +72,6 @@ fn texture(kind: &str, n: u32, channels: u32) -> Vec<u8> {
     v
 }
 
-/// A `/proc/self/status` memory line (`VmHWM` peak, `VmRSS` now) in MB.
-fn status_mb(key: &str) -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with(key))
-                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
-        })
-        .map_or(f64::NAN, |kb| kb / 1024.0)
-}
-
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     // `cargo bench` passes --bench; nothing else to do for the test harness
@@ -109,16 +89,8 @@ fn main() {
         "strips" => Mode::Strips,
         _ => Mode::Adaptive,
     };
-    let save: Option<std::path::PathBuf> = args
-        .iter()
-        .position(|a| a == "--save")
-        .and_then(|i| args.get(i + 1))
-        .map(Into::into);
-    let open: Option<std::path::PathBuf> = args
-        .iter()
-        .position(|a| a == "--open")
-        .and_then(|i| args.get(i + 1))
-        .map(Into::into);
+    let save: Option<std::path::PathBuf> = opt_arg(&args, "--save");
+    let open: Option<std::path::PathBuf> = opt_arg(&args, "--open");
     let packed_file = args.iter().any(|a| a == "--packed") || save.is_some() || open.is_some();
 
     let t0 = Instant::now();

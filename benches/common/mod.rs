@@ -8,6 +8,33 @@ use fragtex::texture::vector::{VectorTexture, regular_polygon};
 use fragtex::yardstick::reference::SplitMix;
 use fragtex::{Quad, Texels, Texture, build_texture};
 
+/// The value after `--name` in `args`, if there is one and it parses (the
+/// bench commands' argument reading).
+pub fn opt_arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+}
+
+/// [`opt_arg`], else `default`.
+pub fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T {
+    opt_arg(args, name).unwrap_or(default)
+}
+
+/// A `/proc/self/status` memory line (`VmHWM:` peak, `VmRSS:` now) in MB;
+/// NaN where the kernel does not report it.
+pub fn status_mb(key: &str) -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with(key))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
 /// One texel of a 1024^2 texture, in tile units.
 pub const TEXEL: f64 = 1.0 / 1024.0;
 /// The deltas every table and bench sweeps.

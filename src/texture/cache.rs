@@ -46,6 +46,7 @@ use crate::texture::Texture;
 use crate::texture::colour::ColourSpace;
 use crate::texture::load::{FileMeta, LoadOptions, load_texture_with_meta};
 use crate::texture::packed::{self, Encoding};
+use crate::texture::storage::Mapped;
 
 /// Default cap on resident texture bytes: 1 GiB.
 pub const DEFAULT_MAX_BYTES: u64 = 1 << 30;
@@ -167,8 +168,8 @@ struct Entry {
     texture: Arc<Texture>,
     meta: FileMeta,
     stamp: Stamp,
-    /// The map to drop pages from (`None`: in memory, pinned).
-    map: Option<Arc<memmap2::Mmap>>,
+    /// The file's map to drop pages from (`None`: in memory, pinned).
+    map: Option<Mapped>,
     usage: Arc<Usage>,
     /// Where the next drop starts, bytes into the map.
     cursor: usize,
@@ -344,7 +345,7 @@ impl TextureCache {
         &self,
         path: &Path,
         options: &LoadOptions,
-    ) -> Result<(Texture, FileMeta, Option<Arc<memmap2::Mmap>>)> {
+    ) -> Result<(Texture, FileMeta, Option<Mapped>)> {
         // One load at a time: opening validates the whole file (and a
         // build holds texels and tree), pages the cap does not see until
         // they are released.
@@ -499,6 +500,7 @@ fn trim(inner: &Inner) -> u64 {
         };
         let Some(e) = guard.as_mut() else { continue };
         let Some(map) = e.map.clone() else { continue };
+        let size = map.bytes().len();
         if e.clean_at > e.usage.last.load(Relaxed) {
             continue;
         }
@@ -507,12 +509,12 @@ fn trim(inner: &Inner) -> u64 {
         // this, so the texture is not skipped while it has pages back
         let sweep = EPOCH.load(Relaxed);
         let mut dropped = 0;
-        while dropped < map.len() {
-            if e.cursor >= map.len() {
+        while dropped < size {
+            if e.cursor >= size {
                 e.cursor = 0;
             }
-            let len = CHUNK.min(map.len() - e.cursor);
-            release(&map, e.cursor, len);
+            let len = CHUNK.min(size - e.cursor);
+            map.release(e.cursor, len);
             e.cursor += len;
             dropped += len;
             c.evictions.fetch_add(1, Relaxed);
@@ -537,20 +539,6 @@ impl Drop for Timed<'_> {
         self.0
             .fetch_add(self.1.elapsed().as_nanos() as u64, Relaxed);
     }
-}
-
-/// Drop `len` bytes of `map` from `offset` from the resident set.
-fn release(map: &memmap2::Mmap, offset: usize, len: usize) {
-    #[cfg(unix)]
-    {
-        // SAFETY: `MADV_DONTNEED` on a read-only, private file mapping only
-        // drops our page table entries: the next access reads the same
-        // bytes back from the file, so no reference into the map changes.
-        let _ =
-            unsafe { map.unchecked_advise_range(memmap2::UncheckedAdvice::DontNeed, offset, len) };
-    }
-    #[cfg(not(unix))]
-    let _ = (map, offset, len);
 }
 
 /// File-backed resident bytes of this process (`/proc/self/statm`, field

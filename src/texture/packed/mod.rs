@@ -258,13 +258,13 @@ pub fn open_with_header(path: &Path) -> Result<(Texture, Header)> {
     open_map(path).map(|(t, h, _)| (t, h))
 }
 
-/// [`open`], also returning the map (for the texture cache to drop pages
-/// of).
-pub(crate) fn open_mapped(path: &Path) -> Result<(Texture, Arc<memmap2::Mmap>)> {
+/// [`open`], also returning the whole file's map (for the texture cache to
+/// drop pages of).
+pub(crate) fn open_mapped(path: &Path) -> Result<(Texture, Mapped)> {
     open_map(path).map(|(t, _, m)| (t, m))
 }
 
-fn open_map(path: &Path) -> Result<(Texture, Header, Arc<memmap2::Mmap>)> {
+fn open_map(path: &Path) -> Result<(Texture, Header, Mapped)> {
     let io = |source| Error::Io {
         path: path.to_owned(),
         source,
@@ -284,12 +284,12 @@ fn open_map(path: &Path) -> Result<(Texture, Header, Arc<memmap2::Mmap>)> {
     // reader). The length was checked to be non-zero above.
     let map = Arc::new(unsafe { memmap2::Mmap::map(&file) }.map_err(io)?);
     let h = Header::parse(&map, map.len() as u64).map_err(|r| decode_err(path, r))?;
-    let mapped = Mapped::new(map.clone(), 0);
+    let mapped = Mapped::new(map, 0);
     mapped.advise_random();
-    let whole = Storage::Mapped(mapped);
+    let whole = Storage::Mapped(mapped.clone());
     let t = assemble(&h, &whole).map_err(|r| decode_err(path, r))?;
     whole.release();
-    Ok((t, h, map))
+    Ok((t, h, mapped))
 }
 
 /// Read a packed file whole into memory (no map) and validate it: for
