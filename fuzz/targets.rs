@@ -216,15 +216,6 @@ struct Plan {
     strips: Option<u32>,
 }
 
-/// Footprints smaller than this (tiles) are below the finest level the
-/// lookup resolves (2^-60): there strips are **not** compared, because the
-/// strips mode is wrong on them (an open bug: 0.50 where the exact modes
-/// and supersampling of the same quad scaled up give 0.378,
-/// `fuzz/regressions/filter_extreme/strips-wrong-below-level-60`; see
-/// docs/fuzzing.md). Their range and the adaptive/descent agreement are
-/// still checked.
-const STRIPS_MIN_EXTENT: f64 = 8.673_617_379_884_035e-19;
-
 /// One footprint in the adaptive mode (with `budget`) and the modes `plan`
 /// names: all fail alike (with an input error) or all succeed; each colour
 /// is finite and within the texels' range (0 included where an axis wraps
@@ -318,7 +309,6 @@ fn compare_modes(
         && !fs.coarsened
         && delta <= 0.5
         && fa.kind == fragtex::lookup::quad::Kind::Area
-        && extent(quad) >= STRIPS_MIN_EXTENT
     {
         for (k, (&l, &h)) in lo.iter().zip(&fx.hi).enumerate() {
             let bound = 5.0 * delta * f64::from(h - l) + 1e-5;
@@ -331,16 +321,6 @@ fn compare_modes(
             );
         }
     }
-}
-
-/// The larger side of a quad's bounding box.
-fn extent(q: &fragtex::Quad) -> f64 {
-    let span = |k: usize| {
-        let v = q.map(|p| p[k]);
-        v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-            - v.iter().copied().fold(f64::INFINITY, f64::min)
-    };
-    span(0).max(span(1))
 }
 
 const WRAPS: [Wrap; 4] = [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror, Wrap::Black];

@@ -24,7 +24,7 @@
 
 use crate::error::{Error, Result};
 use crate::lookup::fragment::Family;
-use crate::lookup::level::{estimated_error, split_level};
+use crate::lookup::level::{LEVEL_RANGE, estimated_error, split_level};
 use crate::lookup::magnify::{bilinear_integral, bilinear_weight};
 use crate::lookup::quad::{Footprint, Kind, Quad};
 use crate::lookup::wrap::Wrap;
@@ -45,6 +45,13 @@ pub enum Mode {
     Adaptive = 0,
     /// The paper's construction, literally: GX/GZ strips at level `k`,
     /// daughter fragments at tile borders. The reference mode.
+    ///
+    /// A footprint that needs a level past [`LEVEL_RANGE`] (under about
+    /// 2^-60 tiles across, far inside one texel of any texture) gets the
+    /// limit the strips converge to as `k` grows, exact coverage at the
+    /// tree's depth, which [`Mode::Descent`] computes: at level 60 its
+    /// strips would be one bounding box (fuzzing,
+    /// `fuzz/regressions/filter_extreme/strips-wrong-below-level-60`).
     Strips = 1,
     /// Fragments are the footprint cut by the tree's squares: exact
     /// coverage (area ratio 1), whole squares inside the footprint, work
@@ -79,8 +86,9 @@ pub enum Magnification {
 /// there, in 7.7, 2.4 and 1.0 s; `render/src/frame.rs`).
 pub const DEFAULT_BUDGET: u32 = 1024;
 
-/// In strips mode, tree squares visited per fragment of the budget before
-/// the remaining daughter fragments fall back to tile means.
+/// In strips mode, tree squares the daughter fragments may visit per
+/// fragment of the budget; a pass that needs more is run again with a
+/// shallower traversal ([`crate::lookup::strips`]).
 pub const STRIPS_VISITS_PER_FRAGMENT: u32 = 64;
 
 /// Options of a lookup.
@@ -175,6 +183,12 @@ pub fn filter_footprint(
     Ok(filter_normalised(&fp, texture, delta, options))
 }
 
+/// Whether formula (9) asks for a level finer than [`LEVEL_RANGE`] allows
+/// (`k` is the clamped level): footprints under about 2^-60 tiles.
+fn beyond_level_range(delta: f64, fp: &Footprint, k: i32) -> bool {
+    k == *LEVEL_RANGE.end() && estimated_error(k, fp.area, fp.perimeter) > delta
+}
+
 /// [`filter_footprint`] on an already normalised footprint.
 pub fn filter_normalised(
     fp: &Footprint,
@@ -215,6 +229,11 @@ pub fn filter_normalised(
         let (s, denom) = match options.mode {
             Mode::Adaptive => adaptive::integrate(fp, texture, k, options, true, &mut out),
             Mode::Descent => adaptive::integrate(fp, texture, k, options, false, &mut out),
+            // past the finest level the strips converge to exact coverage,
+            // which the descent computes (see `Mode::Strips`)
+            Mode::Strips if beyond_level_range(delta, fp, k) => {
+                adaptive::integrate(fp, texture, k, options, false, &mut out)
+            }
             Mode::Strips => strips::integrate(fp, tree, k, options, &mut out),
         };
         for (a, v) in sum.iter_mut().zip(s) {

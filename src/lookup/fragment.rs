@@ -26,7 +26,7 @@
 //! Coordinates: rectangles are in the footprint's local frame; the grid lines
 //! are placed in absolute coordinates through its [`Origin`].
 
-use crate::lookup::level::side;
+use crate::lookup::level::{LEVEL_RANGE, estimated_error, side};
 use crate::lookup::quad::{Footprint, Origin};
 use crate::polygon::Rect;
 
@@ -49,15 +49,23 @@ impl Family {
 }
 
 /// Offset to add to a local coordinate on `axis` so that level-`k` grid
-/// lines fall on multiples of `l(k)`: the tile fraction, plus for `k < 0`
-/// the tile index modulo the super-square size.
+/// lines fall on multiples of `l(k)`: for `k >= 0` the tile fraction modulo
+/// `l(k)`, for `k < 0` the fraction plus the tile index modulo the
+/// super-square size.
+///
+/// Modulo `l(k)`, so that `(x + offset) / l(k)` keeps a tiny footprint's
+/// local coordinates: with the whole fraction (about 0.5) added, `x` below
+/// its ulp (2^-53) vanished and deep strips were placed 2^-53 apart. The
+/// remainder is exact: `frac / l` is a power-of-two scaling and
+/// `frac - floor(frac / l) l` is `frac`'s own low bits.
 pub fn grid_offset(origin: &Origin, axis: usize, k: i32) -> f64 {
-    let mut off = origin.frac[axis];
-    if k < 0 {
-        let m = (-k).min(62) as u32;
-        off += origin.tile[axis].rem_euclid(1i64 << m) as f64;
+    let frac = origin.frac[axis];
+    if k >= 0 {
+        let l = side(k);
+        return frac - (frac / l).floor() * l;
     }
-    off
+    let m = (-k).min(62) as u32;
+    frac + origin.tile[axis].rem_euclid(1i64 << m) as f64
 }
 
 /// Number of strips of `family` at level `k` the footprint spans.
@@ -178,6 +186,52 @@ pub fn fragments(fp: &Footprint, k: i32, budget: u32) -> Option<(Family, Vec<Rec
     best.map(|(fam, f, _)| (fam, f))
 }
 
+/// The relative over-cover `(fragment area - S) / S` the kept family is
+/// proven to stay within at level `k` (see the module note): estimate (8)
+/// for a convex footprint (one part), `sqrt 2` times it otherwise.
+pub fn excess_bound(fp: &Footprint, k: i32) -> f64 {
+    let est = estimated_error(k, fp.area, fp.perimeter);
+    if fp.polys().len() == 1 {
+        est
+    } else {
+        std::f64::consts::SQRT_2 * est
+    }
+}
+
+/// [`fragments`] at the finest level `<= k` where the budget allows a set
+/// that keeps the bound: `(level, family, fragments)`.
+///
+/// The proof bounds the family of *smaller* area. A budget that admits only
+/// one family usually admits the worse one: a footprint narrow in `s` and
+/// long in `t` has few GX strips but each spans its whole slanted length,
+/// while the good GZ set has many. Taking GX anyway over-covered a 0.23 x
+/// 1.2 tile bow-tie by 30 % at `k = 11` against a bound of 0.9 % (CI,
+/// `tests/filter.proptest-regressions`). So a single admitted family is
+/// kept only if its excess is within [`excess_bound`]; otherwise the level
+/// drops until it is, or until both families fit (where the proof holds).
+/// `None` only if no level of [`LEVEL_RANGE`] fits the budget.
+pub fn fragments_within_budget(
+    fp: &Footprint,
+    k: i32,
+    budget: u32,
+) -> Option<(i32, Family, Vec<Rect>)> {
+    let fits = |family, k| strip_count(fp, family, k) <= f64::from(budget);
+    let lowest = *LEVEL_RANGE.start();
+    let mut k = k.max(lowest);
+    loop {
+        if let Some((family, frags)) = fragments(fp, k, budget) {
+            let both = fits(Family::Gx, k) && fits(Family::Gz, k);
+            let within = total_area(&frags) <= fp.area * (1.0 + excess_bound(fp, k));
+            if both || within || k == lowest {
+                return Some((k, family, frags));
+            }
+        } else if k == lowest {
+            return None;
+        }
+        k -= 1;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -217,6 +271,66 @@ mod tests {
         let gz = total_area(&strips(&fp, Family::Gz, 3));
         assert!(gx < gz, "{gx} {gz}");
         assert_eq!(fragments(&fp, 3, 100).unwrap().0, Family::Gx);
+    }
+
+    /// The bow-tie CI's property test found (0.23 x 1.2 tiles, its long
+    /// sides steep): at `k = 11` only the family of few strips fits a budget
+    /// of 1024 and it over-covers by 30 %, far past the bound, so the level
+    /// drops until the set keeps the bound.
+    #[test]
+    fn a_budget_admitting_only_the_worse_family_lowers_the_level() {
+        let q = [
+            [-3.195240488929641, -0.5633422347280492],
+            [-3.261521647351902, 0.575520790819136],
+            [-3.171904420710944, 0.618257390752972],
+            [-3.404496144184346, -0.575520790819136],
+        ];
+        let fp = Footprint::new(&q).unwrap();
+        let (k, budget) = (11, 1024);
+        assert!(strip_count(&fp, Family::Gz, k) > f64::from(budget));
+        let (fam, only) = fragments(&fp, k, budget).unwrap();
+        assert_eq!(fam, Family::Gx);
+        assert!(total_area(&only) > fp.area * (1.0 + excess_bound(&fp, k)));
+        let (k_used, _, frags) = fragments_within_budget(&fp, k, budget).unwrap();
+        assert!(k_used < k);
+        assert!(frags.len() <= budget as usize);
+        let ratio = total_area(&frags) / fp.area;
+        assert!(ratio - 1.0 <= excess_bound(&fp, k_used), "{ratio}");
+        // and the cover is still a cover
+        let covered: f64 = frags.iter().map(|r| fp.area_in(r)).sum();
+        assert!((covered - fp.area).abs() <= 1e-9 * fp.area);
+    }
+
+    /// A footprint 2^-48 tiles across at `(0.75, 0.4)`, cut at level 54
+    /// (64 strips of 2^-54 across it, each narrower than the ulp of the
+    /// tile fraction, 2^-53): the strips must be placed by the fraction
+    /// modulo the strip width, not by the fraction added to the local
+    /// coordinates, which rounded them away.
+    #[test]
+    fn deep_strips_keep_a_tiny_footprints_precision() {
+        let e = 2f64.powi(-48);
+        let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+        let p = |x: f64, y: f64| [0.75 + e * (c * x - s * y), 0.4 + e * (s * x + c * y)];
+        let q = [p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0), p(0.0, 1.0)];
+        let fp = Footprint::new(&q).unwrap();
+        for family in [Family::Gx, Family::Gz] {
+            let f = strips(&fp, family, 54);
+            let covered: f64 = f.iter().map(|r| fp.area_in(r)).sum();
+            assert!(
+                (covered - fp.area).abs() <= 1e-9 * fp.area,
+                "{family:?}: {covered} of {}",
+                fp.area
+            );
+            for r in &f {
+                assert!(r.x1 - r.x0 <= side(54) * (1.0 + 1e-9) || family == Family::Gz);
+                assert!(r.y1 - r.y0 <= side(54) * (1.0 + 1e-9) || family == Family::Gx);
+            }
+            let ratio = total_area(&f) / fp.area;
+            assert!(
+                ratio - 1.0 <= 2.0 * excess_bound(&fp, 54),
+                "{family:?}: {ratio}"
+            );
+        }
     }
 
     #[test]

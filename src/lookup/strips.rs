@@ -3,11 +3,21 @@
 //! the family of smaller area kept; each fragment split at tile borders into
 //! daughter fragments ([`crate::lookup::daughter`]), each integrated over the
 //! tree to level `min(k, depth)` (formulas (3)-(4)).
+//!
+//! Two limits keep the work bounded, and both coarsen (flagged in
+//! [`Filtered::coarsened`]) rather than truncate:
+//! - the strip count: [`fragments_within_budget`] lowers `k` until a set
+//!   within the budget keeps the over-cover bound;
+//! - the tree squares the daughters visit, `budget x`
+//!   [`STRIPS_VISITS_PER_FRAGMENT`]: a pass that reaches it is abandoned and
+//!   run again with a shallower traversal, the same level for every
+//!   daughter, so the result is the texture's means at that level (as the
+//!   budget's coarsening gives) and not a mix with tile means.
 
 use crate::lookup::daughter::{axis_parts, integrate_rect};
 use crate::lookup::filter::{FilterOptions, Filtered, STRIPS_VISITS_PER_FRAGMENT};
-use crate::lookup::fragment::{Family, fragments, strip_count, total_area};
-use crate::lookup::level::{self, estimated_error};
+use crate::lookup::fragment::{fragments_within_budget, total_area};
+use crate::lookup::level::estimated_error;
 use crate::lookup::quad::Footprint;
 use crate::polygon::Rect;
 use crate::texture::tree::Tree;
@@ -20,30 +30,73 @@ pub(crate) fn integrate(
     o: &FilterOptions,
     out: &mut Filtered,
 ) -> ([f64; 4], f64) {
-    let cells = [tree.width(), tree.height()];
-    let mut k_used = k;
-    let fits = |k: i32| {
-        strip_count(fp, Family::Gx, k).min(strip_count(fp, Family::Gz, k)) <= f64::from(o.budget)
-    };
-    while !fits(k_used) && k_used > *level::LEVEL_RANGE.start() {
-        k_used -= 1;
-    }
-    let Some((family, frags)) = fragments(fp, k_used, o.budget) else {
-        // cannot happen once `fits` holds; fall back to the tile mean
+    let Some((k_used, family, frags)) = fragments_within_budget(fp, k, o.budget) else {
+        // no level fits the budget (only for footprints beyond 2^60 tiles):
+        // the tile mean
         let m = tree.mean();
         return (m.map(|v| f64::from(v) * fp.area), fp.area);
     };
-    let stop = k_used.min(i32::from(tree.depth()));
-    // Each daughter fragment's traversal is bounded by its outline in
-    // level-`stop` squares; this caps their total, so even `budget` long
-    // strips cannot take unbounded time: past it, daughters use tile means.
     let cap = o.budget.saturating_mul(STRIPS_VISITS_PER_FRAGMENT);
-    let mut capped = false;
-    let mut sum = [0.0f64; 4];
-    let mut visited = 0u32;
-    let mut dfs = 0u64;
+    let full = k_used.min(i32::from(tree.depth()));
+    let mut stop = full;
+    let pass = loop {
+        // at level 0 and above a daughter visits one square: no cap needed
+        let limit = if stop <= 0 { u32::MAX } else { cap };
+        match daughters(fp, tree, &frags, stop, o, limit) {
+            Ok(p) => break p,
+            Err(done) => {
+                // Visits grow about 2x per level (a strip's outline in
+                // level-`stop` squares); `done` is the share of the fragment
+                // area the pass reached: drop enough levels for all of it.
+                let drop = (1.0 / done.max(f64::MIN_POSITIVE)).log2().ceil().max(1.0);
+                stop = (f64::from(stop) - drop).max(0.0) as i32;
+            }
+        }
+    };
+    let frag_area = total_area(&frags);
+    out.coarsened = k_used < k || stop < full;
+    out.level_used = k_used;
+    out.traversal_level = stop;
+    out.estimated_error = estimated_error(k_used, fp.area, fp.perimeter);
+    out.family = Some(family);
+    out.fragments = frags.len() as u32;
+    out.daughter_fragments = pass.daughters;
+    out.nodes_visited = pass.visited;
+    out.area_ratio = frag_area / fp.area;
+    (pass.sum, frag_area)
+}
+
+/// One pass over the daughter fragments.
+struct Pass {
+    /// `Σ C* S` (formula (3)), local frame.
+    sum: [f64; 4],
+    visited: u32,
+    daughters: u64,
+}
+
+/// Integrate every daughter fragment of `frags` to level `stop`, or give up
+/// once `limit` squares are visited, returning the share of the fragments'
+/// area done by then.
+fn daughters(
+    fp: &Footprint,
+    tree: &Tree,
+    frags: &[Rect],
+    stop: i32,
+    o: &FilterOptions,
+    limit: u32,
+) -> Result<Pass, f64> {
+    let cells = [tree.width(), tree.height()];
     let org = fp.origin;
-    for f in &frags {
+    let mut p = Pass {
+        sum: [0.0; 4],
+        visited: 0,
+        daughters: 0,
+    };
+    let mut area_done = 0.0;
+    for f in frags {
+        if p.visited >= limit {
+            return Err(area_done / total_area(frags));
+        }
         let (ps, ns) = axis_parts(o.wrap[0], org.tile[0], org.frac[0], f.x0, f.x1, cells[0]);
         let (pt, nt) = axis_parts(o.wrap[1], org.tile[1], org.frac[1], f.y0, f.y1, cells[1]);
         for a in &ps[..ns] {
@@ -54,39 +107,24 @@ pub(crate) fn integrate(
                     x1: a.hi,
                     y1: b.hi,
                 };
-                let st = if visited >= cap {
-                    capped = true;
-                    0
-                } else {
-                    stop
-                };
                 // formula (3): the daughter's mean colour C* (a ratio of two
                 // quantities in tile coordinates, so their rounding cancels)
                 // times its area S measured in the local frame
                 let mean: [f64; 4] = if r.area() > 0.0 {
-                    let (s, v) = integrate_rect(tree, &r, st);
-                    visited = visited.saturating_add(v);
+                    let (s, v) = integrate_rect(tree, &r, stop);
+                    p.visited = p.visited.saturating_add(v);
                     s.map(|x| x / r.area())
                 } else {
                     tree.point(a.lo, b.lo).map(f64::from)
                 };
                 let area = a.length * b.length;
-                for (acc, x) in sum.iter_mut().zip(mean) {
+                for (acc, x) in p.sum.iter_mut().zip(mean) {
                     *acc += x * area;
                 }
-                dfs = dfs.saturating_add(a.tiles.saturating_mul(b.tiles));
+                p.daughters = p.daughters.saturating_add(a.tiles.saturating_mul(b.tiles));
             }
         }
+        area_done += f.area();
     }
-    let frag_area = total_area(&frags);
-    out.coarsened = k_used < k || capped;
-    out.level_used = k_used;
-    out.traversal_level = stop;
-    out.estimated_error = estimated_error(k_used, fp.area, fp.perimeter);
-    out.family = Some(family);
-    out.fragments = frags.len() as u32;
-    out.daughter_fragments = dfs;
-    out.nodes_visited = visited;
-    out.area_ratio = frag_area / fp.area;
-    (sum, frag_area)
+    Ok(p)
 }
