@@ -413,8 +413,10 @@ pub fn filter_extreme(data: &[u8]) {
     };
     let w = b.u8();
     let m = b.u8();
-    // Budgets above 2^16 squares are the caller asking for long lookups.
-    let budget = u32::from(u16::from_le_bytes(b.take()));
+    // Budgets up to 2^13 squares (8x the default): larger ones run the same
+    // code for longer, and took four fifths of the target's time (`perf`,
+    // the descent's squares) when they reached 2^16.
+    let budget = u32::from(u16::from_le_bytes(b.take()) >> 3);
     let wrap = [WRAPS[usize::from(w & 3)], WRAPS[usize::from((w >> 2) & 3)]];
     let magnification = if m & 2 == 0 {
         Magnification::Box
