@@ -287,9 +287,10 @@ fn compare_modes(
         && !fd.coarsened
         && fa.level_used == fd.level_used
     {
+        let tol = 1e-5 + rounding_spread(quad);
         for k in 0..4 {
             assert!(
-                (fa.colour[k] - fd.colour[k]).abs() <= 1e-5,
+                f64::from((fa.colour[k] - fd.colour[k]).abs()) <= tol,
                 "adaptive {:?} and descent {:?} differ for {}",
                 fa.colour,
                 fd.colour,
@@ -321,6 +322,24 @@ fn compare_modes(
             );
         }
     }
+}
+
+/// How far two exact-coverage integrations of one footprint may drift
+/// apart by rounding alone, relative to the texels' contrast (at most 1
+/// in the fixtures). Each outline coordinate is rounded to about
+/// `ε ext` (ext: the bounding box's larger side), which moves the outline
+/// and sweeps up to `ε ext P` of area against a mean that divides by `S`.
+/// A sliver (`S` far below `ext P`) is ill-conditioned this way:
+/// `fuzz/regressions/filter_extreme/sliver-modes-differ-by-rounding` (0.42
+/// long, 1e-10 wide at one end) has `ε ext P / S = 4.3e-6` and its modes
+/// differ by 1.2e-5. Ordinary footprints get about `1e-13`.
+fn rounding_spread(quad: &fragtex::Quad) -> f64 {
+    let Ok(fp) = fragtex::lookup::quad::Footprint::new(quad) else {
+        return 0.0;
+    };
+    let b = fp.bbox;
+    let ext = (b.x1 - b.x0).max(b.y1 - b.y0);
+    64.0 * f64::EPSILON * ext * fp.perimeter / fp.area
 }
 
 const WRAPS: [Wrap; 4] = [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror, Wrap::Black];
@@ -467,12 +486,23 @@ pub fn image(data: &[u8]) {
     {
         return;
     }
-    for space in [fragtex::ColourSpace::Srgb, fragtex::ColourSpace::Linear] {
-        let Ok(texels) = fragtex::load::texels_from_bytes(data, Path::new("fuzz"), space) else {
-            return;
-        };
-        if let Ok(tree) = build_texture(&texels, None) {
-            probe(&tree);
-        }
+    // Both colour spaces decode; the tree is built once, and only for
+    // images up to 2^12 pixels (64 x 64): building and tabling took 70 % of
+    // the target's time (`perf`, still at 2^14) and runs the same code for
+    // every image of a shape, while the decoders are what the bytes steer.
+    const MAX_BUILD_PIXELS: u64 = 1 << 12;
+    let decode = |space| fragtex::load::texels_from_bytes(data, Path::new("fuzz"), space);
+    let Ok(srgb) = decode(fragtex::ColourSpace::Srgb) else {
+        return;
+    };
+    let linear = decode(fragtex::ColourSpace::Linear).expect("decodes in one colour space only");
+    assert_eq!(
+        (srgb.width(), srgb.height(), srgb.channels()),
+        (linear.width(), linear.height(), linear.channels())
+    );
+    if u64::from(srgb.width()) * u64::from(srgb.height()) <= MAX_BUILD_PIXELS
+        && let Ok(tree) = build_texture(&srgb, None)
+    {
+        probe(&tree);
     }
 }

@@ -235,6 +235,32 @@ fn inspect_json_reports_the_scene() {
     assert!((v["camera"]["right"][0].as_f64().unwrap() + 1.0).abs() < 1e-12);
 }
 
+/// `fragtex inspect x.usda | head`: output into a pipe its reader closed
+/// ends the command by SIGPIPE, as other Unix tools end, not with a panic.
+#[test]
+fn inspect_into_a_closed_pipe_ends_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_fragtex"))
+        .args(["inspect", "--json"])
+        .arg(scenes().join("objects.usda"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // the reader leaves before the first line (the scene is still loading)
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(
+        out.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?}: {err}",
+        out.status
+    );
+}
+
 #[test]
 fn bad_scenes_are_clear_errors() {
     let dir = std::env::temp_dir().join(format!("fragtex-bad-{}", std::process::id()));

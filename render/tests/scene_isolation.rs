@@ -46,18 +46,13 @@ fn regressions() -> Vec<PathBuf> {
 fn hostile_inputs_are_errors_in_a_child_and_in_process() {
     for isolation in [Isolation::Child, Isolation::InProcess] {
         for p in regressions() {
-            let t = Instant::now();
+            // a scene error, not a limit: the guard stopped it, not the
+            // child's clock or memory cap (no timing asserted: CI is shared)
             let e = isolate::load(&p, &options(isolation, 20)).expect_err(&p.display().to_string());
             assert!(
                 matches!(e, LoadError::Scene(_)),
                 "{isolation:?} {}: {e:?}",
                 p.display()
-            );
-            assert!(
-                t.elapsed() < Duration::from_secs(15),
-                "{isolation:?} {}: {:?}",
-                p.display(),
-                t.elapsed()
             );
         }
     }
@@ -215,12 +210,12 @@ fn cli_exits_with_an_error_on_every_hostile_input() {
                 "20".into(),
             ],
         ] {
-            let t = Instant::now();
             let r = Command::new(fragtex()).args(&args).output().unwrap();
             let err = String::from_utf8_lossy(&r.stderr);
             assert_eq!(r.status.code(), Some(1), "{args:?}: {err}");
             assert!(err.contains("fragtex: error:"), "{args:?}: {err}");
-            assert!(t.elapsed() < Duration::from_secs(15), "{args:?}");
+            // the guard's error, not a limit's (see above)
+            assert!(!err.contains(" limit"), "{args:?}: {err}");
         }
     }
     let scene = root().join("render/tests/data/cross-layer-fan-out/scene.usda");

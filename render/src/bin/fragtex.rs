@@ -305,6 +305,14 @@ fn main() -> ExitCode {
     if args.get(1).is_some_and(|a| a == isolate::SUBCOMMAND) {
         return isolate::serve(&args[2..]);
     }
+    // Output into a closed pipe (`fragtex inspect x.usda | head`) ends the
+    // command quietly, as other Unix tools do, not with println!'s panic.
+    // Only here: the loader child above reports write errors itself.
+    // SAFETY: no other thread runs yet, and SIG_DFL is a valid disposition.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse_from(args);
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
