@@ -10,6 +10,9 @@
 # fuzz/artifacts/TARGET/: fix the bug, then move it to fuzz/regressions/TARGET
 # so tests/fuzz_corpus.rs replays it on every test run). The summary line
 # gives libFuzzer's final coverage: cov (edges) and ft (features).
+# FRAGTEX_FUZZ_RUNS=N stops each target after N executions instead (still
+# within SECONDS): how the long campaign's 10^7 was shown in less than six
+# CPU-hours (docs/fuzzing.md).
 # Usage: scripts/fuzz.sh [SECONDS] [TARGET...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,8 +33,9 @@ for t in "${targets[@]}"; do
   mkdir -p "$scratch/$t" "fuzz/artifacts/$t"
   log="$scratch/$t.log"
   set +e
+  t0=$SECONDS
   (cd fuzz && cargo fuzz run -s none "$t" "$scratch/$t" "corpus/$t" "regressions/$t" -- \
-      -max_total_time="$secs" -timeout=10 -rss_limit_mb=3072 -max_len=65536 \
+      -max_total_time="$secs" ${FRAGTEX_FUZZ_RUNS:+-runs="$FRAGTEX_FUZZ_RUNS"} -timeout=10 -rss_limit_mb=3072 -max_len=65536 \
       -artifact_prefix="artifacts/$t/" -print_final_stats=1) >"$log" 2>&1
   rc=$?
   set -e
@@ -40,7 +44,7 @@ for t in "${targets[@]}"; do
   cov=$(echo "$last" | grep -oE 'cov: [0-9]+' || true)
   ft=$(echo "$last" | grep -oE 'ft: [0-9]+' || true)
   if [ $rc -eq 0 ]; then
-    echo "fuzz $t: ${execs:-?} executions in ${secs} s, ${cov:-cov: ?}, ${ft:-ft: ?}, no crash"
+    echo "fuzz $t: ${execs:-?} executions in $((SECONDS - t0)) s (limit ${secs} s), ${cov:-cov: ?}, ${ft:-ft: ?}, no crash"
   else
     echo "fuzz $t: FAILED after ${execs:-?} executions (exit $rc); last lines:"
     tail -n 30 "$log"
