@@ -569,8 +569,8 @@ typedef struct {
   uint32_t magnification;
   /**
    * Work budget: most tree squares (adaptive) or strips (strips mode) one
-   * lookup may use before its level is coarsened; 0 = the default
-   * (1024).
+   * lookup may use before its level is coarsened (strips mode: at least
+   * 2); 0 = the default (1024).
    */
   uint32_t budget;
 } FragtexFilterOptions;

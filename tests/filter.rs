@@ -689,6 +689,52 @@ fn hard_case_grazing_sliver_is_bounded_and_flagged() {
     assert!(s.coarsened && s.fragments <= DEFAULT_BUDGET);
 }
 
+/// A budget smaller than any level's strip count: a footprint across the
+/// origin crosses the grid line through 0 at every level, so it needs 2
+/// strips even 2^60 tiles wide. With a budget of 1 the strips mode found no
+/// level, took the tile mean (0.9375 where every mode else gives 1) and did
+/// not flag it (CI's fuzzing, `fuzz/regressions/filter_extreme/`). It now
+/// works with 2 strips at least, like the descent with its few squares.
+#[test]
+fn hard_case_budget_below_two_strips_still_integrates() {
+    let t = small_photo();
+    // a triangle across both axes' line through 0, under repeat
+    let q = [
+        [1.5e-5, 0.0],
+        [-1.5e-5, -2e-3],
+        [-1.5e-5, -1.5e-5],
+        [-1.5e-5, -1.5e-5],
+    ];
+    let want = exact(t.tree(), &q, REPEAT).unwrap();
+    for budget in [1, 2, 3] {
+        let o = FilterOptions {
+            budget,
+            ..opts(Mode::Strips)
+        };
+        let f = filter_footprint(&q, &t, 1e-3, &o).unwrap();
+        assert!(
+            f.fragments >= 2 && f.family.is_some(),
+            "budget {budget}: {f:?}"
+        );
+        // 3 delta: the strips' over-cover bound (texels in [0, 1]); a
+        // coarsened set is flagged and covers area_ratio x the footprint,
+        // so its mean is off by at most the share it adds
+        let bound = if f.coarsened {
+            assert!(f.level_used < f.level, "{f:?}");
+            1.0 - 1.0 / f.area_ratio + 3e-3
+        } else {
+            3e-3
+        };
+        for k in 0..4 {
+            assert!(
+                (f64::from(f.colour[k]) - want[k]).abs() <= bound,
+                "budget {budget}, channel {k}: {:?} vs {want:?}, {f:?}",
+                f.colour
+            );
+        }
+    }
+}
+
 #[test]
 fn many_tiles_cost_what_few_tiles_cost() {
     // a square over 10 tiles and one over 10^6 tiles: the same work

@@ -97,8 +97,8 @@ pub struct FragtexFilterOptions {
     /// A `FragtexMagnification`.
     pub magnification: u32,
     /// Work budget: most tree squares (adaptive) or strips (strips mode) one
-    /// lookup may use before its level is coarsened; 0 = the default
-    /// (1024).
+    /// lookup may use before its level is coarsened (strips mode: at least
+    /// 2); 0 = the default (1024).
     pub budget: u32,
 }
 

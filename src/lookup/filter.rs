@@ -100,6 +100,8 @@ pub struct FilterOptions {
     pub magnification: Magnification,
     /// Most squares (adaptive) or strips (strips mode) one lookup may use;
     /// past it the level is coarsened and [`Filtered::coarsened`] says so.
+    /// The strips mode works with at least
+    /// [`MIN_STRIPS`](crate::lookup::strips::MIN_STRIPS).
     pub budget: u32,
 }
 

@@ -17,10 +17,15 @@
 use crate::lookup::daughter::{axis_parts, integrate_rect};
 use crate::lookup::filter::{FilterOptions, Filtered, STRIPS_VISITS_PER_FRAGMENT};
 use crate::lookup::fragment::{fragments_within_budget, total_area};
-use crate::lookup::level::estimated_error;
+use crate::lookup::level::{LEVEL_RANGE, estimated_error};
 use crate::lookup::quad::Footprint;
 use crate::polygon::Rect;
 use crate::texture::tree::Tree;
+
+/// The fewest strips the mode works with, whatever the budget: at the
+/// coarsest level (strips 2^60 tiles wide) every footprint of a smaller
+/// extent fits in 2 per family.
+pub const MIN_STRIPS: u32 = 2;
 
 /// Strips mode; returns `(Σ colour x area, total fragment area)`.
 pub(crate) fn integrate(
@@ -30,13 +35,20 @@ pub(crate) fn integrate(
     o: &FilterOptions,
     out: &mut Filtered,
 ) -> ([f64; 4], f64) {
-    let Some((k_used, family, frags)) = fragments_within_budget(fp, k, o.budget) else {
-        // no level fits the budget (only for footprints beyond 2^60 tiles):
-        // the tile mean
+    // A footprint across a grid line needs 2 strips at every level (the
+    // line through 0 is one at every level): with a budget of 1 no level
+    // would fit, and the quad near the origin took the tile mean
+    // (filter_extreme, `fuzz/regressions/filter_extreme/`).
+    let budget = o.budget.max(MIN_STRIPS);
+    let Some((k_used, family, frags)) = fragments_within_budget(fp, k, budget) else {
+        // no level fits (only footprints beyond 2^60 tiles): the tile mean,
+        // the coarsest answer there is
+        out.coarsened = true;
+        out.level_used = *LEVEL_RANGE.start();
         let m = tree.mean();
         return (m.map(|v| f64::from(v) * fp.area), fp.area);
     };
-    let cap = o.budget.saturating_mul(STRIPS_VISITS_PER_FRAGMENT);
+    let cap = budget.saturating_mul(STRIPS_VISITS_PER_FRAGMENT);
     let full = k_used.min(i32::from(tree.depth()));
     let mut stop = full;
     let pass = loop {
