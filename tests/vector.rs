@@ -326,6 +326,46 @@ fn exact_integral_rejects_bad_polygons_without_panicking() {
 
 // ---------------------------------------------------------------------------
 // fill rules and compositing
+/// Finest cells crossed by thousands of pieces, some crossing each other:
+/// a disc of 100k vertices and a tilted square in one even-odd shape, at
+/// depth 3. The sweep's crossing search once tested all pairs of a cell's
+/// pieces (fuzzing's `slow-huge-circle-8s`: 7.9 s at depth 6); it now tests
+/// only pieces whose `t` ranges overlap, and the leaves must stay exact:
+/// each full-depth mean is |A ∩ cell| + |B ∩ cell| - 2 |A ∩ B ∩ cell|.
+#[test]
+fn leaves_crossed_by_thousands_of_pieces_stay_exact() {
+    let a = regular_polygon([0.45, 0.5], 0.3, 100_000);
+    let b = vec![[0.5, 0.1], [0.95, 0.45], [0.6, 0.9], [0.15, 0.55]];
+    let tex = VectorTexture::new(1, BLACK).with_shape(Shape::new(
+        vec![a.clone(), b.clone()],
+        FillRule::EvenOdd,
+        WHITE,
+    ));
+    let depth = 3;
+    let tree = build_vector_tree(&tex, depth, None).unwrap();
+    let cells = 1u32 << depth;
+    let side = 1.0 / f64::from(cells);
+    let mut mixed = 0;
+    for y in 0..cells {
+        for x in 0..cells {
+            let (s0, t0) = (f64::from(x) * side, f64::from(y) * side);
+            let sq = rect(s0, t0, s0 + side, t0 + side);
+            let ia = area(&clip_convex(&a, &sq));
+            let ib = area(&clip_convex(&b, &sq));
+            let iab = area(&clip_convex(&clip_convex(&a, &sq), &b));
+            let want = (ia + ib - 2.0 * iab) / area(&sq);
+            let got = f64::from(tree.cell(x, y)[0]);
+            assert!(
+                (got - want).abs() < 1e-6,
+                "cell ({x}, {y}): {got} vs {want}"
+            );
+            mixed += usize::from(want > 1e-3 && want < 1.0 - 1e-3);
+        }
+    }
+    // the two outlines cross in some cells, and many cells are partly covered
+    assert!(mixed >= 20, "{mixed}");
+}
+
 // ---------------------------------------------------------------------------
 
 #[test]
@@ -765,6 +805,60 @@ fn svg_strokes_clips_gradients_and_warnings() {
     // the gradient: mean of black and white in linear light, opaque
     let (s, a) = exact_integral(&tex, &rect(0.0, 0.0, 0.1, 0.1));
     assert!((s[0] / a - 0.5).abs() < 1e-6 && (s[3] / a - 1.0).abs() < 1e-9);
+}
+
+/// Hostile sizes. An arc of radius 9e35 user units is refused before
+/// `usvg` expands it into 1.5 M curve pieces (`svg_arcs`; the fuzzing
+/// inputs `slow-huge-circle-8s` and `oom-huge-circle.svg`), naming the
+/// element, also when it is gzip-compressed or set from CSS. Cubics, which
+/// `usvg` keeps as they are, meet fragtex's own cap: past 2^20 flattened
+/// points in a document the rest become chords, with a warning.
+#[test]
+fn svg_huge_arcs_are_refused_and_huge_curves_capped() {
+    let head = r#"<svg xmlns="http://www.w3.org/2000/svg" width="256" height="256">"#;
+    for body in [
+        r#"<circle cx="64" cy="64" r="9e35"/>"#,
+        r#"<path d="M 10 10 A 5e20 5e20 0 0 1 20 20 Z"/>"#,
+        r#"<style>.big { r: 1e30 }</style><circle class="big" cx="1" cy="1"/>"#,
+    ] {
+        let svg = format!("{head}{body}</svg>");
+        match fragtex::texture::svg::parse_svg(svg.as_bytes()) {
+            Err(Error::Decode { reason, .. }) => {
+                assert!(reason.contains("is beyond 1e9"), "{body}: {reason}")
+            }
+            other => panic!("{body}: {other:?}"),
+        }
+    }
+    // the same circle, gzip-compressed
+    let svg = format!(r#"{head}<circle cx="64" cy="64" r="9e35"/></svg>"#);
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+    std::io::Write::write_all(&mut gz, svg.as_bytes()).unwrap();
+    let gz = gz.finish().unwrap();
+    assert!(matches!(
+        fragtex::texture::svg::parse_svg(&gz),
+        Err(Error::Decode { .. })
+    ));
+    // 3000 cubics bulging 200 tiles out: about 700 points each at depth 6
+    let mut d = String::from("M 0 0");
+    for i in 0..3000 {
+        let x = f64::from(i % 256);
+        d.push_str(&format!(" C {x} 51200 {x} -51200 {} 128", x + 1.0));
+    }
+    let svg = format!(r#"{head}<path d="{d} Z"/></svg>"#);
+    let (tex, warnings) = fragtex::texture::svg::parse_svg_for_depth(svg.as_bytes(), 6).unwrap();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("the rest are drawn as chords")),
+        "{warnings:?}"
+    );
+    let points: usize = tex
+        .shapes
+        .iter()
+        .flat_map(|s| &s.contours)
+        .map(Vec::len)
+        .sum();
+    assert!(points <= (1 << 20) + 3001, "{points}");
 }
 
 #[test]

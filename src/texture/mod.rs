@@ -11,7 +11,8 @@
 //! - [`Texture`]: a tree and its tables, what a lookup integrates against;
 //! - builders: [`raster`] (texels), [`vector`] (filled shapes, exact), with
 //!   [`colour`] (sRGB decoding, premultiplication);
-//! - files: [`packed`] (`.ftree`, opened in place), [`svg`], [`tiff`]
+//! - files: [`packed`] (`.ftree`, opened in place), [`svg`] (with
+//!   [`svg_arcs`], the check before `usvg`), [`tiff`]
 //!   (TIFF and OpenImageIO `.tx`), [`load`] (PNG, JPEG, EXR, TIFF, SVG,
 //!   `.ftree`).
 
@@ -24,6 +25,7 @@ pub mod prefix_tables;
 pub mod raster;
 pub(crate) mod storage;
 pub mod svg;
+pub mod svg_arcs;
 pub mod tiff;
 pub mod tree;
 pub mod vector;

@@ -18,6 +18,11 @@
 //! - `clip-path` on groups: applied exactly, by polygon intersection.
 //! - Output is always 4 channels (RGBA) over a transparent background.
 //!
+//! # Refused
+//! Arcs whose radius could exceed about 10^16 user units (a number past
+//! [`svg_arcs::MAX_ARC_NUMBER`] in `r`, `rx`, `ry`, a path's arc, the
+//! viewport or CSS): `usvg` would expand each into millions of curve pieces.
+//!
 //! # Approximations (each one reported as a warning naming the element)
 //! - Gradients are replaced by their mean colour over the gradient parameter
 //!   (stops averaged piecewise-linearly in linear light).
@@ -38,6 +43,7 @@ use usvg::tiny_skia_path;
 use crate::error::{Error, Result};
 use crate::texture::colour::srgb_to_linear;
 use crate::texture::raster::Progress;
+use crate::texture::svg_arcs;
 use crate::texture::tree::Tree;
 use crate::texture::vector::{
     DEFAULT_DEPTH, FillRule, MAX_COORD, MAX_DEPTH, Shape, VectorTexture, build_vector_tree,
@@ -67,7 +73,26 @@ pub fn parse_svg_for_depth(data: &[u8], depth: u8) -> Result<(VectorTexture, Vec
         path: PathBuf::from("<memory>"),
         reason,
     };
-    let tree = usvg::Tree::from_data(data, &usvg::Options::default())
+    // The XML is parsed here, not in `usvg::Tree::from_data`, to check the
+    // arcs' sizes before `usvg` expands them (`svg_arcs`) and to find the
+    // text elements; errors read as `usvg`'s own.
+    let unzipped;
+    let bytes = if data.starts_with(&[0x1f, 0x8b]) {
+        unzipped = usvg::decompress_svgz(data).map_err(|e| decode(e.to_string()))?;
+        &unzipped[..]
+    } else {
+        data
+    };
+    let text =
+        std::str::from_utf8(bytes).map_err(|_| decode(usvg::Error::NotAnUtf8Str.to_string()))?;
+    let xml_opt = usvg::roxmltree::ParsingOptions {
+        allow_dtd: true,
+        ..Default::default()
+    };
+    let xml = usvg::roxmltree::Document::parse_with_options(text, xml_opt)
+        .map_err(|e| decode(usvg::Error::ParsingFailed(e).to_string()))?;
+    svg_arcs::check(&xml).map_err(decode)?;
+    let tree = usvg::Tree::from_xmltree(&xml, &usvg::Options::default())
         .map_err(|e| decode(e.to_string()))?;
     let size = tree.size();
     let (w, h) = (f64::from(size.width()), f64::from(size.height()));
@@ -94,7 +119,7 @@ pub fn parse_svg_for_depth(data: &[u8], depth: u8) -> Result<(VectorTexture, Vec
     }
     // usvg drops text it cannot lay out (no fonts are loaded): find it in the
     // XML so it is never skipped silently.
-    let texts = text_elements(data);
+    let texts = text_elements(&xml);
     if texts.len() > walker.texts_seen {
         walker.warnings.push(format!(
             "{} text element(s) skipped (no fonts available): {}",
@@ -192,34 +217,13 @@ struct Walker {
 
 /// Points curve flattening may add over a whole document. Past it each
 /// further curve becomes one chord (and a warning says so), so a crafted
-/// file (a circle of radius 10^25 flattened to a fraction of a finest
-/// square; `fuzz/regressions/svg/`) cannot exhaust memory.
+/// file (cubics bulging thousands of tiles out, flattened to a fraction of
+/// a finest square; `tests/vector.rs`) cannot exhaust memory. Huge arcs are
+/// refused before `usvg` expands them ([`svg_arcs`]).
 const MAX_CURVE_POINTS: u64 = 1 << 20;
 
 /// Names of the `<text>` elements in the document, outside `<defs>`.
-fn text_elements(data: &[u8]) -> Vec<String> {
-    let owned;
-    let bytes = if data.starts_with(&[0x1f, 0x8b]) {
-        match usvg::decompress_svgz(data) {
-            Ok(d) => {
-                owned = d;
-                &owned[..]
-            }
-            Err(_) => return Vec::new(),
-        }
-    } else {
-        data
-    };
-    let Ok(text) = std::str::from_utf8(bytes) else {
-        return Vec::new();
-    };
-    let opt = usvg::roxmltree::ParsingOptions {
-        allow_dtd: true,
-        ..Default::default()
-    };
-    let Ok(doc) = usvg::roxmltree::Document::parse_with_options(text, opt) else {
-        return Vec::new();
-    };
+fn text_elements(doc: &usvg::roxmltree::Document) -> Vec<String> {
     doc.descendants()
         .filter(|n| n.tag_name().name() == "text")
         .filter(|n| !n.ancestors().any(|a| a.tag_name().name() == "defs"))

@@ -632,7 +632,10 @@ struct Builder<'a, 'p> {
     proj: Vec<Span>,
     events: Vec<(f64, i32)>,
     wind: Vec<i32>,
-    sweep_items: Vec<(Seg, usize)>,
+    /// (piece, layer position, input order)
+    sweep_items: Vec<(Seg, usize, usize)>,
+    /// indices into `sweep_items` whose `t` range is open
+    sweep_open: Vec<usize>,
     sweep_ys: Vec<f64>,
     sweep_active: Vec<(f64, f64, f64, usize, i32)>,
     done_area: f64,
@@ -677,6 +680,7 @@ pub fn build_vector_tree(
         events: Vec::new(),
         wind: Vec::new(),
         sweep_items: Vec::new(),
+        sweep_open: Vec::new(),
         sweep_ys: Vec::new(),
         sweep_active: Vec::new(),
         done_area: 0.0,
@@ -1195,13 +1199,14 @@ impl Builder<'_, '_> {
         let mut ys = std::mem::take(&mut self.sweep_ys);
         let mut active = std::mem::take(&mut self.sweep_active);
         let mut wind = std::mem::take(&mut self.wind);
+        let mut open = std::mem::take(&mut self.sweep_open);
         items.clear();
         ys.clear();
         ys.extend([r.y0, r.y1]);
         for (pos, layer) in self.layers[ctx.l0..ctx.l1].iter().enumerate() {
             for s in &self.segs[layer.segs.0..layer.segs.1] {
                 if !s.horizontal() {
-                    items.push((*s, pos));
+                    items.push((*s, pos, items.len()));
                     ys.extend([s.ylo(), s.yhi()]);
                 }
             }
@@ -1209,12 +1214,29 @@ impl Builder<'_, '_> {
                 ys.extend([sp.lo, sp.hi]);
             }
         }
+        // Pieces in order of `ylo` (ties in input order): a crossing needs
+        // overlapping `t` ranges, so each piece is tested only against the
+        // earlier ones still open at its `ylo`. A chain of short pieces
+        // (a flattened curve through the cell) costs O(n), not the O(n^2)
+        // of all pairs: 7.9 s on fuzzing's `slow-huge-circle-8s`, whose
+        // finest cells hold thousands of a circle's chords. Each pair is
+        // tested in input order, so the crossings are the same as all pairs'.
+        items.sort_by(|u, v| u.0.ylo().total_cmp(&v.0.ylo()).then(u.2.cmp(&v.2)));
+        open.clear();
         for i in 0..items.len() {
-            for j in i + 1..items.len() {
-                if let Some(y) = crossing_y(&items[i].0, &items[j].0) {
+            let y = items[i].0.ylo();
+            open.retain(|&j| items[j].0.yhi() > y);
+            for &j in open.iter() {
+                let (p, q) = if items[j].2 < items[i].2 {
+                    (j, i)
+                } else {
+                    (i, j)
+                };
+                if let Some(y) = crossing_y(&items[p].0, &items[q].0) {
                     ys.push(y);
                 }
             }
+            open.push(i);
         }
         for y in ys.iter_mut() {
             *y = y.clamp(r.y0, r.y1);
@@ -1225,6 +1247,8 @@ impl Builder<'_, '_> {
         let mut acc = [0.0f64; 4];
         let mut first: Option<[f64; 4]> = None;
         let mut uniform = true;
+        open.clear();
+        let mut next = 0;
         for k in 0..ys.len().saturating_sub(1) {
             let (ya, yb) = (ys[k], ys[k + 1]);
             let h = yb - ya;
@@ -1232,11 +1256,17 @@ impl Builder<'_, '_> {
                 continue;
             }
             let ym = 0.5 * (ya + yb);
+            // the pieces with ylo < ym < yhi: `ym` only grows, so pieces
+            // enter in `ylo` order and leave once `yhi <= ym`
+            while next < items.len() && items[next].0.ylo() < ym {
+                open.push(next);
+                next += 1;
+            }
+            open.retain(|&j| items[j].0.yhi() > ym);
             active.clear();
-            for (s, pos) in &items {
-                if s.ylo() < ym && ym < s.yhi() {
-                    active.push((s.x_at(ym), s.x_at(ya), s.x_at(yb), *pos, s.dir()));
-                }
+            for &j in open.iter() {
+                let (s, pos, _) = &items[j];
+                active.push((s.x_at(ym), s.x_at(ya), s.x_at(yb), *pos, s.dir()));
             }
             active.sort_by(|u, v| {
                 u.0.total_cmp(&v.0)
@@ -1273,6 +1303,7 @@ impl Builder<'_, '_> {
         self.sweep_items = items;
         self.sweep_ys = ys;
         self.sweep_active = active;
+        self.sweep_open = open;
         self.wind = wind;
         let a = r.area();
         (acc.map(|v| v / a), if uniform { first } else { None })
@@ -1592,6 +1623,7 @@ mod tests {
             events: Vec::new(),
             wind: Vec::new(),
             sweep_items: Vec::new(),
+            sweep_open: Vec::new(),
             sweep_ys: Vec::new(),
             sweep_active: Vec::new(),
             done_area: 0.0,
