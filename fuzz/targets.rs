@@ -450,12 +450,24 @@ pub fn filter_extreme(data: &[u8]) {
     compare_modes(&quad, fx, delta, wrap, magnification, budget, plan);
 }
 
-/// SVG parser and vector tree builder (depth 6, so each input is quick).
+/// SVG parser and vector tree builder. The tree has depth 4 and is built
+/// for documents of up to 16 shapes: on the hour-long campaign's corpus
+/// (4032 inputs, docs/fuzzing.md) building at depth 6 took 0.83 ms an
+/// input against 0.09 ms parsing, 2/3 of it on the 9 % of documents with
+/// over 16 shapes, and the rate fell below the 2.8 k a second that 10^7
+/// an hour needs. The 17th layer runs the builder's code the 16th does,
+/// and depth 4 reaches full-depth leaves, sweeps and chains as depth 6
+/// does; every document is still parsed whole.
 pub fn svg(data: &[u8]) {
-    let Ok((tex, _warnings)) = fragtex::texture::svg::parse_svg_for_depth(data, 6) else {
+    const DEPTH: u8 = 4;
+    const MAX_BUILD_SHAPES: usize = 16;
+    let Ok((tex, _warnings)) = fragtex::texture::svg::parse_svg_for_depth(data, DEPTH) else {
         return;
     };
-    if let Ok(tree) = fragtex::build_vector_tree(&tex, 6, None) {
+    if tex.shapes.len() > MAX_BUILD_SHAPES {
+        return;
+    }
+    if let Ok(tree) = fragtex::build_vector_tree(&tex, DEPTH, None) {
         assert!(tree.mean().iter().all(|c| c.is_finite()));
         probe(&Texture::new(tree));
     }

@@ -11,10 +11,10 @@
 //! bound is refused with the element and attribute named:
 //!
 //! - `r`, `rx`, `ry` (any unit or a percentage) and the arc radii of `d`;
-//! - `width`, `height` and `viewBox` of `<svg>` and `<symbol>`: the base of
-//!   percentages;
-//! - every number in CSS (`style` attributes and `<style>` elements), which
-//!   may set the same properties.
+//! - `width`, `height` and `viewBox` of `<svg>`, `<symbol>` and `<use>`:
+//!   the base of percentages;
+//! - the CSS declarations of `r`, `rx`, `ry` and `d` (`style` attributes
+//!   and `<style>` elements), which set the same properties.
 //!
 //! With every such number within [`MAX_ARC_NUMBER`], a radius stays below
 //! about 10^16 user units (a percentage of a viewport), under 500 pieces a
@@ -40,14 +40,16 @@ pub fn check(doc: &roxmltree::Document) -> Result<(), String> {
     };
     for node in doc.descendants().filter(|n| n.is_element()) {
         let tag = node.tag_name().name();
-        for a in node.attributes() {
+        // SVG's own attributes have no namespace (`sodipodi:rx` is not `rx`)
+        for a in node.attributes().filter(|a| a.namespace().is_none()) {
             let name = a.name();
             let found = match name {
-                "r" | "rx" | "ry" | "style" => numbers(a.value()).find(|&v| bad(v)),
-                "width" | "height" | "viewBox" if matches!(tag, "svg" | "symbol") => {
+                "r" | "rx" | "ry" => numbers(a.value()).find(|&v| bad(v)),
+                "width" | "height" | "viewBox" if matches!(tag, "svg" | "symbol" | "use") => {
                     numbers(a.value()).find(|&v| bad(v))
                 }
                 "d" => arc_radii(a.value()).find(|&v| bad(v)),
+                "style" => css_arc_numbers(a.value()).find(|&v| bad(v)),
                 _ => None,
             };
             if let Some(v) = found {
@@ -56,7 +58,7 @@ pub fn check(doc: &roxmltree::Document) -> Result<(), String> {
         }
         if tag == "style" {
             for text in node.children().filter_map(|c| c.text()) {
-                if let Some(v) = numbers(text).find(|&v| bad(v)) {
+                if let Some(v) = css_arc_numbers(text).find(|&v| bad(v)) {
                     return refuse(tag, "CSS", v);
                 }
             }
@@ -75,6 +77,17 @@ fn arc_radii(d: &str) -> impl Iterator<Item = f64> + '_ {
             _ => None,
         })
         .flatten()
+}
+
+/// The numbers of the CSS declarations that can set an arc's radius
+/// (`r`, `rx`, `ry`, and `d`, whose numbers are all taken), in a `style`
+/// attribute or a style sheet: declarations are split at `;`, `{` and `}`,
+/// so a selector before `{` is not read as one.
+fn css_arc_numbers(css: &str) -> impl Iterator<Item = f64> + '_ {
+    css.split([';', '{', '}'])
+        .filter_map(|decl| decl.split_once(':'))
+        .filter(|(name, _)| matches!(name.trim(), "r" | "rx" | "ry" | "d"))
+        .flat_map(|(_, value)| numbers(value))
 }
 
 /// The numbers of an attribute or CSS text: the numeric prefix of every
@@ -135,6 +148,11 @@ mod tests {
             <circle r="1e8" cx="5" cy="5"/><rect width="1e12" height="3" rx="4"/>
             <path d="M0 0 A 100 50 0 0 1 10 10 L 1e30 5" style="fill:red"/></svg>"##;
         assert_eq!(doc_check(ok), Ok(()));
+        // other properties and namespaces are not arcs
+        let other = r#"<svg xmlns="http://www.w3.org/2000/svg" xmlns:s="urn:x">
+            <style>a:hover { stroke-width: 1e12 }</style>
+            <circle r="3" s:rx="1e20" style="stroke-dasharray: 1e15"/></svg>"#;
+        assert_eq!(doc_check(other), Ok(()));
         for (bad, what) in [
             (r#"<circle r="9e35"/>"#, "<circle> r"),
             (r#"<ellipse rx="3" ry="-2e10"/>"#, "<ellipse> ry"),
