@@ -202,6 +202,10 @@ fn hostile_regressions_are_refused() {
         ("usdc-reader-index-panic.usdc", "FIELDSETS"),
         ("usdz-deflate-bomb.usdz", "must be stored uncompressed"),
         ("usda-xform-op-token-hang.usda", "xformOpOrder: \"xformO"),
+        (
+            "usda-empty-prim-name-hang.usda",
+            "primChildren holds \"\", not a valid prim name",
+        ),
     ];
     let dir = fuzz_dir().join("regressions/usd");
     let mut files: Vec<String> = std::fs::read_dir(&dir)

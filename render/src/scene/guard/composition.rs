@@ -352,6 +352,7 @@ pub fn check(
         let Some(fields) = data.list_fields(p) else {
             continue;
         };
+        child_names(data, p, &fields)?;
         for f in fields.iter().filter(|f| PATH_FIELDS.contains(&f.as_str())) {
             if f == "defaultPrim" {
                 continue;
@@ -396,6 +397,40 @@ pub fn check(
         }
     }
     simulate(&children, &variants, &arcs, &external, max_depth, max_nodes)
+}
+
+/// The children lists a stage walks to find prims, properties and variant
+/// sets must name valid elements: a quoted `def Xform ""` put `""` into the
+/// root's `primChildren`, openusd composed a prim whose path is the root's
+/// own, and `Prim::is_defined`'s ancestor walk never ended (fuzzing,
+/// `fuzz/regressions/usd/usda-empty-prim-name-hang.usda`).
+fn child_names(data: &dyn AbstractData, p: &sdf::Path, fields: &[String]) -> R<()> {
+    const LISTS: [(&str, bool, &str); 3] = [
+        ("primChildren", false, "prim"),
+        ("propertyChildren", true, "property"),
+        ("variantSetChildren", false, "variant set"),
+    ];
+    for (field, colons, what) in LISTS {
+        if !fields.iter().any(|f| f == field) {
+            continue;
+        }
+        let Ok(Some(v)) = data.try_field(p, field) else {
+            continue;
+        };
+        let names: Vec<&str> = match v.as_ref() {
+            Value::TokenVec(t) => t.iter().map(|t| t.as_str()).collect(),
+            Value::StringVec(s) => s.iter().map(String::as_str).collect(),
+            _ => continue,
+        };
+        if let Some(bad) = names.iter().find(|n| !super::usdc::ident(n, colons)) {
+            let shown: String = bad.chars().take(60).collect();
+            return Err(format!(
+                "{}: {field} holds {shown:?}, not a valid {what} name",
+                head(p.as_str())
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The ops `xformOpOrder` names are attributes the loader reads: each must
