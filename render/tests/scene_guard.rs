@@ -206,6 +206,14 @@ fn hostile_regressions_are_refused() {
             "usda-empty-prim-name-hang.usda",
             "primChildren holds \"\", not a valid prim name",
         ),
+        (
+            "usda-inherit-own-property-stack-overflow.usda",
+            "a property, not a prim",
+        ),
+        (
+            "usdc-inherit-empty-path-stack-overflow.usdc",
+            "a spec has an empty path",
+        ),
     ];
     let dir = fuzz_dir().join("regressions/usd");
     let mut files: Vec<String> = std::fs::read_dir(&dir)
@@ -279,6 +287,45 @@ fn laughs(levels: usize) -> String {
 
 /// Nested internal references fan out tenfold per level: the estimate
 /// follows, and the bound refuses the layer before composing it.
+/// openusd pre-caches inherit and specialize targets recursively with no
+/// record of where it has been: a cycle, an empty target, or a property of
+/// the prim's own overflows its stack. Each is refused; an ordinary class
+/// inherited by many prims, and a chain of classes, are not.
+#[test]
+fn inherit_cycles_and_self_targets_are_refused() {
+    let layer = |body: &str| format!("#usda 1.0\n{body}\n");
+    let refused = [
+        (
+            r#"class "A" (inherits = </B>) {}
+class "B" (inherits = </A>) {}"#,
+            "form a cycle",
+        ),
+        (
+            r#"def Xform "P" (specializes = </P/C>) { def Xform "C" {} }"#,
+            "form a cycle",
+        ),
+        (
+            r#"def Xform "P" (inherits = <.radius>) {}"#,
+            "a property, not a prim",
+        ),
+    ];
+    for (body, want) in refused {
+        let e = check(layer(body).as_bytes(), Format::Text).expect_err(body);
+        assert!(e.contains(want), "{body}: {e}");
+    }
+    let mut ok = String::from("class \"_C0\" {}\n");
+    for i in 1..50 {
+        ok.push_str(&format!(
+            "class \"_C{i}\" (inherits = </_C{}>) {{}}\n",
+            i - 1
+        ));
+    }
+    for i in 0..500 {
+        ok.push_str(&format!("def Xform \"X{i}\" (inherits = </_C49>) {{}}\n"));
+    }
+    check(layer(&ok).as_bytes(), Format::Text).unwrap();
+}
+
 #[test]
 fn fan_out_is_estimated_and_bounded() {
     let n3 = check(laughs(3).as_bytes(), Format::Text).unwrap().composed;

@@ -322,6 +322,8 @@ pub fn check(
     // internal arc targets, and the count of arcs to other layers, per site
     let mut arcs: HashMap<sdf::Path, Vec<sdf::Path>> = HashMap::new();
     let mut external: HashMap<sdf::Path, u64> = HashMap::new();
+    // inherit and specialize targets as authored (absolute), per site
+    let mut class_arcs: HashMap<sdf::Path, Vec<sdf::Path>> = HashMap::new();
     let default_prim = match data.try_field(&sdf::Path::abs_root(), "defaultPrim") {
         Ok(Some(v)) => match v.as_ref() {
             Value::Token(t) => Some(t.as_str().to_string()),
@@ -332,6 +334,9 @@ pub fn check(
     };
     let mut found = Vec::new();
     for p in &specs {
+        if p.is_empty() {
+            return Err("a spec has an empty path".into());
+        }
         path_terminates(p, max_steps)?;
         let ty = data.spec_type(p);
         if ty == Some(SpecType::Attribute) && p.as_str().ends_with(".xformOpOrder") {
@@ -363,6 +368,12 @@ pub fn check(
             found.clear();
             held(f, v.as_ref(), &mut found);
             for h in &found {
+                // openusd anchors an empty inherit or specialize target at
+                // the prim itself and recurses on it without end (fuzzing,
+                // `fuzz/regressions/usd/usdc-inherit-empty-path-stack-overflow.usdc`)
+                if h.path.is_empty() && matches!(f.as_str(), "inheritPaths" | "specializes") {
+                    return Err(format!("{}: {f} holds an empty path", head(p.as_str())));
+                }
                 if h.path.is_empty() && h.asset.is_none() {
                     continue;
                 }
@@ -371,6 +382,13 @@ pub fn check(
                 }
                 if !h.arc || !matches!(ty, Some(SpecType::Prim | SpecType::Variant)) {
                     continue;
+                }
+                if h.path.is_property_path() {
+                    return Err(format!(
+                        "{}: {f} targets {}, a property, not a prim",
+                        head(p.as_str()),
+                        head(h.path.as_str())
+                    ));
                 }
                 let internal = h
                     .asset
@@ -392,11 +410,64 @@ pub fn check(
                     p.prim_path().make_absolute(&h.path).prim_path()
                 };
                 path_terminates(&target, max_steps)?;
+                if matches!(f.as_str(), "inheritPaths" | "specializes") {
+                    class_arcs
+                        .entry(p.clone())
+                        .or_default()
+                        .push(p.make_absolute(&h.path));
+                }
                 arcs.entry(p.clone()).or_default().push(target);
             }
         }
     }
+    class_chains(&class_arcs, &children, max_depth, max_nodes)?;
     simulate(&children, &variants, &arcs, &external, max_depth, max_nodes)
+}
+
+/// openusd 0.6 pre-caches a prim's inherit and specialize targets
+/// recursively (`pcp::index_cache::precache_inherit_targets`): for a target
+/// `T` it reads the arcs authored on `T`'s parent and on `T` itself, and
+/// recurses into each of their targets, with no record of where it has
+/// been. A cycle (`/A` inherits `/B`, `/B` inherits `/A`), an inherit of a
+/// descendant, or a target anchored at the prim itself recurses until the
+/// stack overflows (fuzzing found two: a property of the prim's own,
+/// refused as not a prim above, and an empty path). This walks the same recursion on the
+/// layer's own arcs from every prim, and refuses a chain deeper than
+/// `max_depth` or more than `16 max_nodes` steps in all.
+fn class_chains(
+    class_arcs: &HashMap<sdf::Path, Vec<sdf::Path>>,
+    children: &HashMap<sdf::Path, Vec<sdf::Path>>,
+    max_depth: usize,
+    max_nodes: u64,
+) -> R<()> {
+    if class_arcs.is_empty() {
+        return Ok(());
+    }
+    let budget = max_nodes.saturating_mul(16);
+    let mut steps: u64 = 0;
+    let mut stack: Vec<(sdf::Path, usize)> = Vec::new();
+    for start in children.values().flatten() {
+        stack.push((start.clone(), 0));
+        while let Some((t, depth)) = stack.pop() {
+            steps += 1;
+            if depth > max_depth || steps > budget {
+                return Err(format!(
+                    "composition: inherits or specializes from {} form a cycle or a chain \
+                     deeper than {max_depth} (openusd would recurse without end)",
+                    head(start.as_str())
+                ));
+            }
+            let Some(parent) = t.parent() else {
+                continue;
+            };
+            for site in [&parent, &t] {
+                for target in class_arcs.get(site).into_iter().flatten() {
+                    stack.push((target.clone(), depth + 1));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The children lists a stage walks to find prims, properties and variant
