@@ -172,18 +172,43 @@ pub fn total_area(frags: &[Rect]) -> f64 {
 /// `budget` is skipped), keeping the one of smaller total area. `None` when
 /// both exceed the budget.
 pub fn fragments(fp: &Footprint, k: i32, budget: u32) -> Option<(Family, Vec<Rect>)> {
-    let mut best: Option<(Family, Vec<Rect>, f64)> = None;
+    kept_family(fp, k, budget).map(|kept| (kept.family, kept.frags))
+}
+
+/// What [`fragments`] keeps at one level, with what
+/// [`fragments_within_budget`] decides on.
+struct Kept {
+    family: Family,
+    frags: Vec<Rect>,
+    /// Total fragment area, in tile units squared.
+    area: f64,
+    /// Whether both families fit the budget (where the proof holds).
+    both_fit: bool,
+}
+
+fn kept_family(fp: &Footprint, k: i32, budget: u32) -> Option<Kept> {
+    let mut best: Option<Kept> = None;
+    let mut fitting = 0;
     for family in [Family::Gx, Family::Gz] {
         if strip_count(fp, family, k) > f64::from(budget) {
             continue;
         }
-        let f = strips(fp, family, k);
-        let area = total_area(&f);
-        if best.as_ref().is_none_or(|b| area < b.2) {
-            best = Some((family, f, area));
+        fitting += 1;
+        let frags = strips(fp, family, k);
+        let area = total_area(&frags);
+        if best.as_ref().is_none_or(|b| area < b.area) {
+            best = Some(Kept {
+                family,
+                frags,
+                area,
+                both_fit: false,
+            });
         }
     }
-    best.map(|(fam, f, _)| (fam, f))
+    best.map(|b| Kept {
+        both_fit: fitting == 2,
+        ..b
+    })
 }
 
 /// The relative over-cover `(fragment area - S) / S` the kept family is
@@ -215,15 +240,13 @@ pub fn fragments_within_budget(
     k: i32,
     budget: u32,
 ) -> Option<(i32, Family, Vec<Rect>)> {
-    let fits = |family, k| strip_count(fp, family, k) <= f64::from(budget);
     let lowest = *LEVEL_RANGE.start();
     let mut k = k.max(lowest);
     loop {
-        if let Some((family, frags)) = fragments(fp, k, budget) {
-            let both = fits(Family::Gx, k) && fits(Family::Gz, k);
-            let within = total_area(&frags) <= fp.area * (1.0 + excess_bound(fp, k));
-            if both || within || k == lowest {
-                return Some((k, family, frags));
+        if let Some(kept) = kept_family(fp, k, budget) {
+            let within = kept.area <= fp.area * (1.0 + excess_bound(fp, k));
+            if kept.both_fit || within || k == lowest {
+                return Some((k, kept.family, kept.frags));
             }
         } else if k == lowest {
             return None;

@@ -1224,8 +1224,8 @@ impl Builder<'_, '_> {
         items.sort_by(|u, v| u.0.ylo().total_cmp(&v.0.ylo()).then(u.2.cmp(&v.2)));
         open.clear();
         for i in 0..items.len() {
-            let y = items[i].0.ylo();
-            open.retain(|&j| items[j].0.yhi() > y);
+            let ylo = items[i].0.ylo();
+            open.retain(|&j| items[j].0.yhi() > ylo);
             for &j in open.iter() {
                 let (p, q) = if items[j].2 < items[i].2 {
                     (j, i)

@@ -31,6 +31,8 @@ use std::collections::{HashMap, HashSet};
 
 use openusd::sdf::{self, AbstractData, SpecType, Value};
 
+use super::head;
+
 /// Longest path accepted, in bytes.
 pub const MAX_PATH_BYTES: usize = 16 * 1024;
 
@@ -214,14 +216,6 @@ impl Parser<'_> {
     }
 }
 
-fn head(s: &str) -> String {
-    let mut h: String = s.chars().take(80).collect();
-    if h.len() < s.len() {
-        h.push('…');
-    }
-    h
-}
-
 /// Fields whose values are paths that composition or the scene loader
 /// follows.
 const PATH_FIELDS: [&str; 9] = [
@@ -367,11 +361,12 @@ pub fn check(
             };
             found.clear();
             held(f, v.as_ref(), &mut found);
+            let class_based = matches!(f.as_str(), "inheritPaths" | "specializes");
             for h in &found {
                 // openusd anchors an empty inherit or specialize target at
                 // the prim itself and recurses on it without end (fuzzing,
                 // `fuzz/regressions/usd/usdc-inherit-empty-path-stack-overflow.usdc`)
-                if h.path.is_empty() && matches!(f.as_str(), "inheritPaths" | "specializes") {
+                if h.path.is_empty() && class_based {
                     return Err(format!("{}: {f} holds an empty path", head(p.as_str())));
                 }
                 if h.path.is_empty() && h.asset.is_none() {
@@ -410,7 +405,7 @@ pub fn check(
                     p.prim_path().make_absolute(&h.path).prim_path()
                 };
                 path_terminates(&target, max_steps)?;
-                if matches!(f.as_str(), "inheritPaths" | "specializes") {
+                if class_based {
                     class_arcs
                         .entry(p.clone())
                         .or_default()
@@ -494,10 +489,10 @@ fn child_names(data: &dyn AbstractData, p: &sdf::Path, fields: &[String]) -> R<(
             _ => continue,
         };
         if let Some(bad) = names.iter().find(|n| !super::usdc::ident(n, colons)) {
-            let shown: String = bad.chars().take(60).collect();
             return Err(format!(
-                "{}: {field} holds {shown:?}, not a valid {what} name",
-                head(p.as_str())
+                "{}: {field} holds {:?}, not a valid {what} name",
+                head(p.as_str()),
+                head(bad)
             ));
         }
     }

@@ -188,12 +188,18 @@ pub fn property_name(name: &str) -> R<()> {
     if usdc::ident(name, true) {
         Ok(())
     } else {
-        let mut shown: String = name.chars().take(60).collect();
-        if shown.len() < name.len() {
-            shown.push('…');
-        }
-        Err(format!("{shown:?} is not a valid property name"))
+        Err(format!("{:?} is not a valid property name", head(name)))
     }
+}
+
+/// `s` cut to its first 80 characters (`…` marks the cut): paths and names
+/// quoted in errors come from the file and can be megabytes long.
+pub fn head(s: &str) -> String {
+    let mut h: String = s.chars().take(80).collect();
+    if h.len() < s.len() {
+        h.push('…');
+    }
+    h
 }
 
 /// Read a whole regular file of at most `max` bytes, failing (not

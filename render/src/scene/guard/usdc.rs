@@ -508,7 +508,7 @@ impl<'a> Crate<'a> {
                     if !element_ok(tok, ti[i] < 0) {
                         return Err(format!(
                             "PATHS: element {:?} is not a prim name, property name or variant selection",
-                            truncate(tok)
+                            super::head(tok)
                         ));
                     }
                     if depth > self.max_depth {
@@ -1006,10 +1006,6 @@ fn elem_size(t: u32) -> Option<u64> {
         15 => 128,
         _ => return None,
     })
-}
-
-fn truncate(s: &str) -> String {
-    s.chars().take(60).collect()
 }
 
 /// A USD identifier (letter or `_`, then letters, digits, `_`); with
