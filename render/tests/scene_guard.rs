@@ -222,7 +222,10 @@ fn hostile_regressions_are_refused() {
         .filter(|n| !n.starts_with('.'))
         .collect();
     files.sort();
-    let mut listed: Vec<&str> = want.iter().map(|w| w.0).collect();
+    // found as a fuzzing timeout, but a fan-out within the bounds that
+    // loads (`ancestor_references_are_estimated_as_openusd_composes_them`)
+    let loads = ["usda-ancestor-reference-fan-out-3314-nodes.usda"];
+    let mut listed: Vec<&str> = want.iter().map(|w| w.0).chain(loads).collect();
     listed.sort();
     assert_eq!(
         files, listed,
@@ -346,6 +349,25 @@ fn fan_out_is_estimated_and_bounded() {
     // an arc to an ancestor is a cycle pcp drops, not a fan-out
     let cycle = "#usda 1.0\ndef Xform \"A\" { def Xform \"b\" (prepend references = </A>) {} }\n";
     check(cycle.as_bytes(), Format::Text).unwrap();
+}
+
+/// The fuzzing input whose prims reference their own ancestors
+/// (`/L1/c7` references `</L1>`) inside a reference fan-out: openusd drops
+/// those arcs as cycles, as the simulation does, so the estimate is the
+/// prims openusd composes, and the load stays within the estimate's time.
+#[test]
+fn ancestor_references_are_estimated_as_openusd_composes_them() {
+    let p = fuzz_dir().join("regressions/usd/usda-ancestor-reference-fan-out-3314-nodes.usda");
+    let est = check(&std::fs::read(&p).unwrap(), Format::Text)
+        .unwrap()
+        .composed;
+    assert_eq!((est.prims, est.nodes), (1739, 3314), "{est:?}");
+    let g = guard::Guard::open(p.to_str().unwrap(), &Limits::default()).unwrap();
+    let mut composed = 0u64;
+    g.stage
+        .traverse(openusd::usd::PrimPredicate::ALL, |_| composed += 1)
+        .unwrap();
+    assert_eq!(composed, est.prims);
 }
 
 #[test]
