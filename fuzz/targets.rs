@@ -246,7 +246,15 @@ fn compare_modes(
         (o, filter_footprint(quad, &fx.texture, delta, &o))
     };
     let a = run(Mode::Adaptive, budget);
-    let d = plan.descent.map(|b| run(Mode::Descent, b));
+    // Where the adaptive mode took the descent for every piece (no strip
+    // family) with the same budget, the descent mode is the same
+    // computation, so it is not run again (4 % of the `filter` target's
+    // time on a grown corpus).
+    let same_as_adaptive = |b: u32| b == budget && a.1.as_ref().is_ok_and(|f| f.family.is_none());
+    let d = plan
+        .descent
+        .filter(|&b| !same_as_adaptive(b))
+        .map(|b| run(Mode::Descent, b));
     let s = plan.strips.map(|b| run(Mode::Strips, b));
     let what = |o: &FilterOptions| format!("{quad:?} delta {delta:e} {o:?}");
     // outside the unit square a black axis reads transparent black
@@ -351,9 +359,10 @@ const WRAPS: [Wrap; 4] = [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror, Wrap::Black];
 /// tiles of the origin; the deltas renderers use; the default budget
 /// (one input in eight a small one). Every input runs the adaptive mode
 /// (what hosts call); the descent runs on every footprint up to 32 texels
-/// long and one longer in 16, the strips on one input in 32
-/// ([`compare_modes`]): cheap per input, so the lookup's paths get
-/// millions of executions a minute.
+/// long and one longer in 16 (unless the adaptive mode took the descent
+/// itself), the strips on one input in 32 ([`compare_modes`]): cheap per
+/// input, so the lookup's paths get millions of executions a minute
+/// (`scripts/fuzz.sh` builds this target without compare tracing).
 pub fn filter(data: &[u8]) {
     let mut b = Bytes(data);
     let sel = b.u8();

@@ -25,6 +25,19 @@ command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --version 0.13.2 --
 # instrumented builds in their own target dir (FUZZ_TARGET_DIR overrides)
 export CARGO_TARGET_DIR=${FUZZ_TARGET_DIR:-${CARGO_TARGET_DIR:-$PWD/target}/fuzz}
 (cd fuzz && cargo fuzz build -s none)
+# `filter` is built without compare tracing (libFuzzer's hints for
+# matching the constants an input is compared with), in a target dir of
+# its own since the flags differ: its input is numbers, not magic bytes,
+# and on a grown corpus the tracing took 2/3 of its time for the same
+# coverage (2.8x the executions without; docs/fuzzing.md).
+no_trace=(filter)
+no_trace_dir=$CARGO_TARGET_DIR/no-trace-compares
+untraced() { [[ " ${no_trace[*]} " == *" $1 "* ]]; }
+for t in "${targets[@]}"; do
+  if untraced "$t"; then
+    (cd fuzz && CARGO_TARGET_DIR=$no_trace_dir cargo fuzz build -s none --no-trace-compares "$t")
+  fi
+done
 
 scratch=$(mktemp -d "${TMPDIR:-/tmp}/fragtex-fuzz.XXXXXX")
 trap 'rm -rf "$scratch"' EXIT
@@ -34,7 +47,13 @@ for t in "${targets[@]}"; do
   log="$scratch/$t.log"
   set +e
   t0=$SECONDS
-  (cd fuzz && cargo fuzz run -s none "$t" "$scratch/$t" "corpus/$t" "regressions/$t" -- \
+  flags=(-s none)
+  dir=$CARGO_TARGET_DIR
+  if untraced "$t"; then
+    flags+=(--no-trace-compares)
+    dir=$no_trace_dir
+  fi
+  (cd fuzz && CARGO_TARGET_DIR=$dir cargo fuzz run "${flags[@]}" "$t" "$scratch/$t" "corpus/$t" "regressions/$t" -- \
       -max_total_time="$secs" ${FRAGTEX_FUZZ_RUNS:+-runs="$FRAGTEX_FUZZ_RUNS"} -timeout=10 -rss_limit_mb=3072 -max_len=65536 \
       -artifact_prefix="artifacts/$t/" -print_final_stats=1) >"$log" 2>&1
   rc=$?
