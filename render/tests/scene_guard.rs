@@ -222,10 +222,7 @@ fn hostile_regressions_are_refused() {
         .filter(|n| !n.starts_with('.'))
         .collect();
     files.sort();
-    // found as a fuzzing timeout, but a fan-out within the bounds that
-    // loads (`ancestor_references_are_estimated_as_openusd_composes_them`)
-    let loads = ["usda-ancestor-reference-fan-out-3314-nodes.usda"];
-    let mut listed: Vec<&str> = want.iter().map(|w| w.0).chain(loads).collect();
+    let mut listed: Vec<&str> = want.iter().map(|w| w.0).collect();
     listed.sort();
     assert_eq!(
         files, listed,
@@ -352,12 +349,15 @@ fn fan_out_is_estimated_and_bounded() {
 }
 
 /// The fuzzing input whose prims reference their own ancestors
-/// (`/L1/c7` references `</L1>`) inside a reference fan-out: openusd drops
-/// those arcs as cycles, as the simulation does, so the estimate is the
-/// prims openusd composes, and the load stays within the estimate's time.
+/// (`/L1/c7` references `</L1>`) inside a reference fan-out, reported as a
+/// timeout by a niced fuzzer (docs/fuzzing.md) but a legitimate file:
+/// openusd drops those arcs as cycles, as the simulation does, so the
+/// estimate is the prims openusd composes, and the file loads. (Not in
+/// `fuzz/regressions/usd/`, whose inputs must all be refused.)
 #[test]
 fn ancestor_references_are_estimated_as_openusd_composes_them() {
-    let p = fuzz_dir().join("regressions/usd/usda-ancestor-reference-fan-out-3314-nodes.usda");
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/ancestor-reference-fan-out-3314-nodes.usda");
     let est = check(&std::fs::read(&p).unwrap(), Format::Text)
         .unwrap()
         .composed;
@@ -368,6 +368,8 @@ fn ancestor_references_are_estimated_as_openusd_composes_them() {
         .traverse(openusd::usd::PrimPredicate::ALL, |_| composed += 1)
         .unwrap();
     assert_eq!(composed, est.prims);
+    let scene = fragtex_render::scene::usd::load(&p).unwrap();
+    assert!(!scene.prims.is_empty());
 }
 
 #[test]
