@@ -187,7 +187,7 @@ struct Kept {
 }
 
 fn kept_family(fp: &Footprint, k: i32, budget: u32) -> Option<Kept> {
-    let mut best: Option<Kept> = None;
+    let mut best: Option<(Family, Vec<Rect>, f64)> = None;
     let mut fitting = 0;
     for family in [Family::Gx, Family::Gz] {
         if strip_count(fp, family, k) > f64::from(budget) {
@@ -196,18 +196,15 @@ fn kept_family(fp: &Footprint, k: i32, budget: u32) -> Option<Kept> {
         fitting += 1;
         let frags = strips(fp, family, k);
         let area = total_area(&frags);
-        if best.as_ref().is_none_or(|b| area < b.area) {
-            best = Some(Kept {
-                family,
-                frags,
-                area,
-                both_fit: false,
-            });
+        if best.as_ref().is_none_or(|b| area < b.2) {
+            best = Some((family, frags, area));
         }
     }
-    best.map(|b| Kept {
+    best.map(|(family, frags, area)| Kept {
+        family,
+        frags,
+        area,
         both_fit: fitting == 2,
-        ..b
     })
 }
 
