@@ -14,7 +14,7 @@ use std::sync::OnceLock;
 
 use fragtex::packed;
 use fragtex::{
-    Error, FilterOptions, Magnification, Mode, Texels, Texture, Wrap, build_texture,
+    Error, FilterOptions, Magnification, Mode, Texels, Texture, Weighting, Wrap, build_texture,
     filter_footprint,
 };
 
@@ -236,16 +236,22 @@ fn compare_modes(
     budget: u32,
     plan: Plan,
 ) {
-    let run = |mode, budget| {
+    let run_weighted = |mode, budget, weighting| {
         let o = FilterOptions {
             wrap,
             mode,
             magnification,
             budget,
+            weighting,
         };
         (o, filter_footprint(quad, &fx.texture, delta, &o))
     };
+    let run = |mode, budget| run_weighted(mode, budget, Weighting::Uniform);
     let a = run(Mode::Adaptive, budget);
+    // the pixel's measure: bands of the quad, each an adaptive lookup, or
+    // the uniform weight where the quad has none; held to the same range
+    // and to failing exactly when the others fail
+    let p = run_weighted(Mode::Adaptive, budget, Weighting::Projective);
     // Where the adaptive mode took the descent for every piece (no strip
     // family) with the same budget, the descent mode is the same
     // computation, so it is not run again (4 % of the `filter` target's
@@ -264,7 +270,7 @@ fn compare_modes(
         fx.lo
     };
     let mut ok = 0;
-    let runs = [Some(&a), d.as_ref(), s.as_ref()];
+    let runs = [Some(&a), d.as_ref(), s.as_ref(), Some(&p)];
     for (o, r) in runs.iter().flatten().map(|x| (&x.0, &x.1)) {
         match r {
             Ok(f) => {
@@ -284,7 +290,7 @@ fn compare_modes(
     let ran = runs.iter().flatten().count();
     assert!(
         ok == 0 || ok == ran,
-        "some modes fail, some succeed for {}: {a:?} {d:?} {s:?}",
+        "some modes fail, some succeed for {}: {a:?} {d:?} {s:?} {p:?}",
         what(&a.0)
     );
     let Ok(fa) = &a.1 else { return };

@@ -301,6 +301,43 @@ typedef uint32_t FragtexFamily;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
 
+/**
+ * The measure a lookup averages the texture under.
+ */
+enum FragtexWeighting
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+ {
+  /**
+   * The struct's default: uniform for `FragtexFilterOptions` (the
+   * library's lookups), projective for `FragtexRenderOptions` (the
+   * renderer's).
+   */
+  FRAGTEX_WEIGHTING_DEFAULT = 0,
+  /**
+   * Uniform over the quad: the paper's footprint model.
+   */
+  FRAGTEX_WEIGHTING_UNIFORM = 1,
+  /**
+   * The pixel's own box filter under perspective: the quad weighted by
+   * the homography its corners fix, corner k the image of pixel corner
+   * k = (0,0), (1,0), (1,1), (0,1) (any rotation or reflection of that
+   * order gives the same result). Bow-tie, non-convex and degenerate
+   * quads fall back to uniform (reported in `FragtexFilterStats`).
+   * Parallelograms (derivative footprints) are affine: both weightings
+   * agree there.
+   */
+  FRAGTEX_WEIGHTING_PROJECTIVE = 2,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum FragtexWeighting FragtexWeighting;
+#else
+typedef uint32_t FragtexWeighting;
+#endif // __STDC_VERSION__ >= 202311L
+#endif // __cplusplus
+
 #if defined(FRAGTEX_RENDER)
 /**
  * Texture filter of a render (`FragtexRenderOptions.filter`).
@@ -573,6 +610,11 @@ typedef struct {
    * 2); 0 = the default (1024).
    */
   uint32_t budget;
+  /**
+   * A `FragtexWeighting`; 0 = uniform. Version 2 (absent from a
+   * version-1 struct, whose `struct_size` is 24: uniform).
+   */
+  uint32_t weighting;
 } FragtexFilterOptions;
 
 /**
@@ -641,6 +683,22 @@ typedef struct {
    * tables), else 0.
    */
   uint32_t outline_steps;
+  /**
+   * The `FragtexWeighting` applied (never the default): uniform for a
+   * projective request means the quad has no projective measure
+   * (bow-tie, non-convex, degenerate, or a corner at the vanishing
+   * line). Version 2, as are the fields after it.
+   */
+  uint32_t weighting;
+  /**
+   * Bands of the pixel a projective lookup integrated (1 otherwise).
+   */
+  uint32_t weight_cells;
+  /**
+   * Projective lookups: bound on the weighting error as a fraction of
+   * the channel's range over the footprint; 0 for uniform ones.
+   */
+  double weight_error;
 } FragtexFilterStats;
 
 #if defined(FRAGTEX_RENDER)
@@ -702,9 +760,12 @@ typedef struct {
    */
   float delta;
   /**
-   * Reserved, must be 0.
+   * A `FragtexWeighting` for the fragment filter's quads; 0 = projective
+   * (the pixel's own box filter under perspective, the renderer's
+   * default). It was a reserved field that had to be 0, so version-1
+   * callers keep the default.
    */
-  uint32_t reserved;
+  uint32_t weighting;
 } FragtexRenderOptions;
 #endif
 
@@ -1377,7 +1438,7 @@ FragtexStatus fragtex_filter_derivatives(const FragtexTree *tree,
  * - `out_rgba`: `4 * count` floats, colour i at `out_rgba + 4 i`.
  * - `out_stats`: NULL, or an array of `count` stats structs whose element
  *   size is `out_stats[0].struct_size` (set by the caller, at least
- *   `sizeof(FragtexFilterStats)`).
+ *   version 1's size, a multiple of 8).
  *
  * Every quad is filtered even if some fail; a failed quad's colour is 0.
  * Returns `FRAGTEX_OK` when all succeeded, else the status of the first

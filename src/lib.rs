@@ -24,6 +24,7 @@ pub use error::{Error, Result};
 pub use lookup::filter::{FilterOptions, Filtered, Magnification, Mode, filter_footprint};
 pub use lookup::fragment::Family;
 pub use lookup::quad::{Kind, Quad};
+pub use lookup::weighting::Weighting;
 pub use lookup::wrap::Wrap;
 pub use system::{LookupOptions, PixelFootprint, SystemOptions, TextureSystem};
 pub use texture::Texture;

@@ -243,6 +243,13 @@ impl Camera {
     }
 }
 
+/// Texture coordinates (tile units) where the horizon scene's ray through
+/// image point `(x, y)` (pixels, 512 x 384, `y` down) hits the plane;
+/// `None` at or above the horizon.
+pub fn horizon_uv(x: f64, y: f64) -> Option<[f64; 2]> {
+    Camera::new().uv(x, y)
+}
+
 /// Pixel quads of every `step`-th row of `ROW0..HH` (every column),
 /// row-major, with their pixel `(i, j)`.
 pub fn horizon_quads(step: usize) -> (Vec<Quad>, Vec<(usize, usize)>) {

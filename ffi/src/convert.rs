@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use fragtex_core::{ColourSpace, FilterOptions, Magnification, Mode, Wrap};
+use fragtex_core::{ColourSpace, FilterOptions, Magnification, Mode, Weighting, Wrap};
 
 use crate::error::{Fail, FragtexStatus};
 use crate::lookup::FragtexFilterOptions;
@@ -128,7 +128,20 @@ pub(crate) fn filter_options(o: &FragtexFilterOptions) -> Result<FilterOptions, 
             }
         },
         budget: if o.budget == 0 { d.budget } else { o.budget },
+        weighting: weighting(o.weighting, Weighting::Uniform)?,
     })
+}
+
+/// A `FragtexWeighting`: 0 is the struct's default `default`.
+pub(crate) fn weighting(v: u32, default: Weighting) -> Result<Weighting, Fail> {
+    match v {
+        0 => Ok(default),
+        1 => Ok(Weighting::Uniform),
+        2 => Ok(Weighting::Projective),
+        _ => Err(Fail::invalid(format!(
+            "weighting {v} (0 default, 1 uniform, 2 projective)"
+        ))),
+    }
 }
 
 /// The tree's channels as 4 floats RGBA: grey `g` gives `(g, g, g, 1)`,

@@ -1,12 +1,14 @@
 //! Lookups through the C ABI: a footprint quad (or OpenImageIO-style
 //! derivatives) and a tree in, the integral colour and what it cost out.
 
-use fragtex_core::{Family, FilterOptions, Filtered, Kind, Texture, filter_footprint};
+use fragtex_core::{Family, FilterOptions, Filtered, Kind, Texture, Weighting, filter_footprint};
 
 use crate::convert;
 use crate::error::{Fail, FragtexStatus};
 use crate::panic::guard;
-use crate::ptr::{check_aligned, null, out_struct_size, read_versioned};
+use crate::ptr::{
+    check_aligned, null, out_struct_size_from, read_versioned_from, write_out_prefix,
+};
 use crate::tree::{FragtexTree, texture_ref};
 
 /// Wrap mode of one texture axis: what lies outside the unit texture.
@@ -79,6 +81,27 @@ pub enum FragtexFamily {
     FragtexFamilyGz = 2,
 }
 
+/// The measure a lookup averages the texture under.
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[allow(clippy::enum_variant_names)]
+pub enum FragtexWeighting {
+    /// The struct's default: uniform for `FragtexFilterOptions` (the
+    /// library's lookups), projective for `FragtexRenderOptions` (the
+    /// renderer's).
+    FragtexWeightingDefault = 0,
+    /// Uniform over the quad: the paper's footprint model.
+    FragtexWeightingUniform = 1,
+    /// The pixel's own box filter under perspective: the quad weighted by
+    /// the homography its corners fix, corner k the image of pixel corner
+    /// k = (0,0), (1,0), (1,1), (0,1) (any rotation or reflection of that
+    /// order gives the same result). Bow-tie, non-convex and degenerate
+    /// quads fall back to uniform (reported in `FragtexFilterStats`).
+    /// Parallelograms (derivative footprints) are affine: both weightings
+    /// agree there.
+    FragtexWeightingProjective = 2,
+}
+
 /// Options for a lookup. Initialise with `fragtex_filter_options_default`,
 /// or zero it and set `struct_size = sizeof(FragtexFilterOptions)` (all-zero
 /// fields are the defaults). Passing NULL means all defaults: repeat on both
@@ -100,7 +123,13 @@ pub struct FragtexFilterOptions {
     /// lookup may use before its level is coarsened (strips mode: at least
     /// 2); 0 = the default (1024).
     pub budget: u32,
+    /// A `FragtexWeighting`; 0 = uniform. Version 2 (absent from a
+    /// version-1 struct, whose `struct_size` is 24: uniform).
+    pub weighting: u32,
 }
+
+/// `sizeof(FragtexFilterOptions)` of version 1 (up to `budget`).
+pub const FILTER_OPTIONS_V1_SIZE: usize = std::mem::offset_of!(FragtexFilterOptions, weighting);
 
 /// What a lookup did. The caller sets `struct_size = sizeof(FragtexFilterStats)`
 /// before the call; the library fills the rest (and leaves `struct_size`).
@@ -140,7 +169,20 @@ pub struct FragtexFilterStats {
     /// Edge pieces integrated along the outline (adaptive mode with prefix
     /// tables), else 0.
     pub outline_steps: u32,
+    /// The `FragtexWeighting` applied (never the default): uniform for a
+    /// projective request means the quad has no projective measure
+    /// (bow-tie, non-convex, degenerate, or a corner at the vanishing
+    /// line). Version 2, as are the fields after it.
+    pub weighting: u32,
+    /// Bands of the pixel a projective lookup integrated (1 otherwise).
+    pub weight_cells: u32,
+    /// Projective lookups: bound on the weighting error as a fraction of
+    /// the channel's range over the footprint; 0 for uniform ones.
+    pub weight_error: f64,
 }
+
+/// `sizeof(FragtexFilterStats)` of version 1 (up to `outline_steps`).
+pub const FILTER_STATS_V1_SIZE: usize = std::mem::offset_of!(FragtexFilterStats, weighting);
 
 /// Every field at its default, `struct_size` set.
 pub(crate) fn default_filter_options() -> FragtexFilterOptions {
@@ -151,6 +193,7 @@ pub(crate) fn default_filter_options() -> FragtexFilterOptions {
         mode: 0,
         magnification: 0,
         budget: 0,
+        weighting: 0,
     }
 }
 
@@ -184,7 +227,7 @@ pub unsafe extern "C" fn fragtex_filter_options_default(
 /// `p` is NULL or points to a readable `struct_size` field.
 unsafe fn stats_size(p: *mut FragtexFilterStats) -> Result<Option<u32>, Fail> {
     // SAFETY: forwarded contract.
-    let size = unsafe { out_struct_size(p, "FragtexFilterStats")? };
+    let size = unsafe { out_struct_size_from(p, "FragtexFilterStats", FILTER_STATS_V1_SIZE)? };
     if let Some(size) = size
         && !(size as usize).is_multiple_of(align_of::<FragtexFilterStats>())
     {
@@ -228,7 +271,14 @@ unsafe fn begin_lookup<'a>(
     // SAFETY: forwarded contract.
     let texture = unsafe { texture_ref(tree)? };
     // SAFETY: forwarded contract.
-    let o = unsafe { read_versioned(options, default_filter_options(), "options")? };
+    let o = unsafe {
+        read_versioned_from(
+            options,
+            default_filter_options(),
+            "options",
+            FILTER_OPTIONS_V1_SIZE,
+        )?
+    };
     let options = convert::filter_options(&o)?;
     if !delta.is_finite() {
         return Err(Fail::new(
@@ -267,6 +317,12 @@ fn stats_of(f: &Filtered, struct_size: u32) -> FragtexFilterStats {
         estimated_error: f.estimated_error,
         nodes_visited: f.nodes_visited,
         outline_steps: f.outline_steps,
+        weighting: match f.weighting {
+            Weighting::Uniform => FragtexWeighting::FragtexWeightingUniform,
+            Weighting::Projective => FragtexWeighting::FragtexWeightingProjective,
+        } as u32,
+        weight_cells: f.weight_cells,
+        weight_error: f.weight_error,
     }
 }
 
@@ -307,8 +363,9 @@ unsafe fn filter_quad(
     unsafe { write_rgba(out_rgba, lookup.rgba(&f)) };
     if let Some(size) = size {
         // SAFETY: out_stats non-NULL, aligned and at least v1-sized
-        // (checked by stats_size), writable per the contract.
-        unsafe { out_stats.write(stats_of(&f, size)) };
+        // (checked by stats_size), writable for `size` bytes per the
+        // contract; the struct has no padding.
+        unsafe { write_out_prefix(out_stats, &stats_of(&f, size), size) };
     }
     Ok(())
 }
@@ -433,7 +490,7 @@ pub unsafe extern "C" fn fragtex_filter_derivatives(
 /// - `out_rgba`: `4 * count` floats, colour i at `out_rgba + 4 i`.
 /// - `out_stats`: NULL, or an array of `count` stats structs whose element
 ///   size is `out_stats[0].struct_size` (set by the caller, at least
-///   `sizeof(FragtexFilterStats)`).
+///   version 1's size, a multiple of 8).
 ///
 /// Every quad is filtered even if some fail; a failed quad's colour is 0.
 /// Returns `FRAGTEX_OK` when all succeeded, else the status of the first
@@ -488,14 +545,14 @@ pub unsafe extern "C" fn fragtex_filter_batch(
                     *out = lookup.rgba(&f);
                     if let Some(size) = stride {
                         // SAFETY: element i of `count` elements of `size`
-                        // bytes (>= sizeof, a multiple of its alignment:
+                        // bytes (>= version 1, a multiple of its alignment:
                         // checked by stats_size), writable per the contract.
                         unsafe {
-                            out_stats
+                            let p = out_stats
                                 .cast::<u8>()
                                 .add(i * size as usize)
-                                .cast::<FragtexFilterStats>()
-                                .write(stats_of(&f, size));
+                                .cast::<FragtexFilterStats>();
+                            write_out_prefix(p, &stats_of(&f, size), size);
                         }
                     }
                 }
@@ -516,6 +573,9 @@ pub unsafe extern "C" fn fragtex_filter_batch(
 
 // Compile-time guarantees the ABI relies on.
 const _: () = {
-    assert!(size_of::<FragtexFilterOptions>() == 24);
-    assert!(size_of::<FragtexFilterStats>() == 72);
+    // version 1, then version 2's appended fields, no padding anywhere
+    assert!(FILTER_OPTIONS_V1_SIZE == 24);
+    assert!(size_of::<FragtexFilterOptions>() == 28);
+    assert!(FILTER_STATS_V1_SIZE == 72);
+    assert!(size_of::<FragtexFilterStats>() == 88);
 };

@@ -47,6 +47,25 @@ pub(crate) unsafe fn read_versioned<T: Copy>(
     default: T,
     what: &str,
 ) -> Result<T, Fail> {
+    // SAFETY: forwarded contract.
+    unsafe { read_versioned_from(p, default, what, size_of::<T>()) }
+}
+
+/// [`read_versioned`] for a struct that has grown: any `struct_size` from
+/// `v1` (its first version's size) up is accepted, and the fields past the
+/// caller's `struct_size` (an older header's caller does not know them)
+/// keep their values in `default`.
+///
+/// # Safety
+/// `p` is NULL or points to at least `struct_size` readable bytes; `T`'s
+/// fields are plain integers, floats or nullable pointers (any bit pattern
+/// is valid) and it has no padding.
+pub(crate) unsafe fn read_versioned_from<T: Copy>(
+    p: *const T,
+    default: T,
+    what: &str,
+    v1: usize,
+) -> Result<T, Fail> {
     if p.is_null() {
         return Ok(default);
     }
@@ -55,9 +74,14 @@ pub(crate) unsafe fn read_versioned<T: Copy>(
     // caller guarantees at least the struct_size field is readable.
     let size = unsafe { p.cast::<u32>().read() };
     let ours = size_of::<T>();
-    if (size as usize) < ours {
+    if (size as usize) < v1 {
+        let at_least = if v1 == ours {
+            format!("at least {ours} expected")
+        } else {
+            format!("{ours} expected, or at least {v1} (its first version)")
+        };
         return Err(Fail::struct_size(format!(
-            "{what}.struct_size is {size}, at least {ours} expected (set it to sizeof the struct)"
+            "{what}.struct_size is {size}, {at_least} (set it to sizeof the struct)"
         )));
     }
     if size > MAX_STRUCT_SIZE {
@@ -76,10 +100,15 @@ pub(crate) unsafe fn read_versioned<T: Copy>(
             )));
         }
     }
-    // SAFETY: aligned, and at least size_of::<T>() bytes readable (checked
-    // above against the caller's struct_size); every field is a plain
-    // integer, float or nullable pointer, so any bit pattern is valid.
-    Ok(unsafe { p.read() })
+    let mut out = default;
+    let n = (size as usize).min(ours);
+    // SAFETY: the caller guarantees `size >= n` readable bytes at p; `out`
+    // is a T (n <= size_of::<T>() writable bytes); they don't overlap; any
+    // bit pattern is a valid T per the contract.
+    unsafe {
+        std::ptr::copy_nonoverlapping(p.cast::<u8>(), (&raw mut out).cast::<u8>(), n);
+    }
+    Ok(out)
 }
 
 /// Borrow the object behind a handle (`what` names it in the message).

@@ -77,8 +77,11 @@ pub struct FragtexRenderOptions {
     pub budget: u32,
     /// Relative accuracy of the fragment cover (> 0); 0 = 0.05.
     pub delta: f32,
-    /// Reserved, must be 0.
-    pub reserved: u32,
+    /// A `FragtexWeighting` for the fragment filter's quads; 0 = projective
+    /// (the pixel's own box filter under perspective, the renderer's
+    /// default). It was a reserved field that had to be 0, so version-1
+    /// callers keep the default.
+    pub weighting: u32,
 }
 
 /// What a render did. The caller sets `struct_size =
@@ -198,7 +201,7 @@ fn default_render_options() -> FragtexRenderOptions {
         max_depth: 0,
         budget: 0,
         delta: 0.0,
-        reserved: 0,
+        weighting: 0,
     }
 }
 
@@ -212,9 +215,8 @@ unsafe fn render_options(
 ) -> Result<RenderOptions, Fail> {
     // SAFETY: forwarded contract.
     let o = unsafe { read_versioned(options, default_render_options(), "options")? };
-    if o.reserved != 0 {
-        return Err(Fail::invalid("options.reserved must be 0"));
-    }
+    let weighting = crate::convert::weighting(o.weighting, RenderOptions::default().weighting)
+        .map_err(|e| Fail::invalid(format!("options.{}", e.message)))?;
     for (v, n) in [(o.width, "width"), (o.height, "height")] {
         if v > MAX_RENDER_SIDE {
             return Err(Fail::bad_size(format!(
@@ -307,6 +309,7 @@ unsafe fn render_options(
         seed: d.seed,
         light_samples: d.light_samples,
         dome_samples: d.dome_samples,
+        weighting,
         budget: if o.budget == 0 {
             DEFAULT_RENDER_BUDGET
         } else {

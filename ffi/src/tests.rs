@@ -103,6 +103,7 @@ fn versioned_options() {
         mode: 0,
         magnification: 0,
         budget: 0,
+        weighting: 0,
     };
     let quad = [0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 1.0];
     let mut rgba = [0.0f32; 4];

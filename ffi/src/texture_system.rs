@@ -560,6 +560,8 @@ unsafe fn begin<'a>(
         mode: o.mode,
         magnification: o.magnification,
         budget: o.budget,
+        // derivative footprints are parallelograms: affine, uniform
+        weighting: 0,
     })?;
     let finite = |v: f32, what: &str| -> Result<f64, Fail> {
         if v.is_finite() {

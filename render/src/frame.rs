@@ -53,6 +53,7 @@ use crate::textures::{Tex, load_textures};
 use crate::trace::{Hit, Tracer};
 use fragtex::Texture;
 use fragtex::lookup::filter::{FilterOptions, filter_footprint};
+use fragtex::lookup::weighting::Weighting;
 use fragtex::lookup::wrap::Wrap;
 use fragtex::yardstick::mip::Mip;
 use fragtex::yardstick::reference::{self, SplitMix};
@@ -169,6 +170,15 @@ pub struct RenderOptions {
     /// light at each shaded point (0: unoccluded ambient). Default
     /// [`DEFAULT_DOME_SAMPLES`]; only traced when the dome casts shadows.
     pub dome_samples: u32,
+    /// How a pixel's quad is weighted ([`Weighting`]). Default
+    /// [`Weighting::Projective`]: the pixel's own box filter, exact for
+    /// planar surfaces with affine texture mappings, whose pixel-to-texture
+    /// map is the homography the corners fix. On curved surfaces the same
+    /// homography is the first-order model of the true map; where even the
+    /// quad is not enough (corners on different primitives or charts, a
+    /// seam that does not unwrap, a pole) the pixel is subdivided as
+    /// described above, and the parts are weighted the same way.
+    pub weighting: Weighting,
 }
 
 impl Default for RenderOptions {
@@ -185,6 +195,7 @@ impl Default for RenderOptions {
             budget: DEFAULT_RENDER_BUDGET,
             light_samples: DEFAULT_LIGHT_SAMPLES,
             dome_samples: DEFAULT_DOME_SAMPLES,
+            weighting: Weighting::Projective,
         }
     }
 }
@@ -727,6 +738,7 @@ impl Ctx<'_> {
                 let o = FilterOptions {
                     wrap,
                     budget: (self.opts.budget >> (2 * depth).min(31)).max(64.min(self.opts.budget)),
+                    weighting: self.opts.weighting,
                     ..FilterOptions::default()
                 };
                 match filter_footprint(q, tree, self.opts.delta, &o) {

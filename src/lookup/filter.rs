@@ -18,7 +18,10 @@
 //!      GX/GZ construction ([`crate::lookup::fragment`]) and daughter
 //!      fragments ([`crate::lookup::daughter`]);
 //! 5. with [`Magnification::Bilinear`], footprints a few texels across blend
-//!    in the exact bilinear integral ([`crate::lookup::magnify`]).
+//!    in the exact bilinear integral ([`crate::lookup::magnify`]);
+//! 6. with [`Weighting::Projective`], steps 1-5 run on bands of the pixel
+//!    cut along the level lines of the perspective weight, summed by their
+//!    screen areas ([`crate::lookup::weighting`]).
 //!
 //! Colours are linear, premultiplied, in the tree's channels.
 
@@ -27,6 +30,7 @@ use crate::lookup::fragment::Family;
 use crate::lookup::level::{LEVEL_RANGE, estimated_error, split_level};
 use crate::lookup::magnify::{bilinear_integral, bilinear_weight};
 use crate::lookup::quad::{Footprint, Kind, Quad};
+use crate::lookup::weighting::{Weighting, filter_projective};
 use crate::lookup::wrap::Wrap;
 use crate::lookup::{adaptive, strips};
 use crate::texture::Texture;
@@ -103,6 +107,10 @@ pub struct FilterOptions {
     /// The strips mode works with at least
     /// [`MIN_STRIPS`](crate::lookup::strips::MIN_STRIPS).
     pub budget: u32,
+    /// The measure the texture is averaged under: uniform over the quad (the
+    /// default, the paper) or the pixel's own under perspective
+    /// ([`crate::lookup::weighting`]).
+    pub weighting: Weighting,
 }
 
 impl Default for FilterOptions {
@@ -112,6 +120,7 @@ impl Default for FilterOptions {
             mode: Mode::Adaptive,
             magnification: Magnification::Box,
             budget: DEFAULT_BUDGET,
+            weighting: Weighting::Uniform,
         }
     }
 }
@@ -153,6 +162,19 @@ pub struct Filtered {
     /// Edge pieces integrated along the outline (adaptive mode with prefix
     /// tables); its fragments are then row strips, counted in `fragments`.
     pub outline_steps: u32,
+    /// The weighting applied: [`Weighting::Uniform`] for a projective
+    /// request means the quad has no projective measure (bow-tie,
+    /// non-convex, degenerate, or a corner at the vanishing line) and the
+    /// uniform weight was used instead.
+    pub weighting: Weighting,
+    /// Bands the pixel was cut into along the level lines of `ω` (1 for a
+    /// uniform lookup).
+    pub weight_cells: u32,
+    /// Projective lookups: bound on the weighting error, as a fraction of
+    /// the channel's range over the footprint (`(ρ - 1) / 2`, see
+    /// [`crate::lookup::weighting`]); 0 for uniform ones, which average
+    /// over the quad and make no claim about the pixel's measure.
+    pub weight_error: f64,
 }
 
 /// Integrate the texture over the footprint quad.
@@ -182,6 +204,11 @@ pub fn filter_footprint(
         return Err(Error::InvalidArgument("budget must be > 0".into()));
     }
     let fp = Footprint::new(quad)?;
+    if options.weighting == Weighting::Projective
+        && let Some(f) = filter_projective(quad, &fp, texture, delta, options)
+    {
+        return Ok(f);
+    }
     Ok(filter_normalised(&fp, texture, delta, options))
 }
 
@@ -216,6 +243,9 @@ pub fn filter_normalised(
         estimated_error: estimated_error(k, fp.area, fp.perimeter),
         nodes_visited: 0,
         outline_steps: 0,
+        weighting: Weighting::Uniform,
+        weight_cells: 1,
+        weight_error: 0.0,
     };
     let cells = [tree.width(), tree.height()];
     let ext_texels = ((fp.bbox.x1 - fp.bbox.x0) * f64::from(cells[0]))

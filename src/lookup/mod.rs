@@ -15,7 +15,10 @@
 //!   - [`strips`] ([`filter::Mode::Strips`]): the paper's GX/GZ
 //!     [`fragment`]s split into [`daughter`] fragments at tile borders;
 //! - [`magnify`]: the exact bilinear integral blended in under
-//!   magnification.
+//!   magnification;
+//! - [`weighting`]: the pixel's own measure under perspective
+//!   ([`weighting::Weighting::Projective`]): the pixel cut into bands, each
+//!   looked up as above.
 
 pub mod adaptive;
 pub mod daughter;
@@ -27,4 +30,5 @@ pub mod magnify;
 pub mod outline;
 pub mod quad;
 pub mod strips;
+pub mod weighting;
 pub mod wrap;

@@ -665,6 +665,9 @@ impl TextureSystem {
                     mode: options.mode,
                     magnification: options.magnification,
                     budget: options.budget,
+                    // a derivative footprint is a parallelogram: affine,
+                    // its projective weight is constant
+                    weighting: crate::lookup::weighting::Weighting::Uniform,
                 },
             )?;
             let n = usize::from(o.texture.tree().channels());

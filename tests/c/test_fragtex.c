@@ -483,8 +483,79 @@ static void test_errors(void) {
     fragtex_tree_free(tree);
 }
 
+/* Version-1 structs: options without `weighting` (24 bytes) and stats
+ * ending at `outline_steps` (72 bytes), as a caller compiled against the
+ * first header lays them out. */
+typedef struct {
+    uint32_t struct_size, wrap_s, wrap_t, mode, magnification, budget;
+} OptionsV1;
+
+static float ramp_t(uint32_t x, uint32_t y) { (void)x; return (float)y / 63.0f; }
+
+static void test_weighting(void) {
+    FragtexTree *tree = grey_tree(64, 64, ramp_t);
+    FragtexFilterOptions o;
+    FragtexFilterStats st;
+    float uni[4], proj[4], rgba[4], uni_trap;
+    /* a trapezoid: the pixel's far edge (t = 0) is 1.25x wider than its
+     * near edge, so under perspective the pixel spends more of itself on
+     * the near rows than the quad's area says */
+    double trap[8] = {0.0, 0.0, 0.8, 0.0, 0.72, 0.5, 0.08, 0.5};
+    double bow[8] = {0.0, 0.0, 0.5, 0.5, 0.5, 0.0, 0.0, 0.5};
+    double para[8];
+    CHECK_STATUS(fragtex_filter_options_default(&o), FRAGTEX_OK);
+    CHECK(o.weighting == FRAGTEX_WEIGHTING_DEFAULT);
+    memset(&st, 0, sizeof st);
+    st.struct_size = sizeof st;
+    CHECK_STATUS(fragtex_filter_footprint(tree, trap, 0.05f, &o, uni, &st), FRAGTEX_OK);
+    CHECK(st.weighting == FRAGTEX_WEIGHTING_UNIFORM && st.weight_cells == 1 && st.weight_error == 0.0);
+    o.weighting = FRAGTEX_WEIGHTING_PROJECTIVE;
+    CHECK_STATUS(fragtex_filter_footprint(tree, trap, 0.05f, &o, proj, &st), FRAGTEX_OK);
+    CHECK(st.weighting == FRAGTEX_WEIGHTING_PROJECTIVE && st.weight_cells > 1);
+    CHECK(st.weight_error > 0.0 && st.weight_error <= 0.025);
+    /* t grows towards the near edge: the pixel's mean is the larger */
+    CHECK(proj[0] > uni[0] + 0.01f);
+    uni_trap = uni[0];
+    /* a bow-tie has no projective measure: uniform, flagged */
+    CHECK_STATUS(fragtex_filter_footprint(tree, bow, 0.05f, &o, rgba, &st), FRAGTEX_OK);
+    CHECK(st.weighting == FRAGTEX_WEIGHTING_UNIFORM);
+    /* parallelograms are affine: the same result either way */
+    CHECK_STATUS(fragtex_derivatives_quad(0.3, 0.4, 0.1, 0.02, -0.03, 0.2, para), FRAGTEX_OK);
+    CHECK_STATUS(fragtex_filter_footprint(tree, para, 0.05f, &o, proj, NULL), FRAGTEX_OK);
+    o.weighting = FRAGTEX_WEIGHTING_UNIFORM;
+    CHECK_STATUS(fragtex_filter_footprint(tree, para, 0.05f, &o, uni, NULL), FRAGTEX_OK);
+    CHECK(proj[0] == uni[0]);
+    o.weighting = 3;
+    CHECK_STATUS(fragtex_filter_footprint(tree, trap, 0.05f, &o, rgba, NULL), FRAGTEX_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(fragtex_last_error(), "weighting") != NULL);
+    {
+        /* a version-1 caller: its options are uniform, its stats end at
+         * outline_steps and nothing past them is written */
+        OptionsV1 o1;
+        unsigned char buf[sizeof(FragtexFilterStats)];
+        FragtexFilterStats *s1 = (FragtexFilterStats *)buf;
+        CHECK(sizeof o1 == 24);
+        memset(&o1, 0, sizeof o1);
+        o1.struct_size = sizeof o1;
+        memset(buf, 0xAB, sizeof buf);
+        s1->struct_size = 72;
+        CHECK_STATUS(fragtex_filter_footprint(tree, trap, 0.05f, (const FragtexFilterOptions *)&o1,
+                                              rgba, s1),
+                     FRAGTEX_OK);
+        CHECK(rgba[0] == uni_trap);
+        CHECK(s1->struct_size == 72 && s1->fragments > 0);
+        CHECK(buf[72] == 0xAB && buf[sizeof buf - 1] == 0xAB);
+        o1.struct_size = 20;
+        CHECK_STATUS(fragtex_filter_footprint(tree, trap, 0.05f, (const FragtexFilterOptions *)&o1,
+                                              rgba, NULL),
+                     FRAGTEX_ERR_STRUCT_SIZE);
+    }
+    fragtex_tree_free(tree);
+}
+
 int main(int argc, char **argv) {
     if (argc > 1) fixtures = argv[1];
+    test_weighting();
     test_version();
     test_constant();
     test_stride();

@@ -95,9 +95,10 @@ static void test_options(void) {
     o.delta = NAN;
     CHECK_STATUS(fragtex_render_output_size(s, &o, &w, &h), FRAGTEX_ERR_NON_FINITE);
     o.delta = 0.0f;
-    o.reserved = 1;
+    o.weighting = 3;
     CHECK_STATUS(fragtex_render_output_size(s, &o, &w, &h), FRAGTEX_ERR_INVALID_ARGUMENT);
-    o.reserved = 0;
+    CHECK(strstr(fragtex_last_error(), "weighting") != NULL);
+    o.weighting = 0;
     o.struct_size = 8;
     CHECK_STATUS(fragtex_render_output_size(s, &o, &w, &h), FRAGTEX_ERR_STRUCT_SIZE);
     CHECK_STATUS(fragtex_scene_warning_count(s, &n), FRAGTEX_OK);
@@ -150,6 +151,23 @@ static void test_horizon(void) {
     CHECK(ground);
     /* the bottom row resolves the checker's squares: mean near 1/2 */
     CHECK(bottom > 0.3 && bottom < 0.7);
+    {
+        /* the default weighting is projective; uniform differs near the
+         * horizon (where the pixel's perspective is strongest) and agrees
+         * far below it, where the quads are close to parallelograms */
+        float *uni = malloc(sizeof(float) * 4 * W * H);
+        double near_diff = 0.0, far_diff = 0.0;
+        o.weighting = FRAGTEX_WEIGHTING_UNIFORM;
+        CHECK_STATUS(fragtex_render(s, &o, uni, 4 * W * H, NULL), FRAGTEX_OK);
+        o.weighting = FRAGTEX_WEIGHTING_DEFAULT;
+        for (x = 0; x < W; x++) {
+            near_diff += fabs(px[4 * (15 * W + x)] - uni[4 * (15 * W + x)]) / W;
+            far_diff += fabs(px[4 * ((H - 1) * W + x)] - uni[4 * ((H - 1) * W + x)]) / W;
+        }
+        CHECK(near_diff > 1e-3);
+        CHECK(far_diff < near_diff / 10.0);
+        free(uni);
+    }
 
     /* a region is exactly that window of the full frame */
     o.region_x0 = 24; o.region_y0 = 30; o.region_x1 = 40; o.region_y1 = 38;

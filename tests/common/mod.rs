@@ -7,7 +7,7 @@ use fragtex::Texture;
 // own, so every figure in docs/ and every test uses one definition.
 #[path = "../../benches/common/mod.rs"]
 mod shared;
-pub use shared::{grey, horizon_quads, photo};
+pub use shared::{grey, horizon_quads, horizon_uv, photo};
 
 /// The horizon scene's checker: 1024^2, squares of 128 texels, texel (0,0) white.
 pub fn checker_1024() -> Texture {

@@ -64,6 +64,11 @@ enum Cmd {
         /// fragment | mip | bilinear | point | supersample:N
         #[arg(long, default_value = "fragment")]
         filter: Filter,
+        /// How the fragment filter weights a pixel's quad: projective (the
+        /// pixel's own box filter under perspective) or uniform (over the
+        /// quad, the paper's model).
+        #[arg(long, default_value = "projective", value_parser = ["projective", "uniform"])]
+        weighting: String,
         /// Render from this Camera prim (default: the RenderSettings camera,
         /// else the first; with none, a camera framing the stage).
         #[arg(long, value_name = "PATH")]
@@ -367,6 +372,7 @@ fn run(cli: Cli) -> Result<(), String> {
             height,
             delta,
             filter,
+            weighting,
             camera,
             light_samples,
             dome_samples,
@@ -420,6 +426,11 @@ fn run(cli: Cli) -> Result<(), String> {
                 budget,
                 light_samples,
                 dome_samples,
+                weighting: if weighting == "uniform" {
+                    fragtex::Weighting::Uniform
+                } else {
+                    fragtex::Weighting::Projective
+                },
             };
             let rows = opts.region.map_or(h, |r| r[3].saturating_sub(r[1]));
             let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {

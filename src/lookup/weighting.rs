@@ -1,0 +1,379 @@
+//! How the footprint is weighted: uniformly over the quad (the paper), or by
+//! the pixel's own measure under perspective ([`Weighting::Projective`]).
+//!
+//! # The pixel's measure on the quad
+//! A pixel is a box filter on **screen**: its value is the mean of the
+//! texture over the unit pixel square `P = [0,1]²` (pixel units, `x` right,
+//! `y` down, corner `k` of the square at `(0,0), (1,0), (1,1), (0,1)`). For a
+//! planar patch with an affine texture mapping the map from `P` to the
+//! texture plane is the homography `H` fixed by the four corner
+//! correspondences (`P`'s corner `k` to the quad's corner `k`):
+//!
+//! ```text
+//! H(x, y) = ((A x + B y) / ω, (D x + E y) / ω) + a,   ω(x, y) = 1 + g x + h y
+//! ```
+//!
+//! (Heckbert's square-to-quad map, written about corner `a` so it keeps its
+//! precision far from the origin.) Its Jacobian determinant is
+//! `det DH = K / ω³` (`K` a constant), so the quad's uniform measure, pulled
+//! back to the pixel, has density `∝ ω⁻³` there, while the pixel's box
+//! filter is uniform on `P`. The two agree only when `ω` is constant (an
+//! affine map: parallelogram quads).
+//!
+//! # Integration: cells along the level lines of `ω`
+//! `P` is cut into `n` bands between level lines `ω = ω_0 < ω_1 < ... < ω_n`
+//! (geometric, `ω_i = ω_min R^(i/n)`, `R = ω_max / ω_min`); each band is a
+//! convex polygon of `P`, its image under `H` a convex polygon of the quad
+//! (a homography with `ω > 0` maps lines to lines and keeps convexity).
+//! Each image is integrated uniformly by the ordinary lookup and the bands'
+//! means are summed with their exact **screen** areas as weights.
+//!
+//! # The bound
+//! Within a band the pulled-back density `w` (normalised to mean 1) lies in
+//! `[1/ρ, ρ]` with `ρ = (ω_(i+1) / ω_i)³`, so for any constant `c`
+//!
+//! ```text
+//! |mean_quad(f) - mean_pixel(f)| = |∫ (f - c)(w - 1)| <= (range f / 2) (ρ - 1)
+//! ```
+//!
+//! (take `c` mid-range; `|w - 1| <= ρ - 1`). Cutting until `ρ - 1 <= δ`
+//! makes this weighting error `ε_w <= δ/2` of the channel's range within the
+//! band, and each band is looked up at `δ - ε_w` (at least `δ/2`): formula
+//! (8)'s error is linear in `δ`, so the total stays within what `δ`
+//! promises for a uniform lookup. Where the work budget caps `n`
+//! ([`MAX_CELLS`], or fewer when the budget split would starve the cells)
+//! the bound is reported ([`Filtered::weight_error`]) and the result is
+//! flagged [`Filtered::coarsened`], as a budget-coarsened uniform lookup is.
+//!
+//! # When the pixel's measure is not defined
+//! Bow-ties, non-convex and degenerate quads (lines, points) have no
+//! homography from the square with `ω > 0` everywhere: the pixel does not
+//! map one-to-one onto them. They fall back to the uniform weight, flagged
+//! by [`Filtered::weighting`] being [`Weighting::Uniform`].
+//!
+//! The derivative (parallelogram) footprints of `fragtex_filter_derivatives`
+//! are affine: their weight is constant, and both weightings give the same
+//! result there.
+
+use crate::lookup::filter::{FilterOptions, Filtered, filter_normalised};
+use crate::lookup::quad::{Footprint, Kind, Quad};
+use crate::polygon::{Poly, Pt, perimeter, signed_area};
+use crate::texture::Texture;
+
+/// Which measure a lookup averages the texture under.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Hash)]
+#[repr(u8)]
+pub enum Weighting {
+    /// Uniform over the quad, the paper's footprint model. The default.
+    #[default]
+    Uniform = 0,
+    /// The pixel's own box filter: uniform on the pixel square, i.e. the
+    /// quad weighted by `|det D(H⁻¹)| = K / (c·u + d)³` for the homography
+    /// `H` the four corners fix (see the module documentation). Corner `k`
+    /// of the quad must be the image of pixel corner `k`, `(0,0), (1,0),
+    /// (1,1), (0,1)`, or of the corners in any rotation or reflection of
+    /// that order (the square's symmetries keep its uniform measure).
+    Projective = 1,
+}
+
+/// Most bands a projective lookup cuts a pixel into. Past it the weighting
+/// error bound exceeds `δ/2` and the lookup is flagged coarsened: only
+/// pixels within a fraction of a pixel of the horizon need more (their
+/// `ω` varies by a factor beyond `(1 + δ)^(MAX_CELLS/3)`: 2.2e2 at δ = 0.05).
+pub const MAX_CELLS: u32 = 32;
+
+/// Least work budget a band is given: below it the band's level would be
+/// coarsened into the texture's mean.
+const MIN_CELL_BUDGET: u32 = 64;
+
+/// `R = ω_max / ω_min` beyond which the homography is treated as
+/// degenerate (a corner at the vanishing line): the pixel's measure on the
+/// quad is then concentrated in a vanishing sliver that no band split
+/// resolves, and the uniform weight is used, flagged.
+const MAX_OMEGA_RATIO: f64 = 1e12;
+
+/// The square-to-quad homography about corner `a` (local coordinates):
+/// `H(x, y) = ((A x + B y) / ω, (D x + E y) / ω)`, `ω = 1 + g x + h y`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Homography {
+    /// `[A, B, D, E]`.
+    pub m: [f64; 4],
+    /// `[g, h]`.
+    pub w: [f64; 2],
+}
+
+impl Homography {
+    /// The homography taking unit-square corner `k` to `local[k]`
+    /// (`local[0]` must be the origin). `None` when the four points are not
+    /// a strictly convex quad (then no homography maps the square onto it
+    /// with `ω > 0`), or when the result is not finite.
+    pub fn from_square(local: &[Pt; 4]) -> Option<Homography> {
+        let [_, p1, p2, p3] = *local;
+        if !strictly_convex(local) {
+            return None;
+        }
+        let sx = -p1[0] + p2[0] - p3[0];
+        let sy = -p1[1] + p2[1] - p3[1];
+        let (dx1, dy1) = (p1[0] - p2[0], p1[1] - p2[1]);
+        let (dx2, dy2) = (p3[0] - p2[0], p3[1] - p2[1]);
+        let den = dx1 * dy2 - dx2 * dy1;
+        let g = (sx * dy2 - sy * dx2) / den;
+        let h = (dx1 * sy - dy1 * sx) / den;
+        let hm = Homography {
+            m: [
+                (1.0 + g) * p1[0],
+                (1.0 + h) * p3[0],
+                (1.0 + g) * p1[1],
+                (1.0 + h) * p3[1],
+            ],
+            w: [g, h],
+        };
+        let ok = hm.m.iter().chain(&hm.w).all(|v| v.is_finite())
+            && [[1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+                .iter()
+                .all(|&p| hm.omega(p) > 0.0);
+        ok.then_some(hm)
+    }
+
+    /// `ω(x, y) = 1 + g x + h y` at a point of the pixel square.
+    #[inline]
+    pub fn omega(&self, p: Pt) -> f64 {
+        1.0 + self.w[0] * p[0] + self.w[1] * p[1]
+    }
+
+    /// The image of a pixel-square point (local texture-plane coordinates).
+    #[inline]
+    pub fn map(&self, p: Pt) -> Pt {
+        let o = self.omega(p);
+        let [a, b, d, e] = self.m;
+        [(a * p[0] + b * p[1]) / o, (d * p[0] + e * p[1]) / o]
+    }
+
+    /// `ω_max / ω_min` over the pixel square (a linear function takes its
+    /// extremes at the corners).
+    pub fn omega_ratio(&self) -> f64 {
+        let (lo, hi) = omega_range(self);
+        hi / lo
+    }
+}
+
+fn omega_range(hm: &Homography) -> (f64, f64) {
+    let c = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]].map(|p| hm.omega(p));
+    let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    (lo, hi)
+}
+
+/// Every turn of `a b c d` strictly the same way, and the quad simple
+/// (a convex polygon's turns all agree; a bow-tie's do not).
+fn strictly_convex(q: &[Pt; 4]) -> bool {
+    let turn = |i: usize| {
+        let (a, b, c) = (q[(i + 3) % 4], q[i], q[(i + 1) % 4]);
+        (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
+    };
+    let t = [turn(0), turn(1), turn(2), turn(3)];
+    (t.iter().all(|&v| v > 0.0) || t.iter().all(|&v| v < 0.0)) && signed_area(q) != 0.0
+}
+
+/// The part of convex polygon `p` where `ω(x) >= c` (`keep_above`) or
+/// `<= c`, Sutherland–Hodgman against one line.
+fn clip_omega(p: &[Pt], hm: &Homography, c: f64, keep_above: bool) -> Vec<Pt> {
+    let side = |q: Pt| {
+        let v = hm.omega(q) - c;
+        if keep_above { v } else { -v }
+    };
+    let mut out = Vec::with_capacity(p.len() + 2);
+    for i in 0..p.len() {
+        let (a, b) = (p[i], p[(i + 1) % p.len()]);
+        let (sa, sb) = (side(a), side(b));
+        if sa >= 0.0 {
+            out.push(a);
+        }
+        if (sa < 0.0) != (sb < 0.0) {
+            let t = sa / (sa - sb);
+            out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+        }
+    }
+    out
+}
+
+/// A projective lookup, or `None` when the quad has no projective measure
+/// (the caller then takes the uniform lookup of `fp` and flags it).
+///
+/// `quad` is the caller's quad; `fp` its normalisation (same origin).
+pub(crate) fn filter_projective(
+    quad: &Quad,
+    fp: &Footprint,
+    texture: &Texture,
+    delta: f64,
+    options: &FilterOptions,
+) -> Option<Filtered> {
+    if fp.kind != Kind::Area {
+        return None;
+    }
+    let a = quad[0];
+    let local: [Pt; 4] = quad.map(|p| [p[0] - a[0], p[1] - a[1]]);
+    let hm = Homography::from_square(&local)?;
+    let (lo, hi) = omega_range(&hm);
+    let ratio = hi / lo;
+    if !(ratio.is_finite() && ratio <= MAX_OMEGA_RATIO) {
+        return None;
+    }
+    let uniform = FilterOptions {
+        weighting: Weighting::Uniform,
+        ..*options
+    };
+    // cells needed for (ω_(i+1) / ω_i)³ - 1 <= δ
+    let needed = (3.0 * ratio.ln() / delta.ln_1p()).ceil().max(1.0);
+    let by_budget = (options.budget / MIN_CELL_BUDGET).max(1);
+    let n = needed.min(f64::from(MAX_CELLS.min(by_budget))) as u32;
+    let rho = ratio.powf(3.0 / f64::from(n));
+    let weight_error = 0.5 * (rho - 1.0);
+    if n == 1 {
+        // one cell: the quad itself, at the δ its weighting error leaves
+        let d = (delta - weight_error).max(0.5 * delta);
+        let mut out = filter_normalised(fp, texture, d, &uniform);
+        out.weighting = Weighting::Projective;
+        out.weight_cells = 1;
+        out.weight_error = weight_error;
+        out.coarsened |= weight_error > 0.5 * delta;
+        return Some(out);
+    }
+    let cell_options = FilterOptions {
+        budget: (options.budget / n).max(MIN_CELL_BUDGET.min(options.budget)),
+        ..uniform
+    };
+    let cell_delta = (delta - weight_error).max(0.5 * delta);
+    let square: [Pt; 4] = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    let mut sum = [0.0f64; 4];
+    let mut total_area = 0.0;
+    let mut out: Option<Filtered> = None;
+    for i in 0..n {
+        // the outer bands keep the square's own sides: no sliver is lost
+        // to rounding at ω_min and ω_max
+        let mut band = square.to_vec();
+        if i > 0 {
+            let c = lo * ratio.powf(f64::from(i) / f64::from(n));
+            band = clip_omega(&band, &hm, c, true);
+        }
+        if i + 1 < n {
+            let c = lo * ratio.powf(f64::from(i + 1) / f64::from(n));
+            band = clip_omega(&band, &hm, c, false);
+        }
+        let screen_area = signed_area(&band).abs();
+        if band.len() < 3 || screen_area <= 0.0 {
+            continue;
+        }
+        let image: Vec<Pt> = band.iter().map(|&p| hm.map(p)).collect();
+        let mut poly = Poly::new(&image);
+        if poly.signed_area() < 0.0 {
+            poly.pts[..poly.len].reverse();
+        }
+        let Some(cell) =
+            Footprint::from_polys(fp.origin, vec![poly], perimeter(&image), Kind::Area)
+        else {
+            continue;
+        };
+        let f = filter_normalised(&cell, texture, cell_delta, &cell_options);
+        for (s, v) in sum.iter_mut().zip(f.colour) {
+            *s += screen_area * f64::from(v);
+        }
+        total_area += screen_area;
+        out = Some(match out {
+            None => f,
+            Some(acc) => merge(acc, &f),
+        });
+    }
+    let mut out = out?;
+    if total_area <= 0.0 || !total_area.is_finite() {
+        return None;
+    }
+    for (c, s) in out.colour.iter_mut().zip(sum) {
+        *c = (s / total_area) as f32;
+    }
+    out.kind = fp.kind;
+    out.area = fp.area;
+    out.weighting = Weighting::Projective;
+    out.weight_cells = n;
+    out.weight_error = weight_error;
+    out.coarsened |= weight_error > 0.5 * delta;
+    Some(out)
+}
+
+/// Work counters of two cells added; levels kept at their extremes (the
+/// finest asked, the coarsest used).
+fn merge(mut a: Filtered, b: &Filtered) -> Filtered {
+    a.level = a.level.max(b.level);
+    a.level_used = a.level_used.min(b.level_used);
+    a.traversal_level = a.traversal_level.max(b.traversal_level);
+    a.coarsened |= b.coarsened;
+    a.fragments = a.fragments.saturating_add(b.fragments);
+    a.daughter_fragments = a.daughter_fragments.saturating_add(b.daughter_fragments);
+    a.family = if a.family == b.family { a.family } else { None };
+    a.area_ratio = a.area_ratio.max(b.area_ratio);
+    a.estimated_error = a.estimated_error.max(b.estimated_error);
+    a.nodes_visited = a.nodes_visited.saturating_add(b.nodes_visited);
+    a.outline_steps = a.outline_steps.saturating_add(b.outline_steps);
+    a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn local(q: &Quad) -> [Pt; 4] {
+        q.map(|p| [p[0] - q[0][0], p[1] - q[0][1]])
+    }
+
+    #[test]
+    fn homography_maps_the_corners() {
+        let q: Quad = [[0.0, 0.0], [3.0, 0.5], [2.5, 2.0], [-0.5, 1.0]];
+        let hm = Homography::from_square(&local(&q)).unwrap();
+        for (s, c) in [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+            .iter()
+            .zip(q)
+        {
+            let p = hm.map(*s);
+            assert!(
+                (p[0] - c[0]).abs() < 1e-12 && (p[1] - c[1]).abs() < 1e-12,
+                "{p:?} {c:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn parallelograms_are_affine() {
+        let q: Quad = [[0.0, 0.0], [2.0, 1.0], [3.0, 3.0], [1.0, 2.0]];
+        let hm = Homography::from_square(&local(&q)).unwrap();
+        assert_eq!(hm.w, [0.0, 0.0]);
+        assert_eq!(hm.omega_ratio(), 1.0);
+    }
+
+    #[test]
+    fn bow_ties_and_non_convex_quads_have_none() {
+        let bow: Quad = [[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]];
+        assert!(Homography::from_square(&local(&bow)).is_none());
+        let dart: Quad = [[0.0, 0.0], [2.0, 0.0], [0.5, 0.5], [0.0, 2.0]];
+        assert!(Homography::from_square(&local(&dart)).is_none());
+        let line: Quad = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]];
+        assert!(Homography::from_square(&local(&line)).is_none());
+    }
+
+    #[test]
+    fn bands_tile_the_square() {
+        // a trapezoid: ω varies along y only
+        let q: Quad = [[0.0, 0.0], [4.0, 0.0], [3.0, 1.0], [1.0, 1.0]];
+        let hm = Homography::from_square(&local(&q)).unwrap();
+        let (lo, hi) = omega_range(&hm);
+        let n = 7;
+        let sq: Vec<Pt> = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let mut total = 0.0;
+        for i in 0..n {
+            let c0 = lo * (hi / lo).powf(f64::from(i) / f64::from(n));
+            let c1 = lo * (hi / lo).powf(f64::from(i + 1) / f64::from(n));
+            let b = clip_omega(&clip_omega(&sq, &hm, c0, true), &hm, c1, false);
+            total += signed_area(&b);
+        }
+        assert!((total - 1.0).abs() < 1e-12, "{total}");
+    }
+}
