@@ -17,6 +17,7 @@
 //! thread count for every method. Numeric figures come from the pure
 //! [`metrics`]; this module does the I/O and the running.
 
+pub mod exact_reference;
 pub mod memory;
 pub mod metrics;
 pub mod oiio;
