@@ -1,6 +1,6 @@
 //! The study (`fragtex study`) in a reduced form: a small horizon image, the
 //! checker and the zoneplate, a few settings. Checks the structure of what it writes and
-//! its sanity: the reference's self-error is below the smallest error it
+//! its sanity: the reference's certified bound is below the smallest error it
 //! judges, and each method's error falls as its effort rises. The full
 //! study is a command (`scripts/study.sh`), not a test.
 
@@ -57,12 +57,15 @@ fn reduced_study_is_sane() {
         }
         assert!(r.frame_s > 0.0, "{r:?}");
     }
-    // the reference is 64 x 64 strata and its self-error is below the
-    // smallest error it judges, over the same pixels, on the checker. (On
-    // the zoneplate fragtex's error at small delta is as small as the
-    // reference's own noise: the study reports it net of that noise.)
+    // the horizon reference is exact and its certified bound is below the
+    // smallest error it judges, over the same pixels, on the checker
     let rf = &s.references[0];
-    assert_eq!((rf.texture.as_str(), rf.n), ("checker", 64));
+    assert_eq!((rf.texture.as_str(), rf.exact), ("checker", true));
+    assert!(
+        rf.self_below < 1e-9,
+        "bound below the horizon {}",
+        rf.self_below
+    );
     let checker = || s.rows.iter().filter(|r| r.texture == "checker");
     let min_below = checker()
         .map(|r| r.rmse_below)

@@ -1,8 +1,10 @@
 //! `fragtex study`: what accuracy costs in time, measured in one run.
 //!
-//! Renders reference images of the horizon scene (`../shared/docs/horizon.md`)
-//! and of the curved objects scene (box filter over each pixel, `n x n`
-//! stratified jittered samples, two seeds for the self-error), then every
+//! Computes the reference images — for the horizon scene
+//! (`../shared/docs/horizon.md`) the exact box integral over each pixel with
+//! a certified bound ([`exact_reference`]), for the curved objects scene
+//! `n x n` stratified jittered samples per pixel, two seeds for the
+//! self-error — then renders every
 //! method of the comparison — fragtex over a sweep of δ, point and bilinear
 //! supersampling, trilinear MIP, EWA, OpenImageIO (through
 //! `examples/oiio_host`) and POV-Ray — and judges each frame against the
@@ -53,7 +55,8 @@ pub struct StudyOptions {
     pub height: u32,
     /// Curved-scene image size.
     pub objects_size: [u32; 2],
-    /// Reference strata per side (>= 64 for the study's claims).
+    /// Strata per side of the objects scene's jittered reference (>= 64 for
+    /// the study's claims; the horizon's reference is exact).
     pub ref_n: u32,
     /// Threads of every timed method (the reference uses all cores).
     pub threads: usize,
@@ -162,13 +165,21 @@ pub struct Row {
     pub lookups_per_pixel: f64,
 }
 
-/// A reference image and its measured self-error.
+/// A reference image and its error figure: for an exact reference
+/// (`exact`, the horizon scene: [`exact_reference`]) the largest certified
+/// bound on `|value - box integral|` over the pixels of each band; for a
+/// jittered one (the objects scene) the measured self-error (RMS of two
+/// seeds / sqrt 2).
 #[derive(Clone, Debug)]
 pub struct Reference {
     pub scene: String,
     pub texture: String,
+    /// Strata per side of a jittered reference (0 for an exact one).
     pub n: u32,
+    pub exact: bool,
     pub seconds: f64,
+    /// Certified bound (exact) or self-error (jittered), all pixels; then
+    /// the below-horizon, near and mid bands.
     pub self_all: f64,
     pub self_below: f64,
     pub self_near: f64,
@@ -229,6 +240,28 @@ pub struct Study {
 
 /// A grey crop: width, height, values.
 type Crop = (u32, u32, Vec<f32>);
+
+/// A crop's label from its judged row: method, setting, near-horizon and
+/// below-horizon RMSE, frame time.
+fn crop_label(r: &Row) -> String {
+    format!(
+        "{} {}  RMSE near {:.5} below {:.5}  {:.3} s",
+        r.method, r.setting, r.rmse_near, r.rmse_below, r.frame_s
+    )
+}
+
+/// The raster texels the exact reference integrates: the 8-bit PNG the
+/// study wrote, or for the SVG checker the raster checker's texels (the SVG
+/// is exactly that pattern: squares of 1/8 tile on texel boundaries).
+fn reference_texels(t: StudyTexture, file: &Path) -> Result<exact_reference::Texels, String> {
+    if t == StudyTexture::CheckerSvg {
+        return exact_reference::Texels::from_codes(1024, 1024, &StudyTexture::Checker.codes(1024));
+    }
+    let img = image::open(file)
+        .map_err(|e| format!("{}: {e}", file.display()))?
+        .to_luma8();
+    exact_reference::Texels::from_codes(img.width(), img.height(), img.as_raw())
+}
 
 fn say(o: &StudyOptions, s: &str) {
     if o.verbose {
@@ -518,45 +551,52 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
         }
         (x1 - x0, y1 - y0, v)
     };
-    let zoom = (1024 / w).clamp(1, 4);
+    // one crop a row, magnified (nearest) to about 1000-1600 px wide
+    let zoom = (1024 / (3 * w / 4 - w / 4).max(1)).clamp(1, 64);
 
     for &t in &o.textures {
         let slug = t.slug();
         let scene = horizon_with(&horizon, &tex_file(t));
-        say(
-            o,
-            &format!("{slug}: reference {0}x{0} strata, two seeds", o.ref_n),
-        );
-        let (r1, r2, secs) = references(&scene, o, w, h)?;
-        let se =
-            |rows: std::ops::Range<u32>| metrics::self_error(&r1.pixels, &r2.pixels, w, rows, 1);
+        say(o, &format!("{slug}: exact reference"));
+        let t0 = Instant::now();
+        let ex = exact_reference::exact_reference(
+            &cam,
+            &reference_texels(t, &tex_file(t))?,
+            &exact_reference::ExactOptions::default(),
+        )?;
+        let secs = t0.elapsed().as_secs_f64();
+        let ref_grey = ex.grey_f32();
+        let ref_px = from_grey(&ref_grey);
         let rf = Reference {
             scene: "horizon".into(),
             texture: slug.into(),
-            n: o.ref_n,
+            n: 0,
+            exact: true,
             seconds: secs,
-            self_all: se(0..h),
-            self_below: se(bands.below.clone()),
-            self_near: se(bands.near.clone()),
-            self_mid: se(bands.mid.clone()),
+            self_all: ex.max_bound(0..h),
+            self_below: ex.max_bound(bands.below.clone()),
+            self_near: ex.max_bound(bands.near.clone()),
+            self_mid: ex.max_bound(bands.mid.clone()),
         };
         say(
             o,
             &format!(
-                "{slug}: reference in {secs:.1} s; self-error all {:.6} below {:.6} near {:.6} mid {:.6}",
+                "{slug}: exact reference in {secs:.1} s; certified bound all {:.2e} below {:.2e} near {:.2e} mid {:.2e}",
                 rf.self_all, rf.self_below, rf.self_near, rf.self_mid
             ),
         );
         study.references.push(rf);
         let judge = Judge {
-            reference: &r1.pixels,
-            self_below: study.references.last().map_or(0.0, |r| r.self_below),
+            reference: &ref_px,
+            // a worst-case bound, not independent noise: nothing to net out
+            self_below: 0.0,
             width: w,
             height: h,
             bands: Some(&bands),
             channels: 1,
         };
-        let mut crops: Vec<(String, Crop)> = vec![("reference".into(), crops_of(&grey(&r1)))];
+        // crops with the index of their judged row, labelled once judged
+        let mut crops: Vec<(Option<usize>, Crop)> = vec![(None, crops_of(&ref_grey))];
         for (fam, setting, effort, filter, delta) in renderer_methods(o) {
             let (img, st, frame, runs) = timed(
                 &scene,
@@ -586,7 +626,7 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
                     | ("supersample-bilinear", "spp=16")
             );
             if keep {
-                crops.push((format!("{fam} {setting}"), crops_of(&grey(&img))));
+                crops.push((Some(study.rows.len()), crops_of(&grey(&img))));
             }
             study.rows.push(r);
         }
@@ -625,7 +665,7 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
                                 ),
                             );
                             if f.mode.contains("aniso") {
-                                crops.push((f.mode.clone(), crops_of(&f.pixels)));
+                                crops.push((Some(study.rows.len()), crops_of(&f.pixels)));
                             }
                             study.rows.push(r);
                         }
@@ -673,7 +713,7 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
                                 ),
                             );
                             if m == 2 && d == 2 {
-                                crops.push((format!("povray +AM2 +R{d}"), crops_of(&g)));
+                                crops.push((Some(study.rows.len()), crops_of(&g)));
                             }
                             study.rows.push(r);
                         }
@@ -685,13 +725,18 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
                 }
             }
         }
-        let names: Vec<String> = crops.iter().map(|c| c.0.clone()).collect();
-        let imgs: Vec<(u32, u32, Vec<f32>)> = crops.into_iter().map(|c| c.1).collect();
-        plot::crops_png(&o.out.join(format!("crops_{slug}.png")), &imgs, zoom)?;
-        study.notes.push(format!(
-            "crops_{slug}.png, left to right: {}",
-            names.join(" | ")
-        ));
+        let labelled: Vec<plot::LabelledCrop> = crops
+            .into_iter()
+            .map(|(row, (cw, ch, px))| plot::LabelledCrop {
+                label: row
+                    .and_then(|k| study.rows.get(k))
+                    .map_or_else(|| format!("exact reference  {secs:.1} s"), crop_label),
+                w: cw,
+                h: ch,
+                px,
+            })
+            .collect();
+        plot::crops_png(&o.out.join(format!("crops_{slug}.png")), &labelled, zoom)?;
     }
 
     if let Some(pov) = &o.povray {
@@ -818,6 +863,7 @@ fn objects(
         scene: "objects".into(),
         texture: "grid".into(),
         n: o.ref_n,
+        exact: false,
         seconds: secs,
         self_all: se,
         self_below: se,
@@ -1139,7 +1185,7 @@ pub fn markdown(o: &StudyOptions, study: &Study) -> String {
     let _ = writeln!(m, "Machine: {}  ", machine());
     let _ = writeln!(
         m,
-        "Horizon image {}x{}, reference {}x{} stratified samples per pixel; every timed method on {} thread(s); whole run {:.0} s.\n",
+        "Horizon image {}x{}, exact reference (certified bound below); objects reference {}x{} stratified samples per pixel; every timed method on {} thread(s); whole run {:.0} s.\n",
         o.width, o.height, o.ref_n, o.ref_n, o.threads, study.seconds
     );
     if let Some(b) = &study.bands {
@@ -1155,20 +1201,33 @@ pub fn markdown(o: &StudyOptions, study: &Study) -> String {
             b.mid.end
         );
     }
-    m.push_str("### References\n\n| scene | texture | strata | seconds | self-error all | below | near | mid |\n|---|---|---|---|---|---|---|---|\n");
+    m.push_str("### References\n\nError of the reference itself: for an exact one the largest certified bound on |value − box integral| in the band, for a jittered one the self-error (RMS of two seeds / √2).\n\n| scene | texture | strata | seconds | reference error | all | below | near | mid |\n|---|---|---|---|---|---|---|---|---|\n");
     for r in &study.references {
+        let (strata, kind) = if r.exact {
+            ("exact".to_string(), "certified bound")
+        } else {
+            (format!("{0}x{0}", r.n), "self-error")
+        };
+        // bounds span 0 to ~1e-3: scientific; self-errors as before
+        let fig = |v: f64| {
+            if r.exact && v.is_finite() {
+                format!("{v:.1e}")
+            } else {
+                cell(v, 6)
+            }
+        };
         let _ = writeln!(
             m,
-            "| {} | {} | {}x{} | {:.1} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {:.1} | {} | {} | {} | {} | {} |",
             r.scene,
             r.texture,
-            r.n,
-            r.n,
+            strata,
             r.seconds,
-            cell(r.self_all, 6),
-            cell(r.self_below, 6),
-            cell(r.self_near, 6),
-            cell(r.self_mid, 6)
+            kind,
+            fig(r.self_all),
+            fig(r.self_below),
+            fig(r.self_near),
+            fig(r.self_mid)
         );
     }
     let mut keys: Vec<(String, String)> = study

@@ -1,5 +1,6 @@
 //! The study's figures: log-log line charts as SVG (`plotters`; SVG text
-//! needs no font files) and side-by-side image crops as PNG.
+//! needs no font files) and labelled image crops as PNG (labels in an 8 x 8
+//! bitmap font, `font8x8`: no font files either).
 
 use std::path::Path;
 
@@ -85,27 +86,97 @@ pub fn loglog(
     Ok(())
 }
 
-/// Grey crops (values in `[0, 1]`, linear, shown as code = 255 v) side by
-/// side with a 4-pixel grey gutter, each magnified `zoom` times (nearest).
-pub fn crops_png(path: &Path, crops: &[(u32, u32, Vec<f32>)], zoom: u32) -> Result<(), String> {
-    let zoom = zoom.max(1);
-    let gutter = 4;
-    let h = crops.iter().map(|c| c.1).max().unwrap_or(0) * zoom;
-    let w: u32 = crops.iter().map(|c| c.0 * zoom + gutter).sum::<u32>();
-    if w == 0 || h == 0 {
-        return Err(format!("{}: no crops", path.display()));
-    }
-    let mut img = image::GrayImage::from_pixel(w, h, image::Luma([128]));
-    let mut x0 = 0;
-    for (cw, ch, px) in crops {
-        for y in 0..ch * zoom {
-            for x in 0..cw * zoom {
-                let v = px[((y / zoom) * cw + x / zoom) as usize];
-                let code = (255.0 * v.clamp(0.0, 1.0)).round() as u8;
-                img.put_pixel(x0 + x, y, image::Luma([code]));
+/// One crop of a crops figure: a text label and a grey image (`w x h`
+/// values in `[0, 1]`, linear, row-major, top row first).
+#[derive(Clone, Debug)]
+pub struct LabelledCrop {
+    /// Drawn above the crop (ASCII; other characters show as `?`).
+    pub label: String,
+    pub w: u32,
+    pub h: u32,
+    pub px: Vec<f32>,
+}
+
+/// Label glyphs: font8x8's 8 x 8 cells drawn at this scale.
+const GLYPH_SCALE: u32 = 2;
+const LABEL_PAD: u32 = 4;
+const GUTTER: u32 = 8;
+/// Background (label bands, gutters) and text codes.
+const BACKGROUND: u8 = 48;
+const INK: u8 = 255;
+
+/// Draw `text` with its top-left corner at `(x0, y0)` (clipped to `img`).
+fn draw_text(img: &mut image::GrayImage, x0: u32, y0: u32, text: &str) {
+    let cell = 8 * GLYPH_SCALE;
+    for (k, ch) in text.chars().enumerate() {
+        let code = if ch.is_ascii() {
+            ch as usize
+        } else {
+            '?' as usize
+        };
+        let glyph = font8x8::legacy::BASIC_LEGACY[code];
+        for (gy, bits) in glyph.iter().enumerate() {
+            for gx in 0..8u32 {
+                // font8x8: bit 0 is the leftmost pixel of a glyph row
+                if bits & (1 << gx) == 0 {
+                    continue;
+                }
+                for dy in 0..GLYPH_SCALE {
+                    for dx in 0..GLYPH_SCALE {
+                        let x = x0 + k as u32 * cell + gx * GLYPH_SCALE + dx;
+                        let y = y0 + gy as u32 * GLYPH_SCALE + dy;
+                        if x < img.width() && y < img.height() {
+                            img.put_pixel(x, y, image::Luma([INK]));
+                        }
+                    }
+                }
             }
         }
-        x0 += cw * zoom + gutter;
+    }
+}
+
+/// Grey crops stacked top to bottom, each magnified `zoom` times (nearest
+/// neighbour, so texels and aliasing show; values shown as code = 255 v)
+/// under a band with its label, as one PNG. Errors on no crops, a crop
+/// whose pixel count isn't `w x h`, or a failed write.
+pub fn crops_png(path: &Path, crops: &[LabelledCrop], zoom: u32) -> Result<(), String> {
+    let zoom = zoom.max(1);
+    let band = 8 * GLYPH_SCALE + 2 * LABEL_PAD;
+    if let Some(c) = crops
+        .iter()
+        .find(|c| c.px.len() != c.w as usize * c.h as usize)
+    {
+        return Err(format!(
+            "{}: crop \"{}\" has {} values for {}x{}",
+            path.display(),
+            c.label,
+            c.px.len(),
+            c.w,
+            c.h
+        ));
+    }
+    let w = crops
+        .iter()
+        .map(|c| (c.w * zoom).max(c.label.chars().count() as u32 * 8 * GLYPH_SCALE + 2 * LABEL_PAD))
+        .max()
+        .unwrap_or(0);
+    let h: u32 = crops.iter().map(|c| band + c.h * zoom + GUTTER).sum();
+    if crops.is_empty() || w == 0 {
+        return Err(format!("{}: no crops", path.display()));
+    }
+    let mut img = image::GrayImage::from_pixel(w, h, image::Luma([BACKGROUND]));
+    let mut y0 = 0;
+    for c in crops {
+        draw_text(&mut img, LABEL_PAD, y0 + LABEL_PAD, &c.label);
+        y0 += band;
+        for y in 0..c.h * zoom {
+            for x in 0..c.w * zoom {
+                let v = c.px[((y / zoom) * c.w + x / zoom) as usize];
+                let code = (255.0 * v.clamp(0.0, 1.0)).round() as u8;
+                img.put_pixel(x, y0 + y, image::Luma([code]));
+            }
+        }
+        y0 += c.h * zoom + GUTTER;
     }
     img.save(path)
         .map_err(|e| format!("{}: {e}", path.display()))
