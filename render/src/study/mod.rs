@@ -494,9 +494,10 @@ fn frame_options(
     }
 }
 
-/// The box-filtered reference of a scene rendered twice, with independent
-/// jitter (seeds 1 and 2), and the seconds both took: the second estimate
-/// measures the first's self-error.
+/// The jittered box-filtered reference of a scene (the objects scene; the
+/// horizon's is exact) rendered twice, with independent jitter (seeds 1 and
+/// 2), and the seconds both took: the second estimate measures the first's
+/// self-error.
 fn references(
     scene: &Scene,
     o: &StudyOptions,

@@ -104,6 +104,8 @@ const GUTTER: u32 = 8;
 /// Background (label bands, gutters) and text codes.
 const BACKGROUND: u8 = 48;
 const INK: u8 = 255;
+/// Largest side of a crops figure, pixels.
+const MAX_SIDE: u64 = 1 << 16;
 
 /// Draw `text` with its top-left corner at `(x0, y0)` (clipped to `img`).
 fn draw_text(img: &mut image::GrayImage, x0: u32, y0: u32, text: &str) {
@@ -155,15 +157,29 @@ pub fn crops_png(path: &Path, crops: &[LabelledCrop], zoom: u32) -> Result<(), S
             c.h
         ));
     }
+    // sizes in u64: a huge zoom or label is refused, not overflowed
+    let (z, b) = (u64::from(zoom), u64::from(band));
     let w = crops
         .iter()
-        .map(|c| (c.w * zoom).max(c.label.chars().count() as u32 * 8 * GLYPH_SCALE + 2 * LABEL_PAD))
+        .map(|c| {
+            (u64::from(c.w) * z).max(
+                c.label.chars().count() as u64 * u64::from(8 * GLYPH_SCALE)
+                    + 2 * u64::from(LABEL_PAD),
+            )
+        })
         .max()
         .unwrap_or(0);
-    let h: u32 = crops.iter().map(|c| band + c.h * zoom + GUTTER).sum();
+    let h: u64 = crops
+        .iter()
+        .map(|c| b + u64::from(c.h) * z + u64::from(GUTTER))
+        .sum();
     if crops.is_empty() || w == 0 {
         return Err(format!("{}: no crops", path.display()));
     }
+    if w > MAX_SIDE || h > MAX_SIDE {
+        return Err(format!("{}: {w}x{h} pixels is too large", path.display()));
+    }
+    let (w, h) = (w as u32, h as u32);
     let mut img = image::GrayImage::from_pixel(w, h, image::Luma([BACKGROUND]));
     let mut y0 = 0;
     for c in crops {
@@ -180,4 +196,42 @@ pub fn crops_png(path: &Path, crops: &[LabelledCrop], zoom: u32) -> Result<(), S
     }
     img.save(path)
         .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crops_are_stacked_under_their_labels() {
+        let dir = std::env::temp_dir().join(format!("fragtex-crops-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("c.png");
+        let crop = |label: &str, v: f32| LabelledCrop {
+            label: label.into(),
+            w: 4,
+            h: 2,
+            px: vec![v; 8],
+        };
+        crops_png(&p, &[crop("exact reference", 1.0), crop("b", 0.0)], 10).unwrap();
+        let img = image::open(&p).unwrap().to_luma8();
+        let band = 8 * GLYPH_SCALE + 2 * LABEL_PAD;
+        // the first label is wider than its 40-pixel crop
+        assert_eq!(img.width(), 15 * 8 * GLYPH_SCALE + 2 * LABEL_PAD);
+        assert_eq!(img.height(), 2 * (band + 20 + GUTTER));
+        // text inked in the first band, the first crop white below it, the
+        // second crop black below the second band
+        let inked = (0..band).any(|y| (0..img.width()).any(|x| img.get_pixel(x, y).0[0] == INK));
+        assert!(inked);
+        assert_eq!(img.get_pixel(39, band).0[0], 255);
+        assert_eq!(img.get_pixel(40, band).0[0], BACKGROUND);
+        assert_eq!(img.get_pixel(0, 2 * band + 20 + GUTTER).0[0], 0);
+        // a crop whose values don't fill it is refused
+        let mut bad = crop("bad", 0.5);
+        bad.px.pop();
+        assert!(crops_png(&p, &[bad], 1).is_err());
+        assert!(crops_png(&p, &[], 1).is_err());
+        assert!(crops_png(&p, &[crop("x", 0.5)], u32::MAX).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
