@@ -6,7 +6,7 @@
 mod common;
 
 use common::{grey, horizon_uv, parallelogram};
-use fragtex::lookup::weighting::MAX_CELLS;
+use fragtex::lookup::weighting::{MAX_CELLS, WEIGHT_SHARE};
 use fragtex::*;
 use proptest::prelude::*;
 
@@ -82,7 +82,7 @@ fn with(weighting: Weighting) -> FilterOptions {
 #[test]
 fn projective_matches_the_pixel_integral_near_the_horizon() {
     let t = texture();
-    let delta = 0.05;
+    let delta = 0.01;
     let (mut worse, mut sum_p, mut sum_u) = (0, 0.0, 0.0);
     for (i, j) in [
         (256, 110),
@@ -170,7 +170,7 @@ fn the_horizon_sliver_is_stable_and_flagged() {
         p.colour[0].is_finite() && (0.0..=1.0).contains(&p.colour[0]),
         "{p:?}"
     );
-    assert!(p.coarsened && p.weight_error > 0.025, "{p:?}");
+    assert!(p.coarsened && p.weight_error > WEIGHT_SHARE * 0.05, "{p:?}");
     assert_eq!(p.weight_cells, MAX_CELLS);
 }
 

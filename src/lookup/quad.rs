@@ -275,7 +275,7 @@ impl Footprint {
     /// level computation. `None` when nothing of positive area remains.
     pub fn from_polys(
         origin: Origin,
-        polys: Vec<Poly>,
+        polys: impl IntoIterator<Item = Poly>,
         perimeter: f64,
         kind: Kind,
     ) -> Option<Footprint> {

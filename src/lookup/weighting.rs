@@ -29,21 +29,32 @@
 //! means are summed with their exact **screen** areas as weights.
 //!
 //! # The bound
-//! Within a band the pulled-back density `w` (normalised to mean 1) lies in
-//! `[1/ρ, ρ]` with `ρ = (ω_(i+1) / ω_i)³`, so for any constant `c`
+//! Within a band the pulled-back density `w` (normalised to mean 1 over the
+//! band's screen area) lies in `[m, ρ m]` with `ρ = (ω_(i+1) / ω_i)³`. For
+//! any constant `c`, the band's uniform mean on the quad and its mean on the
+//! pixel differ by
 //!
 //! ```text
-//! |mean_quad(f) - mean_pixel(f)| = |∫ (f - c)(w - 1)| <= (range f / 2) (ρ - 1)
+//! |∫ (f - c)(w - 1)| <= sup |f - c| · ∫ |w - 1| <= (range f / 2) · ∫ |w - 1|
 //! ```
 //!
-//! (take `c` mid-range; `|w - 1| <= ρ - 1`). Cutting until `ρ - 1 <= δ`
-//! makes this weighting error `ε_w <= δ/2` of the channel's range within the
-//! band, and each band is looked up at `δ - ε_w` (at least `δ/2`): formula
-//! (8)'s error is linear in `δ`, so the total stays within what `δ`
-//! promises for a uniform lookup. Where the work budget caps `n`
-//! ([`MAX_CELLS`], or fewer when the budget split would starve the cells)
-//! the bound is reported ([`Filtered::weight_error`]) and the result is
-//! flagged [`Filtered::coarsened`], as a budget-coarsened uniform lookup is.
+//! (take `c` mid-range). Among all densities with mean 1 and values in
+//! `[m, ρ m]`, `∫ |w - 1|` is largest for the two-point one at `m` and
+//! `ρ m`, which gives `2 (ρm - 1)(1 - m) / ((ρ - 1) m)`, maximal at
+//! `m = 1/√ρ`: `∫ |w - 1| <= 2 (√ρ - 1) / (√ρ + 1)`. So the band's weighting
+//! error is at most [`weight_error`]`(ρ) = (√ρ - 1) / (√ρ + 1)` of the
+//! channel's range over it (about `(ρ - 1) / 4`), whatever the band's
+//! shape. The pixel's error is the screen-area-weighted sum of its bands',
+//! at most the largest.
+//!
+//! Bands are cut until that is at most [`WEIGHT_SHARE`]` · δ`, and each is
+//! looked up at `δ` minus its bound (at least `(1 - WEIGHT_SHARE) δ`):
+//! formula (8)'s estimate is linear in `δ`, so cover and weighting
+//! together stay within what `δ` promises a uniform lookup. Where the work
+//! budget caps the bands ([`MAX_CELLS`], or fewer when the budget split
+//! would starve them) the bound is reported ([`Filtered::weight_error`])
+//! and the result is flagged [`Filtered::coarsened`], as a budget-coarsened
+//! uniform lookup is.
 //!
 //! # When the pixel's measure is not defined
 //! Bow-ties, non-convex and degenerate quads (lines, points) have no
@@ -77,10 +88,24 @@ pub enum Weighting {
 }
 
 /// Most bands a projective lookup cuts a pixel into. Past it the weighting
-/// error bound exceeds `δ/2` and the lookup is flagged coarsened: only
-/// pixels within a fraction of a pixel of the horizon need more (their
-/// `ω` varies by a factor beyond `(1 + δ)^(MAX_CELLS/3)`: 2.2e2 at δ = 0.05).
+/// error bound exceeds `WEIGHT_SHARE · δ` and the lookup is flagged
+/// coarsened: at δ = 0.05 only pixels whose `ω` varies by more than a factor
+/// of 2.9 across them need more (on the horizon scene, the one row
+/// nearest the horizon, where `ω` varies by a factor of 8).
 pub const MAX_CELLS: u32 = 32;
+
+/// Share of `δ` the weighting error may take; the bands are looked up at
+/// the rest (at least `(1 - WEIGHT_SHARE) δ`).
+pub const WEIGHT_SHARE: f64 = 0.5;
+
+/// Bound on the weighting error of one band, as a fraction of the
+/// channel's range over it, when the pulled-back weight varies by at most
+/// the factor `ρ` across it: `(√ρ - 1) / (√ρ + 1)` (see the module
+/// documentation), about `(ρ - 1) / 4` for `ρ` near 1.
+pub fn weight_error(rho: f64) -> f64 {
+    let r = rho.sqrt();
+    (r - 1.0) / (r + 1.0)
+}
 
 /// Least work budget a band is given: below it the band's level would be
 /// coarsened into the texture's mean.
@@ -176,22 +201,30 @@ fn strictly_convex(q: &[Pt; 4]) -> bool {
 }
 
 /// The part of convex polygon `p` where `ω(x) >= c` (`keep_above`) or
-/// `<= c`, Sutherland–Hodgman against one line.
-fn clip_omega(p: &[Pt], hm: &Homography, c: f64, keep_above: bool) -> Vec<Pt> {
+/// `<= c`, Sutherland–Hodgman against one line (a convex polygon gains at
+/// most one vertex a cut: the square cut twice has at most 6).
+fn clip_omega(p: &Poly, hm: &Homography, c: f64, keep_above: bool) -> Poly {
     let side = |q: Pt| {
         let v = hm.omega(q) - c;
         if keep_above { v } else { -v }
     };
-    let mut out = Vec::with_capacity(p.len() + 2);
-    for i in 0..p.len() {
-        let (a, b) = (p[i], p[(i + 1) % p.len()]);
+    let mut out = Poly::new(&[]);
+    let pts = p.points();
+    let mut push = |q: Pt| {
+        if out.len < out.pts.len() {
+            out.pts[out.len] = q;
+            out.len += 1;
+        }
+    };
+    for i in 0..pts.len() {
+        let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
         let (sa, sb) = (side(a), side(b));
         if sa >= 0.0 {
-            out.push(a);
+            push(a);
         }
         if (sa < 0.0) != (sb < 0.0) {
             let t = sa / (sa - sb);
-            out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+            push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
         }
     }
     out
@@ -223,35 +256,40 @@ pub(crate) fn filter_projective(
         weighting: Weighting::Uniform,
         ..*options
     };
-    // cells needed for (ω_(i+1) / ω_i)³ - 1 <= δ
-    let needed = (3.0 * ratio.ln() / delta.ln_1p()).ceil().max(1.0);
+    // bands needed for weight_error(ρ) <= WEIGHT_SHARE δ, ρ = (ω_(i+1) / ω_i)³:
+    // (√ρ - 1) / (√ρ + 1) <= e  <=>  ln ρ <= 2 ln((1 + e) / (1 - e))
+    let e_max = WEIGHT_SHARE * delta;
+    let needed = if e_max >= 1.0 {
+        1.0
+    } else {
+        let ln_rho_max = 2.0 * (e_max.ln_1p() - (-e_max).ln_1p());
+        (3.0 * ratio.ln() / ln_rho_max).ceil().max(1.0)
+    };
     let by_budget = (options.budget / MIN_CELL_BUDGET).max(1);
     let n = needed.min(f64::from(MAX_CELLS.min(by_budget))) as u32;
-    let rho = ratio.powf(3.0 / f64::from(n));
-    let weight_error = 0.5 * (rho - 1.0);
+    let e = weight_error(ratio.powf(3.0 / f64::from(n)));
+    let cell_delta = (delta - e).max((1.0 - WEIGHT_SHARE) * delta);
     if n == 1 {
-        // one cell: the quad itself, at the δ its weighting error leaves
-        let d = (delta - weight_error).max(0.5 * delta);
-        let mut out = filter_normalised(fp, texture, d, &uniform);
+        // one band: the quad itself
+        let mut out = filter_normalised(fp, texture, cell_delta, &uniform);
         out.weighting = Weighting::Projective;
         out.weight_cells = 1;
-        out.weight_error = weight_error;
-        out.coarsened |= weight_error > 0.5 * delta;
+        out.weight_error = e;
+        out.coarsened |= e > e_max;
         return Some(out);
     }
     let cell_options = FilterOptions {
         budget: (options.budget / n).max(MIN_CELL_BUDGET.min(options.budget)),
         ..uniform
     };
-    let cell_delta = (delta - weight_error).max(0.5 * delta);
-    let square: [Pt; 4] = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+    let square = Poly::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
     let mut sum = [0.0f64; 4];
     let mut total_area = 0.0;
     let mut out: Option<Filtered> = None;
     for i in 0..n {
         // the outer bands keep the square's own sides: no sliver is lost
         // to rounding at ω_min and ω_max
-        let mut band = square.to_vec();
+        let mut band = square;
         if i > 0 {
             let c = lo * ratio.powf(f64::from(i) / f64::from(n));
             band = clip_omega(&band, &hm, c, true);
@@ -260,18 +298,16 @@ pub(crate) fn filter_projective(
             let c = lo * ratio.powf(f64::from(i + 1) / f64::from(n));
             band = clip_omega(&band, &hm, c, false);
         }
-        let screen_area = signed_area(&band).abs();
-        if band.len() < 3 || screen_area <= 0.0 {
+        let screen_area = band.signed_area().abs();
+        if band.len < 3 || screen_area <= 0.0 {
             continue;
         }
-        let image: Vec<Pt> = band.iter().map(|&p| hm.map(p)).collect();
-        let mut poly = Poly::new(&image);
-        if poly.signed_area() < 0.0 {
-            poly.pts[..poly.len].reverse();
+        let mut image = band.map(|p| hm.map(p));
+        if image.signed_area() < 0.0 {
+            image.pts[..image.len].reverse();
         }
-        let Some(cell) =
-            Footprint::from_polys(fp.origin, vec![poly], perimeter(&image), Kind::Area)
-        else {
+        let per = perimeter(image.points());
+        let Some(cell) = Footprint::from_polys(fp.origin, [image], per, Kind::Area) else {
             continue;
         };
         let f = filter_normalised(&cell, texture, cell_delta, &cell_options);
@@ -295,8 +331,8 @@ pub(crate) fn filter_projective(
     out.area = fp.area;
     out.weighting = Weighting::Projective;
     out.weight_cells = n;
-    out.weight_error = weight_error;
-    out.coarsened |= weight_error > 0.5 * delta;
+    out.weight_error = e;
+    out.coarsened |= e > e_max;
     Some(out)
 }
 
@@ -359,6 +395,37 @@ mod tests {
         assert!(Homography::from_square(&local(&line)).is_none());
     }
 
+    /// The two-point bound holds for the real densities of bands, and is
+    /// not loose by more than the shape explains (a band of the square cut
+    /// along `y` has a near-uniform spread of `ω`: about half the bound).
+    #[test]
+    fn weight_error_bounds_the_weight_spread_of_a_band() {
+        for q in [
+            [[0.0, 0.0], [4.0, 0.0], [3.0, 1.0], [1.0, 1.0]],
+            [[0.0, 0.0], [2.0, 0.3], [1.6, 1.9], [-0.2, 0.8]],
+        ] {
+            let hm = Homography::from_square(&local(&q)).unwrap();
+            let (lo, hi) = omega_range(&hm);
+            let n = 256;
+            let pts: Vec<Pt> = (0..n * n)
+                .map(|k| {
+                    let (i, j) = (k % n, k / n);
+                    [
+                        (f64::from(i) + 0.5) / f64::from(n),
+                        (f64::from(j) + 0.5) / f64::from(n),
+                    ]
+                })
+                .collect();
+            let w: Vec<f64> = pts.iter().map(|&p| hm.omega(p).powi(-3)).collect();
+            let mean = w.iter().sum::<f64>() / w.len() as f64;
+            let spread = w.iter().map(|v| (v / mean - 1.0).abs()).sum::<f64>() / w.len() as f64;
+            let bound = 2.0 * weight_error((hi / lo).powi(3));
+            assert!(spread <= bound, "{spread} > {bound}");
+            assert!(spread >= 0.3 * bound, "{spread} vs {bound}");
+        }
+        assert!((weight_error(1.0 + 1e-6) - 0.25e-6).abs() < 1e-12);
+    }
+
     #[test]
     fn bands_tile_the_square() {
         // a trapezoid: ω varies along y only
@@ -366,13 +433,13 @@ mod tests {
         let hm = Homography::from_square(&local(&q)).unwrap();
         let (lo, hi) = omega_range(&hm);
         let n = 7;
-        let sq: Vec<Pt> = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let sq = Poly::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
         let mut total = 0.0;
         for i in 0..n {
             let c0 = lo * (hi / lo).powf(f64::from(i) / f64::from(n));
             let c1 = lo * (hi / lo).powf(f64::from(i + 1) / f64::from(n));
             let b = clip_omega(&clip_omega(&sq, &hm, c0, true), &hm, c1, false);
-            total += signed_area(&b);
+            total += b.signed_area();
         }
         assert!((total - 1.0).abs() < 1e-12, "{total}");
     }

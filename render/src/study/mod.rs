@@ -34,6 +34,7 @@ use std::time::Instant;
 use crate::camera::Camera;
 use crate::frame::{Filter, Image, RenderOptions, Stats, render};
 use crate::scene::Scene;
+use fragtex::Weighting;
 use fragtex::lookup::filter::{FilterOptions, filter_footprint};
 use fragtex::texture::colour::ColourSpace;
 use metrics::Bands;
@@ -406,17 +407,31 @@ fn blank_row(scene: &str, texture: &str, method: &str, setting: String, effort: 
 }
 
 /// The renderer's methods of the sweep: (family, setting, effort, filter, δ).
-fn renderer_methods(o: &StudyOptions) -> Vec<(&'static str, String, f64, Filter, f64)> {
+/// The renderer's methods of the comparison: family, setting, effort (the
+/// plots' x for sweeps), filter, delta and the fragment filter's weighting.
+/// `fragtex` is the renderer's default (projective weighting);
+/// `fragtex-uniform` the paper's uniform weighting over the quad, kept
+/// beside it to show what the pixel's own measure changes.
+type Method = (&'static str, String, f64, Filter, f64, Weighting);
+
+fn renderer_methods(o: &StudyOptions) -> Vec<Method> {
     let mut m = Vec::new();
-    for &d in &o.deltas {
-        m.push((
-            "fragtex",
-            format!("delta={d}"),
-            1.0 / d,
-            Filter::Fragment,
-            d,
-        ));
+    for (fam, weighting) in [
+        ("fragtex", Weighting::Projective),
+        ("fragtex-uniform", Weighting::Uniform),
+    ] {
+        for &d in &o.deltas {
+            m.push((
+                fam,
+                format!("delta={d}"),
+                1.0 / d,
+                Filter::Fragment,
+                d,
+                weighting,
+            ));
+        }
     }
+    let m0 = Weighting::Projective;
     for &n in &o.ss {
         let spp = n * n;
         m.push((
@@ -425,6 +440,7 @@ fn renderer_methods(o: &StudyOptions) -> Vec<(&'static str, String, f64, Filter,
             f64::from(spp),
             Filter::Supersample(n),
             0.05,
+            m0,
         ));
         m.push((
             "supersample-bilinear",
@@ -432,6 +448,7 @@ fn renderer_methods(o: &StudyOptions) -> Vec<(&'static str, String, f64, Filter,
             f64::from(spp),
             Filter::SupersampleBilinear(n),
             0.05,
+            m0,
         ));
     }
     m.push((
@@ -440,8 +457,9 @@ fn renderer_methods(o: &StudyOptions) -> Vec<(&'static str, String, f64, Filter,
         1.0,
         Filter::Mip,
         0.05,
+        m0,
     ));
-    m.push(("ewa", "max aniso 16".into(), 1.0, Filter::Ewa, 0.05));
+    m.push(("ewa", "max aniso 16".into(), 1.0, Filter::Ewa, 0.05, m0));
     m
 }
 
@@ -494,6 +512,21 @@ fn frame_options(
     }
 }
 
+/// [`frame_options`] with the fragment filter's weighting.
+fn method_options(
+    w: u32,
+    h: u32,
+    filter: Filter,
+    delta: f64,
+    weighting: Weighting,
+    threads: Option<usize>,
+) -> RenderOptions {
+    RenderOptions {
+        weighting,
+        ..frame_options(w, h, filter, delta, 1, threads)
+    }
+}
+
 /// The jittered box-filtered reference of a scene (the objects scene; the
 /// horizon's is exact) rendered twice, with independent jitter (seeds 1 and
 /// 2), and the seconds both took: the second estimate measures the first's
@@ -534,9 +567,6 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
         ),
     );
     study.bands = Some(bands.clone());
-    let ropts = |filter: Filter, delta: f64, seed: u64, threads: Option<usize>| {
-        frame_options(w, h, filter, delta, seed, threads)
-    };
     let hfov = cam.fov_deg()[0];
     let crops_of = |px: &[f32]| -> (u32, u32, Vec<f32>) {
         // the near-horizon band and as many rows again below it, the middle
@@ -598,10 +628,10 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
         };
         // crops with the index of their judged row, labelled once judged
         let mut crops: Vec<(Option<usize>, Crop)> = vec![(None, crops_of(&ref_grey))];
-        for (fam, setting, effort, filter, delta) in renderer_methods(o) {
+        for (fam, setting, effort, filter, delta, weighting) in renderer_methods(o) {
             let (img, st, frame, runs) = timed(
                 &scene,
-                &ropts(filter, delta, 1, Some(o.threads)),
+                &method_options(w, h, filter, delta, weighting, Some(o.threads)),
                 o.min_time,
             )?;
             let mut r = blank_row("horizon", slug, fam, setting.clone(), effort);
@@ -621,7 +651,7 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
             );
             let keep = matches!(
                 (fam, setting.as_str()),
-                ("fragtex", "delta=0.05")
+                ("fragtex" | "fragtex-uniform", "delta=0.05")
                     | ("mip-trilinear", _)
                     | ("ewa", _)
                     | ("supersample-bilinear", "spp=16")
@@ -881,9 +911,12 @@ fn objects(
         channels: 3,
     };
     let mut frag_imgs = Vec::new();
-    for (fam, setting, effort, filter, delta) in renderer_methods(o) {
-        let (img, st, frame, runs) =
-            timed(&scene, &ro(filter, delta, 1, Some(o.threads)), o.min_time)?;
+    for (fam, setting, effort, filter, delta, weighting) in renderer_methods(o) {
+        let (img, st, frame, runs) = timed(
+            &scene,
+            &method_options(w, h, filter, delta, weighting, Some(o.threads)),
+            o.min_time,
+        )?;
         let mut r = blank_row("objects", "grid", fam, setting.clone(), effort);
         r.threads = st.threads;
         r.width = w;
