@@ -584,6 +584,21 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
     };
     // one crop a row, magnified (nearest) to about 1000-1600 px wide
     let zoom = (1024 / (3 * w / 4 - w / 4).max(1)).clamp(1, 64);
+    // the two weightings side by side: the near-horizon band alone (and a
+    // row either side), the middle eighth of the width, magnified further
+    let near_of = |px: &[f32]| -> (u32, u32, Vec<f32>) {
+        let (x0, x1) = (7 * w / 16, 9 * w / 16);
+        let y0 = bands.near.start.saturating_sub(1);
+        let y1 = (bands.near.end + 1).min(h);
+        let mut v = Vec::new();
+        for y in y0..y1 {
+            for x in x0..x1 {
+                v.push(px[(y * w + x) as usize]);
+            }
+        }
+        (x1 - x0, y1 - y0, v)
+    };
+    let near_zoom = (1024 / (w / 8).max(1)).clamp(1, 64);
 
     for &t in &o.textures {
         let slug = t.slug();
@@ -628,6 +643,7 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
         };
         // crops with the index of their judged row, labelled once judged
         let mut crops: Vec<(Option<usize>, Crop)> = vec![(None, crops_of(&ref_grey))];
+        let mut weightings: Vec<(Option<usize>, Crop)> = vec![(None, near_of(&ref_grey))];
         for (fam, setting, effort, filter, delta, weighting) in renderer_methods(o) {
             let (img, st, frame, runs) = timed(
                 &scene,
@@ -658,6 +674,9 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
             );
             if keep {
                 crops.push((Some(study.rows.len()), crops_of(&grey(&img))));
+            }
+            if fam.starts_with("fragtex") && setting == "delta=0.05" {
+                weightings.push((Some(study.rows.len()), near_of(&grey(&img))));
             }
             study.rows.push(r);
         }
@@ -756,18 +775,47 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
                 }
             }
         }
-        let labelled: Vec<plot::LabelledCrop> = crops
-            .into_iter()
-            .map(|(row, (cw, ch, px))| plot::LabelledCrop {
-                label: row
-                    .and_then(|k| study.rows.get(k))
-                    .map_or_else(|| format!("exact reference  {secs:.1} s"), crop_label),
-                w: cw,
-                h: ch,
-                px,
-            })
-            .collect();
-        plot::crops_png(&o.out.join(format!("crops_{slug}.png")), &labelled, zoom)?;
+        let label = |list: Vec<(Option<usize>, Crop)>| -> Vec<plot::LabelledCrop> {
+            list.into_iter()
+                .map(|(row, (cw, ch, px))| plot::LabelledCrop {
+                    label: row
+                        .and_then(|k| study.rows.get(k))
+                        .map_or_else(|| format!("exact reference  {secs:.1} s"), crop_label),
+                    w: cw,
+                    h: ch,
+                    px,
+                })
+                .collect()
+        };
+        plot::crops_png(
+            &o.out.join(format!("crops_{slug}.png")),
+            &label(crops),
+            zoom,
+        )?;
+        // under each method its error against the exact reference, 20x,
+        // about mid-grey: the weightings differ by less than grey levels show
+        let reference_near = weightings[0].1.2.clone();
+        let mut figure = Vec::new();
+        for c in label(weightings) {
+            let diff = (!c.label.starts_with("exact")).then(|| plot::LabelledCrop {
+                label: format!("error x20: {}", c.label.split("  ").next().unwrap_or("")),
+                w: c.w,
+                h: c.h,
+                px: c
+                    .px
+                    .iter()
+                    .zip(&reference_near)
+                    .map(|(v, r)| (0.5 + 20.0 * (v - r)).clamp(0.0, 1.0))
+                    .collect(),
+            });
+            figure.push(c);
+            figure.extend(diff);
+        }
+        plot::crops_png(
+            &o.out.join(format!("weighting_{slug}.png")),
+            &figure,
+            near_zoom,
+        )?;
     }
 
     if let Some(pov) = &o.povray {
@@ -1279,7 +1327,8 @@ pub fn markdown(o: &StudyOptions, study: &Study) -> String {
         if scene == "horizon" {
             let _ = writeln!(
                 m,
-                "![crops near the horizon, {tex}](study/crops_{tex}.png)\n"
+                "![crops near the horizon, {tex}](study/crops_{tex}.png)\n\n\
+                 ![the two weightings in the near-horizon band, {tex}](study/weighting_{tex}.png)\n"
             );
         }
         m.push_str("| method | setting | frame s | RMSE below | PSNR below | RMSE all | near-horizon RMSE | mid-band RMSE | RMSE below net of reference noise | lookups/px |\n|---|---|---|---|---|---|---|---|---|---|\n");
