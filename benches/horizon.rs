@@ -7,7 +7,13 @@
 //! cargo bench --bench horizon -- [--texture zoneplate|photo|checker|noise]
 //!     [--size N] [--channels C] [--packed] [--delta D] [--mode adaptive|descent|strips]
 //!     [--reps R] [--rows STEP] [--save FILE.ftree] [--open FILE.ftree]
+//!     [--weighting uniform|projective|both]
 //! ```
+//!
+//! `--weighting both` times the two weightings on the same quads, the passes
+//! interleaved (uniform, projective, uniform, ...), and prints both frames
+//! and their ratio: the figure `docs/study.md` quotes for what the pixel's
+//! own measure costs.
 //!
 //! Prints the frame time (fastest of `--reps` passes), the median and p99
 //! lookup, mean fragments, the texture's bytes and the process's peak RSS.
@@ -26,7 +32,7 @@ use std::time::Instant;
 
 use common::{arg, horizon_quads, opt_arg, status_mb};
 use fragtex::texture::colour::ColourSpace;
-use fragtex::{FilterOptions, Mode, Texels, build_texture, filter_footprint, packed};
+use fragtex::{FilterOptions, Mode, Texels, Weighting, build_texture, filter_footprint, packed};
 
 /// 8-bit code of texel `(x, y)` of an `n x n` texture of `kind`, channel `c`.
 fn code(kind: &str, x: u32, y: u32, n: u32, c: u32) -> u8 {
@@ -125,8 +131,44 @@ fn main() {
     let file_mb = std::fs::metadata(&path).map_or(0.0, |m| m.len() as f64 / 1e6);
 
     let (quads, _) = horizon_quads(step);
+    let weighting = arg(&args, "--weighting", "uniform".to_string());
+    if weighting == "both" {
+        let o = |weighting| FilterOptions {
+            mode,
+            weighting,
+            ..FilterOptions::default()
+        };
+        let mut best = [f64::INFINITY; 2];
+        for _ in 0..reps.max(1) {
+            for (b, w) in best
+                .iter_mut()
+                .zip([Weighting::Uniform, Weighting::Projective])
+            {
+                let o = o(w);
+                let t = Instant::now();
+                for q in &quads {
+                    black_box(filter_footprint(black_box(q), &tex, delta, &o).expect("lookup"));
+                }
+                *b = b.min(t.elapsed().as_secs_f64());
+            }
+        }
+        println!(
+            "texture {kind} {n}x{n}x{channels} mode {mode:?} delta {delta}: {} lookups, \
+             uniform {:.4} s, projective {:.4} s (best of {reps}, interleaved): {:.3}x",
+            quads.len(),
+            best[0],
+            best[1],
+            best[1] / best[0]
+        );
+        return;
+    }
     let o = FilterOptions {
         mode,
+        weighting: if weighting == "projective" {
+            Weighting::Projective
+        } else {
+            Weighting::Uniform
+        },
         ..FilterOptions::default()
     };
     let mut best = f64::INFINITY;

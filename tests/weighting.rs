@@ -222,3 +222,41 @@ proptest! {
         }
     }
 }
+
+/// The banded outline (one Green's-theorem pass over every band, the
+/// lines between bands taken once) and the bands looked up one by one by
+/// the descent integrate the same level-`g` means: they agree.
+#[test]
+fn banded_outline_matches_the_bands_one_by_one() {
+    let t = common::photo(256, 256);
+    let mut checked = 0;
+    for j in [109u32, 110, 112, 118, 130, 160, 250] {
+        for i in [3u32, 130, 256, 400, 509] {
+            let c = |dx: f64, dy: f64| horizon_uv(f64::from(i) + dx, f64::from(j) + dy).unwrap();
+            let q = [c(0.0, 0.0), c(1.0, 0.0), c(1.0, 1.0), c(0.0, 1.0)];
+            for delta in [0.05, 0.01] {
+                let o = with(Weighting::Projective);
+                let a = filter_footprint(&q, &t, delta, &o).unwrap();
+                let d = filter_footprint(
+                    &q,
+                    &t,
+                    delta,
+                    &FilterOptions {
+                        mode: Mode::Descent,
+                        ..o
+                    },
+                )
+                .unwrap();
+                assert_eq!(a.weight_cells, d.weight_cells);
+                if a.family.is_some() && a.weight_cells > 1 && !a.coarsened && !d.coarsened {
+                    assert!(
+                        (a.colour[0] - d.colour[0]).abs() < 2e-5,
+                        "({i}, {j}) delta {delta}: {a:?} {d:?}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked >= 10, "only {checked} banded outlines compared");
+}

@@ -348,6 +348,63 @@ pub fn integrate(
     }
 }
 
+/// `Σ_e w_e ∮_e F dt` over weighted, directed edges in the local frame of
+/// `origin` (tile units), added to `acc.sum` like [`integrate`]: with the
+/// edges of polygons `P_i` each weighted `w_i`, `Σ_i w_i ∫∫_(P_i) f_g`. An
+/// edge two polygons share can come once, weighted by the difference of
+/// their weights (the projective weighting's bands, in
+/// [`crate::lookup::weighting`]). `bbox` bounds the edges: it counts the
+/// strips and daughters as [`integrate`] does for one footprint.
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_edges(
+    tables: &PrefixTables,
+    tree: &Tree,
+    g: usize,
+    family: Family,
+    origin: &crate::lookup::quad::Origin,
+    edges: &[(Pt, Pt, f64)],
+    bbox: &crate::polygon::Rect,
+    wrap: [Wrap; 2],
+    acc: &mut Outline,
+) {
+    let lv = &tables.levels[g];
+    let (st, ax, sign) = match family {
+        Family::Gz => (&lv.rows, [0, 1], 1.0),
+        Family::Gx => (&lv.cols, [1, 0], -1.0),
+    };
+    let ev = Eval {
+        st,
+        cells: tables.cells(tree, g),
+        ch: tables.channels,
+        mirror: ax.map(|a| wrap[a] == Wrap::Mirror),
+        odd: ax.map(|a| origin.tile[a].rem_euclid(2) == 1),
+    };
+    let frac = ax.map(|a| origin.frac[a]);
+    let own = |p: &Pt| [p[ax[0]] + frac[0], p[ax[1]] + frac[1]];
+    let mut sum = [0.0; 4];
+    for (a, b, w) in edges {
+        let e = ev.edge(own(a), own(b), acc);
+        for c in 0..ev.ch {
+            sum[c] += w * e[c];
+        }
+    }
+    let lo = own(&[bbox.x0, bbox.y0]);
+    let hi = own(&[bbox.x1, bbox.y1]);
+    let (m0, i0) = ev.band_of(lo[1].min(hi[1]));
+    let (m1, i1) = ev.band_of(lo[1].max(hi[1]));
+    let strips = (m1 - m0) * st.across.cells() as i64 + i1 as i64 - i0 as i64 + 1;
+    let tiles = hi[0].max(lo[0]).floor() - hi[0].min(lo[0]).floor() + 1.0;
+    acc.strips = acc
+        .strips
+        .saturating_add(strips.clamp(0, u32::MAX as i64) as u32);
+    acc.daughters = acc
+        .daughters
+        .saturating_add((strips as f64 * tiles).min(u64::MAX as f64) as u64);
+    for (a, v) in acc.sum.iter_mut().zip(sum) {
+        *a += sign * v;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

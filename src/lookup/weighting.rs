@@ -56,6 +56,19 @@
 //! and the result is flagged [`Filtered::coarsened`], as a budget-coarsened
 //! uniform lookup is.
 //!
+//! # Levels
+//! A band is thin across the level lines, so formula (9) on its own
+//! outline would cut it at a much finer level than the quad. It is cut at
+//! the quad's level instead (its perimeter for formula (9) and its work
+//! budget are the quad's, scaled by its share of the quad's area). That
+//! keeps the cover's error the quad's: summed over the bands with their
+//! weights, a level-`g` square crossing the line between bands `i` and
+//! `i + 1` contributes `(W_i - W_(i+1))` times its smearing error, since its
+//! level-`g` mean and its texels have the same integral over the whole
+//! square; the adjacent bands' weights `W` differ by at most the factor
+//! `ρ`, so the interior lines add `O(ρ - 1)` of what the quad's outline
+//! does.
+//!
 //! # When the pixel's measure is not defined
 //! Bow-ties, non-convex and degenerate quads (lines, points) have no
 //! homography from the square with `ω > 0` everywhere: the pixel does not
@@ -66,9 +79,12 @@
 //! are affine: their weight is constant, and both weightings give the same
 //! result there.
 
-use crate::lookup::filter::{FilterOptions, Filtered, filter_normalised};
+use crate::lookup::adaptive;
+use crate::lookup::filter::{FilterOptions, Filtered, Magnification, Mode, filter_normalised};
+use crate::lookup::level::{estimated_error, level_within_budget, split_level};
+use crate::lookup::outline::{self, Outline};
 use crate::lookup::quad::{Footprint, Kind, Quad};
-use crate::polygon::{Poly, Pt, perimeter, signed_area};
+use crate::polygon::{Poly, Pt, signed_area};
 use crate::texture::Texture;
 
 /// Which measure a lookup averages the texture under.
@@ -90,13 +106,19 @@ pub enum Weighting {
 /// Most bands a projective lookup cuts a pixel into. Past it the weighting
 /// error bound exceeds `WEIGHT_SHARE · δ` and the lookup is flagged
 /// coarsened: at δ = 0.05 only pixels whose `ω` varies by more than a factor
-/// of 2.9 across them need more (on the horizon scene, the one row
-/// nearest the horizon, where `ω` varies by a factor of 8).
+/// of 1.7 across them need more (on the horizon scene, the two rows
+/// nearest the horizon, where `ω` varies by factors of 8 and 1.9).
 pub const MAX_CELLS: u32 = 32;
 
 /// Share of `δ` the weighting error may take; the bands are looked up at
-/// the rest (at least `(1 - WEIGHT_SHARE) δ`).
-pub const WEIGHT_SHARE: f64 = 0.5;
+/// the rest (at least `(1 - WEIGHT_SHARE) δ`). A quarter: the weighting
+/// bound is worst-case (a texture at its extremes on either side of a band)
+/// while the cover's errors are usually far below `δ`, so the weighting
+/// gets the finer tolerance. Measured on the horizon scene at δ = 0.05
+/// (`docs/study.md`): a half left the checker's near-horizon RMSE at 0.0024
+/// (1.37x the uniform lookups' time), a quarter brings it to 0.0008
+/// (1.52x), a tenth costs 2.1x.
+pub const WEIGHT_SHARE: f64 = 0.25;
 
 /// Bound on the weighting error of one band, as a fraction of the
 /// channel's range over it, when the pulled-back weight varies by at most
@@ -278,10 +300,20 @@ pub(crate) fn filter_projective(
         out.coarsened |= e > e_max;
         return Some(out);
     }
-    let cell_options = FilterOptions {
-        budget: (options.budget / n).max(MIN_CELL_BUDGET.min(options.budget)),
-        ..uniform
-    };
+    let bounds: Vec<f64> = (0..=n)
+        .map(|i| match i {
+            0 => lo,
+            i if i == n => hi,
+            i => lo * ratio.powf(f64::from(i) / f64::from(n)),
+        })
+        .collect();
+    if let Some(mut out) = banded_outline(fp, &hm, &bounds, texture, cell_delta, options) {
+        out.weight_cells = n;
+        out.weight_error = e;
+        out.coarsened |= e > e_max;
+        return Some(out);
+    }
+    let min_budget = MIN_CELL_BUDGET.min(options.budget);
     let square = Poly::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
     let mut sum = [0.0f64; 4];
     let mut total_area = 0.0;
@@ -306,9 +338,18 @@ pub(crate) fn filter_projective(
         if image.signed_area() < 0.0 {
             image.pts[..image.len].reverse();
         }
-        let per = perimeter(image.points());
-        let Some(cell) = Footprint::from_polys(fp.origin, [image], per, Kind::Area) else {
+        // Every band at the quad's own level: its perimeter for formula (9)
+        // and its budget are the quad's, scaled by its share of the quad's
+        // area (see "Levels" in the module documentation).
+        let share = (image.signed_area() / fp.area).clamp(0.0, 1.0);
+        let Some(cell) =
+            Footprint::from_polys(fp.origin, [image], fp.perimeter * share, Kind::Area)
+        else {
             continue;
+        };
+        let cell_options = FilterOptions {
+            budget: ((f64::from(options.budget) * share) as u32).max(min_budget),
+            ..uniform
         };
         let f = filter_normalised(&cell, texture, cell_delta, &cell_options);
         for (s, v) in sum.iter_mut().zip(f.colour) {
@@ -334,6 +375,126 @@ pub(crate) fn filter_projective(
     out.weight_error = e;
     out.coarsened |= e > e_max;
     Some(out)
+}
+
+/// The bands' sum `Σ_i W_i ∫∫_(B_i) f_g` in one outline integration, `W_i`
+/// band `i`'s screen area over its texture-plane area: Green's theorem on
+/// every band's boundary, each line between two bands integrated once with
+/// the difference of their weights. The same number as integrating the
+/// bands one by one at the quad's level, for the cost of the quad's
+/// outline plus the lines between bands (which run along the level lines
+/// of `ω`: across few rows where the perspective is along the rows).
+///
+/// `None` where the outline does not apply (no prefix tables for the level,
+/// clamp or black wrap, bilinear magnification, a mode other than adaptive,
+/// [`adaptive::family`] preferring the descent, a degenerate band): the
+/// caller then looks the bands up one by one.
+fn banded_outline(
+    fp: &Footprint,
+    hm: &Homography,
+    bounds: &[f64],
+    texture: &Texture,
+    delta: f64,
+    options: &FilterOptions,
+) -> Option<Filtered> {
+    let tables = texture.prefix_tables()?;
+    if options.mode != Mode::Adaptive
+        || options.magnification != Magnification::Box
+        || !(options.wrap[0].is_tiled() && options.wrap[1].is_tiled())
+    {
+        return None;
+    }
+    let tree = texture.tree();
+    let depth = i32::from(tree.depth());
+    let k = split_level(delta, fp.area, fp.perimeter);
+    let g_wanted = k.min(depth);
+    let g = level_within_budget(g_wanted, fp.perimeter, options.budget);
+    let family = adaptive::family(fp, tables, g)?;
+    let n = bounds.len() - 1;
+    let square = Poly::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+    // the bands in screen space, their screen areas and weights
+    let mut bands = Vec::with_capacity(n);
+    for i in 0..n {
+        let mut b = square;
+        if i > 0 {
+            b = clip_omega(&b, hm, bounds[i], true);
+        }
+        if i + 1 < n {
+            b = clip_omega(&b, hm, bounds[i + 1], false);
+        }
+        let a = b.signed_area().abs();
+        let image = b.map(|p| hm.map(p));
+        let area = image.signed_area().abs();
+        if b.len < 3 || !(a > 0.0 && area > 0.0 && area.is_finite()) {
+            return None;
+        }
+        bands.push((b, a / area));
+    }
+    // the integrator wants counter-clockwise outlines in the texture plane
+    let flip = square.map(|p| hm.map(p)).signed_area() < 0.0;
+    let on = |p: Pt, c: f64| (hm.omega(p) - c).abs() <= 1e-12 * c;
+    let mut edges = Vec::with_capacity(4 * n + 4);
+    let mut shoelace = 0.0;
+    for (i, (b, w)) in bands.iter().enumerate() {
+        let pts = b.points();
+        for j in 0..pts.len() {
+            let (p, q) = (pts[j], pts[(j + 1) % pts.len()]);
+            let weight = if i > 0 && on(p, bounds[i]) && on(q, bounds[i]) {
+                continue; // the line below: band i-1 takes it
+            } else if i + 1 < n && on(p, bounds[i + 1]) && on(q, bounds[i + 1]) {
+                w - bands[i + 1].1
+            } else {
+                *w
+            };
+            let (a, c) = (hm.map(p), hm.map(q));
+            let (a, c) = if flip { (c, a) } else { (a, c) };
+            shoelace += weight * (a[0] * c[1] - c[0] * a[1]);
+            edges.push((a, c, weight));
+        }
+    }
+    // Σ_i W_i · area(B_i) is the square's screen area, 1: an edge taken
+    // twice or lost would show here
+    if (0.5 * shoelace - 1.0).abs() > 1e-9 {
+        return None;
+    }
+    let mut line = Outline::default();
+    outline::integrate_edges(
+        tables,
+        tree,
+        g as usize,
+        family,
+        &fp.origin,
+        &edges,
+        &fp.bbox,
+        options.wrap,
+        &mut line,
+    );
+    let ch = usize::from(tree.channels());
+    let mut colour = [0.0f32; 4];
+    for (c, v) in colour.iter_mut().zip(line.sum).take(ch) {
+        *c = v as f32;
+    }
+    texture.touch();
+    let level_used = if g < g_wanted { g } else { k };
+    Some(Filtered {
+        colour,
+        kind: fp.kind,
+        level: k,
+        level_used,
+        traversal_level: g,
+        coarsened: g < g_wanted,
+        fragments: line.strips,
+        daughter_fragments: line.daughters,
+        family: Some(family),
+        area_ratio: 1.0,
+        area: fp.area,
+        estimated_error: estimated_error(level_used, fp.area, fp.perimeter),
+        nodes_visited: 0,
+        outline_steps: line.steps,
+        weighting: Weighting::Projective,
+        weight_cells: 1,
+        weight_error: 0.0,
+    })
 }
 
 /// Work counters of two cells added; levels kept at their extremes (the
