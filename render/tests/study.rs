@@ -30,12 +30,15 @@ fn reduced_study_is_sane() {
     // structure: one row per method setting, the files it promises
     let families = [
         "fragtex",
+        "fragtex-uniform",
         "supersample-point",
         "supersample-bilinear",
         "mip-trilinear",
         "ewa",
     ];
-    assert_eq!(s.rows.len(), 2 * (3 + 2 * 3 + 2));
+    // per texture: fragtex and fragtex-uniform at 3 deltas, 2 supersampling
+    // filters at 3 rates, MIP and EWA
+    assert_eq!(s.rows.len(), 2 * (2 * 3 + 2 * 3 + 2));
     for f in families {
         assert!(s.rows.iter().any(|r| r.method == f), "no {f} row");
     }
@@ -46,6 +49,7 @@ fn reduced_study_is_sane() {
     for t in ["checker", "zoneplate"] {
         assert!(out.join(format!("error_time_horizon_{t}.svg")).exists());
         assert!(out.join(format!("crops_{t}.png")).exists());
+        assert!(out.join(format!("weighting_{t}.png")).exists());
     }
     let md = std::fs::read_to_string(out.join("results.md")).unwrap();
     assert!(md.contains("| fragtex | delta=0.05 |"), "{md}");
@@ -99,5 +103,18 @@ fn reduced_study_is_sane() {
         let errs: Vec<f64> = rows.iter().map(|r| r.rmse_below).collect();
         assert!(metrics::falls_with_effort(&errs, 0.02), "{t} {f}: {errs:?}");
     }
+    // the pixel's own measure beats the quad's near the horizon, where the
+    // perspective within a pixel is strongest
+    let at = |m: &str| {
+        checker()
+            .find(|r| r.method == m && r.setting == "delta=0.05")
+            .map(|r| r.rmse_near)
+            .expect("a delta=0.05 row")
+    };
+    let (p, u) = (at("fragtex"), at("fragtex-uniform"));
+    assert!(
+        p < 0.5 * u,
+        "near-horizon RMSE: projective {p}, uniform {u}"
+    );
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -25,8 +25,12 @@
 //! (geometric, `ω_i = ω_min R^(i/n)`, `R = ω_max / ω_min`); each band is a
 //! convex polygon of `P`, its image under `H` a convex polygon of the quad
 //! (a homography with `ω > 0` maps lines to lines and keeps convexity).
-//! Each image is integrated uniformly by the ordinary lookup and the bands'
-//! means are summed with their exact **screen** areas as weights.
+//! Each image is integrated uniformly and the bands' means are summed with
+//! their exact **screen** areas as weights: `Σ_i W_i ∫∫_(B_i) f` with
+//! `W_i` band `i`'s screen area over its texture-plane area. Where the
+//! texture has prefix tables this is one outline pass over every band's
+//! boundary (the lines between bands once, weighted by the difference of
+//! their weights); elsewhere each band is an ordinary lookup.
 //!
 //! # The bound
 //! Within a band the pulled-back density `w` (normalised to mean 1 over the
