@@ -177,7 +177,9 @@ pub struct RenderOptions {
     /// homography is the first-order model of the true map; where even the
     /// quad is not enough (corners on different primitives or charts, a
     /// seam that does not unwrap, a pole) the pixel is subdivided as
-    /// described above, and the parts are weighted the same way.
+    /// described above, and the parts are weighted the same way. The
+    /// dome's background stays uniform over its lat-long quad: no surface
+    /// is seen there.
     pub weighting: Weighting,
 }
 
@@ -721,7 +723,8 @@ impl Ctx<'_> {
 
     /// One lookup of `tree` over a quad in texture-plane coordinates (the
     /// filter the options ask for; the budget shrinks with the part's
-    /// subdivision depth).
+    /// subdivision depth), weighted as `weighting` says.
+    #[allow(clippy::too_many_arguments)]
     fn lookup_q(
         &self,
         tree: &Texture,
@@ -729,6 +732,7 @@ impl Ctx<'_> {
         wrap: [Wrap; 2],
         q: &[[f64; 2]; 4],
         depth: u32,
+        weighting: Weighting,
         c: &mut Counts,
     ) -> [f64; 4] {
         match (self.opts.filter, mip) {
@@ -738,7 +742,7 @@ impl Ctx<'_> {
                 let o = FilterOptions {
                     wrap,
                     budget: (self.opts.budget >> (2 * depth).min(31)).max(64.min(self.opts.budget)),
-                    weighting: self.opts.weighting,
+                    weighting,
                     ..FilterOptions::default()
                 };
                 match filter_footprint(q, tree, self.opts.delta, &o) {
@@ -796,7 +800,15 @@ impl Ctx<'_> {
         };
         c.lookups += 1;
         let q = st.map(|s| to_filter(t.transform.apply(s)));
-        let raw = self.lookup_q(tree, mip.as_deref(), t.wrap, &q, depth, c);
+        let raw = self.lookup_q(
+            tree,
+            mip.as_deref(),
+            t.wrap,
+            &q,
+            depth,
+            self.opts.weighting,
+            c,
+        );
         let ch = tree.tree().channels();
         (finish(t, tree_rgb(raw, ch)), tree_alpha(raw, ch))
     }
@@ -824,7 +836,15 @@ impl Ctx<'_> {
     fn layer_quad(&self, l: &Layer, st: &[DVec2; 4], depth: u32, c: &mut Counts) -> [f64; 4] {
         c.lookups += 1;
         let q = st.map(|s| to_filter(l.transform.apply(s)));
-        self.lookup_q(&l.tex, l.mip.as_deref(), l.wrap, &q, depth, c)
+        self.lookup_q(
+            &l.tex,
+            l.mip.as_deref(),
+            l.wrap,
+            &q,
+            depth,
+            self.opts.weighting,
+            c,
+        )
     }
 
     /// A surface layer at one USD `st` (raw tree colour).
@@ -981,12 +1001,16 @@ impl Ctx<'_> {
                     d(x, y + size),
                 ]);
                 c.lookups += 1;
+                // the dome's map over the quad of the corner directions in
+                // its lat-long plane (crate::environment): no plane is seen
+                // through the pixel, so there is no homography to weight by
                 let raw = self.lookup_q(
                     tex,
                     mip.as_deref(),
                     [Wrap::Repeat, Wrap::Clamp],
                     &q,
                     depth,
+                    Weighting::Uniform,
                     c,
                 );
                 env.radiance_of(raw)
