@@ -46,7 +46,7 @@
 //! on the descent ([`crate::lookup::adaptive`]).
 
 use crate::lookup::fragment::Family;
-use crate::lookup::quad::Footprint;
+use crate::lookup::quad::{Footprint, Origin};
 use crate::lookup::wrap::Wrap;
 use crate::polygon::Pt;
 use crate::texture::prefix_tables::{Cells, PrefixTables, Strips};
@@ -284,6 +284,53 @@ impl Eval<'_> {
     }
 }
 
+/// The evaluator of level `g`'s `family` strips for a footprint whose
+/// local frame sits at `origin`: with the axes `[along, across]` the strips
+/// run on, and the sign of the swap (columns reverse the outline's
+/// orientation).
+fn evaluator<'a>(
+    tables: &'a PrefixTables,
+    tree: &'a Tree,
+    g: usize,
+    family: Family,
+    origin: &Origin,
+    wrap: [Wrap; 2],
+) -> (Eval<'a>, [usize; 2], f64) {
+    let lv = &tables.levels[g];
+    // strips' own axes: rows run along s, columns along t; swapping the
+    // axes reverses the outline's orientation, hence the sign
+    let (st, ax, sign) = match family {
+        Family::Gz => (&lv.rows, [0, 1], 1.0),
+        Family::Gx => (&lv.cols, [1, 0], -1.0),
+    };
+    let ev = Eval {
+        st,
+        cells: tables.cells(tree, g),
+        ch: tables.channels,
+        mirror: ax.map(|a| wrap[a] == Wrap::Mirror),
+        odd: ax.map(|a| origin.tile[a].rem_euclid(2) == 1),
+    };
+    (ev, ax, sign)
+}
+
+impl Eval<'_> {
+    /// Count the strips (and their pieces in distinct tiles) of a
+    /// footprint spanning `[tmin, tmax]` across and `[smin, smax]` along
+    /// the strips (own coordinates).
+    fn count(&self, tmin: f64, tmax: f64, smin: f64, smax: f64, acc: &mut Outline) {
+        let (m0, i0) = self.band_of(tmin);
+        let (m1, i1) = self.band_of(tmax);
+        let strips = (m1 - m0) * self.st.across.cells() as i64 + i1 as i64 - i0 as i64 + 1;
+        let tiles = smax.floor() - smin.floor() + 1.0;
+        acc.strips = acc
+            .strips
+            .saturating_add(strips.clamp(0, u32::MAX as i64) as u32);
+        acc.daughters = acc
+            .daughters
+            .saturating_add((strips as f64 * tiles).min(u64::MAX as f64) as u64);
+    }
+}
+
 /// Integrate `f_g` over the footprint along its outline with strips of
 /// `family`, adding `weight × Σ colour × area` to `acc`. `wrap` is per axis
 /// `[s, t]`; only mirror vs anything else matters (clamp and black must
@@ -300,22 +347,8 @@ pub fn integrate(
     weight: f64,
     acc: &mut Outline,
 ) {
-    let lv = &tables.levels[g];
-    // strips' own axes: rows run along s, columns along t; swapping the
-    // axes reverses the outline's orientation, hence the sign
-    let (st, ax, sign) = match family {
-        Family::Gz => (&lv.rows, [0, 1], 1.0),
-        Family::Gx => (&lv.cols, [1, 0], -1.0),
-    };
-    let ev = Eval {
-        st,
-        cells: tables.cells(tree, g),
-        ch: tables.channels,
-        mirror: ax.map(|a| wrap[a] == Wrap::Mirror),
-        odd: ax.map(|a| fp.origin.tile[a].rem_euclid(2) == 1),
-    };
+    let (ev, ax, sign) = evaluator(tables, tree, g, family, &fp.origin, wrap);
     let frac = ax.map(|a| fp.origin.frac[a]);
-    let n_across = st.across.cells() as i64;
     let mut sum = [0.0; 4];
     for poly in fp.polys() {
         let pts = poly.points();
@@ -332,16 +365,7 @@ pub fn integrate(
                 sum[c] += e[c];
             }
         }
-        let (m0, i0) = ev.band_of(tmin);
-        let (m1, i1) = ev.band_of(tmax);
-        let strips = (m1 - m0) * n_across + i1 as i64 - i0 as i64 + 1;
-        let tiles = smax.floor() - smin.floor() + 1.0;
-        acc.strips = acc
-            .strips
-            .saturating_add(strips.clamp(0, u32::MAX as i64) as u32);
-        acc.daughters = acc
-            .daughters
-            .saturating_add((strips as f64 * tiles).min(u64::MAX as f64) as u64);
+        ev.count(tmin, tmax, smin, smax, acc);
     }
     for (a, v) in acc.sum.iter_mut().zip(sum) {
         *a += sign * weight * v;
@@ -361,24 +385,13 @@ pub fn integrate_edges(
     tree: &Tree,
     g: usize,
     family: Family,
-    origin: &crate::lookup::quad::Origin,
+    origin: &Origin,
     edges: &[(Pt, Pt, f64)],
     bbox: &crate::polygon::Rect,
     wrap: [Wrap; 2],
     acc: &mut Outline,
 ) {
-    let lv = &tables.levels[g];
-    let (st, ax, sign) = match family {
-        Family::Gz => (&lv.rows, [0, 1], 1.0),
-        Family::Gx => (&lv.cols, [1, 0], -1.0),
-    };
-    let ev = Eval {
-        st,
-        cells: tables.cells(tree, g),
-        ch: tables.channels,
-        mirror: ax.map(|a| wrap[a] == Wrap::Mirror),
-        odd: ax.map(|a| origin.tile[a].rem_euclid(2) == 1),
-    };
+    let (ev, ax, sign) = evaluator(tables, tree, g, family, origin, wrap);
     let frac = ax.map(|a| origin.frac[a]);
     let own = |p: &Pt| [p[ax[0]] + frac[0], p[ax[1]] + frac[1]];
     let mut sum = [0.0; 4];
@@ -390,16 +403,13 @@ pub fn integrate_edges(
     }
     let lo = own(&[bbox.x0, bbox.y0]);
     let hi = own(&[bbox.x1, bbox.y1]);
-    let (m0, i0) = ev.band_of(lo[1].min(hi[1]));
-    let (m1, i1) = ev.band_of(lo[1].max(hi[1]));
-    let strips = (m1 - m0) * st.across.cells() as i64 + i1 as i64 - i0 as i64 + 1;
-    let tiles = hi[0].max(lo[0]).floor() - hi[0].min(lo[0]).floor() + 1.0;
-    acc.strips = acc
-        .strips
-        .saturating_add(strips.clamp(0, u32::MAX as i64) as u32);
-    acc.daughters = acc
-        .daughters
-        .saturating_add((strips as f64 * tiles).min(u64::MAX as f64) as u64);
+    ev.count(
+        lo[1].min(hi[1]),
+        lo[1].max(hi[1]),
+        lo[0].min(hi[0]),
+        lo[0].max(hi[0]),
+        acc,
+    );
     for (a, v) in acc.sum.iter_mut().zip(sum) {
         *a += sign * v;
     }

@@ -256,6 +256,20 @@ fn clip_omega(p: &Poly, hm: &Homography, c: f64, keep_above: bool) -> Poly {
     out
 }
 
+/// Band `i` of the pixel square between the level lines `ω = bounds[i]`
+/// and `bounds[i + 1]`; the outer bands keep the square's own sides, so no
+/// sliver is lost to rounding at `ω_min` and `ω_max`.
+fn band(hm: &Homography, bounds: &[f64], i: usize) -> Poly {
+    let mut b = Poly::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+    if i > 0 {
+        b = clip_omega(&b, hm, bounds[i], true);
+    }
+    if i + 2 < bounds.len() {
+        b = clip_omega(&b, hm, bounds[i + 1], false);
+    }
+    b
+}
+
 /// A projective lookup, or `None` when the quad has no projective measure
 /// (the caller then takes the uniform lookup of `fp` and flags it).
 ///
@@ -318,22 +332,11 @@ pub(crate) fn filter_projective(
         return Some(out);
     }
     let min_budget = MIN_CELL_BUDGET.min(options.budget);
-    let square = Poly::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
     let mut sum = [0.0f64; 4];
     let mut total_area = 0.0;
     let mut out: Option<Filtered> = None;
     for i in 0..n {
-        // the outer bands keep the square's own sides: no sliver is lost
-        // to rounding at ω_min and ω_max
-        let mut band = square;
-        if i > 0 {
-            let c = lo * ratio.powf(f64::from(i) / f64::from(n));
-            band = clip_omega(&band, &hm, c, true);
-        }
-        if i + 1 < n {
-            let c = lo * ratio.powf(f64::from(i + 1) / f64::from(n));
-            band = clip_omega(&band, &hm, c, false);
-        }
+        let band = band(&hm, &bounds, i as usize);
         let screen_area = band.signed_area().abs();
         if band.len < 3 || screen_area <= 0.0 {
             continue;
@@ -419,13 +422,7 @@ fn banded_outline(
     // the bands in screen space, their screen areas and weights
     let mut bands = Vec::with_capacity(n);
     for i in 0..n {
-        let mut b = square;
-        if i > 0 {
-            b = clip_omega(&b, hm, bounds[i], true);
-        }
-        if i + 1 < n {
-            b = clip_omega(&b, hm, bounds[i + 1], false);
-        }
+        let b = band(hm, bounds, i);
         let a = b.signed_area().abs();
         let image = b.map(|p| hm.map(p));
         let area = image.signed_area().abs();
