@@ -197,6 +197,29 @@ impl Poly {
         self.clip_rect(r).signed_area()
     }
 
+    /// The part of a convex polygon where the affine function `f` is `>= 0`
+    /// (Sutherland–Hodgman against one line; a convex polygon gains at most
+    /// one vertex a cut).
+    pub fn clip_side(&self, f: impl Fn(Pt) -> f64) -> Poly {
+        let mut out = Poly {
+            len: 0,
+            pts: [[0.0; 2]; MAX_CLIPPED],
+        };
+        let pts = self.points();
+        for (i, &a) in pts.iter().enumerate() {
+            let b = pts[(i + 1) % pts.len()];
+            let (fa, fb) = (f(a), f(b));
+            if fa >= 0.0 {
+                out.push(a);
+            }
+            if (fa < 0.0) != (fb < 0.0) {
+                let t = fa / (fa - fb);
+                out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+            }
+        }
+        out
+    }
+
     /// Clip to a half-plane `x >= v` / `x <= v` (axis 0) or on `y` (axis 1).
     pub fn clip_half(&self, axis: usize, v: f64, keep_above: bool) -> Poly {
         self.clip_axis(axis, v, keep_above)

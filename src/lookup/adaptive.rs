@@ -5,6 +5,7 @@
 //! ([`crate::lookup::descent`]) everywhere else; both give the same
 //! integral.
 
+use crate::lookup::band::Bands;
 use crate::lookup::descent::{Accum, Descent};
 use crate::lookup::filter::{FilterOptions, Filtered};
 use crate::lookup::fragment::Family;
@@ -30,6 +31,20 @@ use crate::texture::prefix_tables::PrefixTables;
 /// clip costs; measured on the horizon scene, the checker's uniform squares
 /// make the descent faster there, the zoneplate's texels the outline).
 pub fn family(fp: &Footprint, tables: &PrefixTables, g: i32) -> Option<Family> {
+    let (fam, steps, lv_uniform) = cheaper_family(fp, tables, g)?;
+    let descent = 2.0 * (1.0 - lv_uniform) * crate::lookup::level::crossed_squares(g, fp.perimeter);
+    (steps <= descent).then_some(fam)
+}
+
+/// The family of strips with fewer steps for `fp` at level `g`, its step
+/// estimate, and the level's uniform share; `None` where the outline does
+/// not apply at all (level `<= 0`, past the tables, a footprint too thin or
+/// spanning too many tiles).
+pub(crate) fn cheaper_family(
+    fp: &Footprint,
+    tables: &PrefixTables,
+    g: i32,
+) -> Option<(Family, f64, f64)> {
     let w = fp.bbox.x1 - fp.bbox.x0;
     let h = fp.bbox.y1 - fp.bbox.y0;
     // at level <= 0 every square has the tile mean: the descent takes the
@@ -50,24 +65,25 @@ pub fn family(fp: &Footprint, tables: &PrefixTables, g: i32) -> Option<Family> {
     }
     let rows = dt * lv.rows.across.cells() as f64 + 8.0;
     let cols = ds * lv.cols.across.cells() as f64 + 8.0;
-    let (steps, fam) = if rows <= cols {
-        (rows, Family::Gz)
+    Some(if rows <= cols {
+        (Family::Gz, rows, lv.uniform)
     } else {
-        (cols, Family::Gx)
-    };
-    let descent = 2.0 * (1.0 - lv.uniform) * crate::lookup::level::crossed_squares(g, fp.perimeter);
-    (steps <= descent).then_some(fam)
+        (Family::Gx, cols, lv.uniform)
+    })
 }
 
 /// Adaptive and descent modes (`use_outline`: integrate along the outline
 /// where the texture's prefix tables and [`family`] allow); returns
-/// `(Σ colour x area, footprint area)`.
+/// `(Σ colour x area, footprint area)`. With `bands` (a tiled plane only)
+/// the descent integrates every band of the projective weighting at once
+/// and the second value is the weighted area it covered.
 pub(crate) fn integrate(
     fp: &Footprint,
     texture: &Texture,
     k: i32,
     o: &FilterOptions,
     use_outline: bool,
+    bands: Option<&Bands>,
     out: &mut Filtered,
 ) -> ([f64; 4], f64) {
     let tree = texture.tree();
@@ -78,7 +94,9 @@ pub(crate) fn integrate(
     let g = level_within_budget(g_wanted, fp.perimeter, o.budget);
     let mut acc = Accum::default();
     let mut line = Outline::default();
-    let tables = texture.prefix_tables().filter(|_| use_outline);
+    let tables = texture
+        .prefix_tables()
+        .filter(|_| use_outline && bands.is_none());
     let descend = |fp: &Footprint, weight: f64, acc: &mut Accum, line: &mut Outline| {
         if let Some(t) = tables
             && let Some(fam) = family(fp, t, g)
@@ -94,6 +112,7 @@ pub(crate) fn integrate(
             stop: g,
             cap: o.budget.saturating_mul(8),
             weight,
+            bands,
         }
         .run(acc)
     };
@@ -116,5 +135,12 @@ pub(crate) fn integrate(
     out.nodes_visited = acc.visited;
     out.outline_steps = line.steps;
     out.family = line.family;
-    (acc.sum, fp.area)
+    (
+        acc.sum,
+        if bands.is_some() {
+            acc.weighted
+        } else {
+            fp.area
+        },
+    )
 }

@@ -36,6 +36,7 @@
 //!
 //! [`Origin`]: crate::lookup::quad::Origin
 
+use crate::lookup::band::Bands;
 use crate::lookup::fragment::grid_offset;
 use crate::lookup::level::side;
 use crate::lookup::quad::Footprint;
@@ -48,6 +49,9 @@ use crate::texture::tree::{NodeRef, Tree};
 pub struct Accum {
     /// `Σ mean × covered area × weight`, per channel.
     pub sum: [f64; 4],
+    /// `Σ covered area × weight`: the footprint's area, or with bands the
+    /// screen area they cover, as the descent found it.
+    pub weighted: f64,
     /// Fragments: squares the descent stopped at with a covered part.
     pub fragments: u32,
     /// Daughter fragments: tile pieces (whole tiles inside a coarse square
@@ -112,6 +116,10 @@ pub struct Descent<'a> {
     pub cap: u32,
     /// Multiplier of this piece (clamp squash).
     pub weight: f64,
+    /// The projective weighting's bands ([`crate::lookup::band`]): a square
+    /// is taken whole only inside one band, and its covered area counts
+    /// with its bands' weights. Only on a tiled plane (repeat and mirror).
+    pub bands: Option<&'a Bands>,
 }
 
 /// The footprint's parts inside one square: each square's parts are clipped
@@ -190,7 +198,8 @@ impl Descent<'_> {
             // repeat and mirror every one has the tile mean, so the sum is
             // the mean times the area, whatever the footprint's shape (the
             // square-by-square walk would reach the same sum, up to the cap).
-            self.add(acc, self.tree.mean(), self.fp.area);
+            let a = self.bands.map_or(self.fp.area, |b| b.total);
+            self.add(acc, self.tree.mean(), a);
             acc.daughters = acc
                 .daughters
                 .saturating_add(self.fp.area.ceil().min(u64::MAX as f64) as u64);
@@ -236,7 +245,27 @@ impl Descent<'_> {
         for (s, m) in acc.sum.iter_mut().zip(mean) {
             *s += f64::from(m) * a * self.weight;
         }
+        acc.weighted += a * self.weight;
         acc.fragments = acc.fragments.saturating_add(1);
+    }
+
+    /// Which bands the covered parts meet: `None` without bands or inside
+    /// one band (a square there may be taken whole when fully covered).
+    #[inline]
+    fn straddles(&self, parts: &Parts) -> Option<(usize, usize)> {
+        let span = self.bands?.span(&parts.bbox);
+        (span.0 != span.1).then_some(span)
+    }
+
+    /// The covered area a square adds: with bands, each band's part times
+    /// its weight.
+    #[inline]
+    fn covered(&self, parts: &Parts) -> f64 {
+        let Some(b) = self.bands else {
+            return parts.area;
+        };
+        let (lo, hi) = b.span(&parts.bbox);
+        b.weighted_area(&parts.polys[..parts.count], lo, hi)
     }
 
     /// A square of level `j <= 0` with lower corner `(x0, y0)` (local), side
@@ -246,16 +275,22 @@ impl Descent<'_> {
             return;
         }
         acc.visited = acc.visited.saturating_add(1);
-        let parts = parent.clip(&r);
+        let clipped;
+        let parts = if r.contains_rect(&parent.bbox) {
+            parent
+        } else {
+            clipped = parent.clip(&r);
+            &clipped
+        };
         let a = parts.area;
         if a <= 0.0 {
             return;
         }
-        let full = a >= r.area() * (1.0 - 1e-12);
+        let full = a >= r.area() * (1.0 - 1e-12) && self.straddles(parts).is_none();
         let capped = acc.visited >= self.cap;
         acc.capped |= capped && j < self.stop && !full;
         if j >= self.stop || full || capped {
-            self.add(acc, self.tree.mean(), a);
+            self.add(acc, self.tree.mean(), self.covered(parts));
             acc.daughters = acc
                 .daughters
                 .saturating_add(a.ceil().min(u64::MAX as f64) as u64);
@@ -276,7 +311,7 @@ impl Descent<'_> {
                     x1: xs.1,
                     y1: ys.1,
                 };
-                self.square(j + 1, c, &parts, acc);
+                self.square(j + 1, c, parts, acc);
             }
             return;
         }
@@ -295,7 +330,7 @@ impl Descent<'_> {
         acc.daughters = acc.daughters.saturating_add(1);
         let root = self.tree.root();
         let rr = place.rect(self.tree.unit_rect(&root.rect));
-        self.node(root, rr, &place, &parts, acc);
+        self.node(root, rr, &place, parts, acc);
     }
 
     /// A tree square `node` at `r` (local coordinates) holding `parts` of
@@ -303,12 +338,12 @@ impl Descent<'_> {
     fn node(&self, node: NodeRef, r: Rect, place: &TilePlace, parts: &Parts, acc: &mut Accum) {
         let a = parts.area;
         let nd = self.tree.node(node.index);
-        let full = a >= r.area() * (1.0 - 1e-12);
+        let full = a >= r.area() * (1.0 - 1e-12) && self.straddles(parts).is_none();
         let at_stop = i32::from(node.level) >= self.stop;
         let capped = acc.visited >= self.cap;
         if nd.is_leaf() || at_stop || full || capped {
             acc.capped |= capped && !nd.is_leaf() && !at_stop && !full;
-            self.add(acc, nd.mean, a);
+            self.add(acc, nd.mean, self.covered(parts));
             return;
         }
         if let Some(children) = self.tree.children(&node) {
@@ -322,6 +357,11 @@ impl Descent<'_> {
                 }
                 // every clip counts against the cap, empty or not
                 acc.visited = acc.visited.saturating_add(1);
+                if cr.contains_rect(&parts.bbox) {
+                    // all of it in this child: no clip, no copy
+                    self.node(ch, cr, place, parts, acc);
+                    continue;
+                }
                 let cp = parts.clip(&cr);
                 if cp.area > 0.0 {
                     self.node(ch, cr, place, &cp, acc);

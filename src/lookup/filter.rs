@@ -218,6 +218,31 @@ fn beyond_level_range(delta: f64, fp: &Footprint, k: i32) -> bool {
     k == *LEVEL_RANGE.end() && estimated_error(k, fp.area, fp.perimeter) > delta
 }
 
+impl Filtered {
+    /// A uniform result at split level `k` before anything is integrated.
+    pub(crate) fn start(fp: &Footprint, k: i32, depth: i32) -> Filtered {
+        Filtered {
+            colour: [0.0; 4],
+            kind: fp.kind,
+            level: k,
+            level_used: k,
+            traversal_level: k.min(depth),
+            coarsened: false,
+            fragments: 0,
+            daughter_fragments: 0,
+            family: None,
+            area_ratio: 1.0,
+            area: fp.area,
+            estimated_error: estimated_error(k, fp.area, fp.perimeter),
+            nodes_visited: 0,
+            outline_steps: 0,
+            weighting: Weighting::Uniform,
+            weight_cells: 1,
+            weight_error: 0.0,
+        }
+    }
+}
+
 /// [`filter_footprint`] on an already normalised footprint.
 pub fn filter_normalised(
     fp: &Footprint,
@@ -228,25 +253,7 @@ pub fn filter_normalised(
     let tree = texture.tree();
     let depth = i32::from(tree.depth());
     let k = split_level(delta, fp.area, fp.perimeter);
-    let mut out = Filtered {
-        colour: [0.0; 4],
-        kind: fp.kind,
-        level: k,
-        level_used: k,
-        traversal_level: k.min(depth),
-        coarsened: false,
-        fragments: 0,
-        daughter_fragments: 0,
-        family: None,
-        area_ratio: 1.0,
-        area: fp.area,
-        estimated_error: estimated_error(k, fp.area, fp.perimeter),
-        nodes_visited: 0,
-        outline_steps: 0,
-        weighting: Weighting::Uniform,
-        weight_cells: 1,
-        weight_error: 0.0,
-    };
+    let mut out = Filtered::start(fp, k, depth);
     let cells = [tree.width(), tree.height()];
     let ext_texels = ((fp.bbox.x1 - fp.bbox.x0) * f64::from(cells[0]))
         .max((fp.bbox.y1 - fp.bbox.y0) * f64::from(cells[1]));
@@ -259,12 +266,12 @@ pub fn filter_normalised(
     let mut sum = [0.0f64; 4];
     if wb < 1.0 {
         let (s, denom) = match options.mode {
-            Mode::Adaptive => adaptive::integrate(fp, texture, k, options, true, &mut out),
-            Mode::Descent => adaptive::integrate(fp, texture, k, options, false, &mut out),
+            Mode::Adaptive => adaptive::integrate(fp, texture, k, options, true, None, &mut out),
+            Mode::Descent => adaptive::integrate(fp, texture, k, options, false, None, &mut out),
             // past the finest level the strips converge to exact coverage,
             // which the descent computes (see `Mode::Strips`)
             Mode::Strips if beyond_level_range(delta, fp, k) => {
-                adaptive::integrate(fp, texture, k, options, false, &mut out)
+                adaptive::integrate(fp, texture, k, options, false, None, &mut out)
             }
             Mode::Strips => strips::integrate(fp, tree, k, options, &mut out),
         };

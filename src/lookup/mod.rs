@@ -18,9 +18,11 @@
 //!   magnification;
 //! - [`weighting`]: the pixel's own measure under perspective
 //!   ([`weighting::Weighting::Projective`]): the pixel cut into bands, each
-//!   looked up as above.
+//!   looked up as above, or all at once: one outline pass, or one descent
+//!   that knows each square's [`band`]s.
 
 pub mod adaptive;
+pub mod band;
 pub mod daughter;
 pub mod descent;
 pub mod filter;

@@ -54,6 +54,20 @@ impl Origin {
             frac: [(p[0] - f[0]).min(BELOW_ONE), (p[1] - f[1]).min(BELOW_ONE)],
         }
     }
+
+    /// This origin moved by `d` (local coordinates): the frame for a small
+    /// piece far from the footprint's first corner, so the piece's own
+    /// coordinates are small and keep their precision.
+    pub fn shifted(&self, d: Pt) -> Origin {
+        let o = Origin::at([self.frac[0] + d[0], self.frac[1] + d[1]]);
+        Origin {
+            tile: [
+                self.tile[0].saturating_add(o.tile[0]),
+                self.tile[1].saturating_add(o.tile[1]),
+            ],
+            frac: o.frac,
+        }
+    }
 }
 
 /// What kind of footprint the quad turned out to be.

@@ -84,6 +84,7 @@
 //! result there.
 
 use crate::lookup::adaptive;
+use crate::lookup::band::Bands;
 use crate::lookup::filter::{FilterOptions, Filtered, Magnification, Mode, filter_normalised};
 use crate::lookup::level::{estimated_error, level_within_budget, split_level};
 use crate::lookup::outline::{self, Outline};
@@ -227,33 +228,12 @@ fn strictly_convex(q: &[Pt; 4]) -> bool {
 }
 
 /// The part of convex polygon `p` where `ω(x) >= c` (`keep_above`) or
-/// `<= c`, Sutherland–Hodgman against one line (a convex polygon gains at
-/// most one vertex a cut: the square cut twice has at most 6).
+/// `<= c` (the square cut twice has at most 6 vertices).
 fn clip_omega(p: &Poly, hm: &Homography, c: f64, keep_above: bool) -> Poly {
-    let side = |q: Pt| {
+    p.clip_side(|q| {
         let v = hm.omega(q) - c;
         if keep_above { v } else { -v }
-    };
-    let mut out = Poly::new(&[]);
-    let pts = p.points();
-    let mut push = |q: Pt| {
-        if out.len < out.pts.len() {
-            out.pts[out.len] = q;
-            out.len += 1;
-        }
-    };
-    for i in 0..pts.len() {
-        let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
-        let (sa, sb) = (side(a), side(b));
-        if sa >= 0.0 {
-            push(a);
-        }
-        if (sa < 0.0) != (sb < 0.0) {
-            let t = sa / (sa - sb);
-            push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
-        }
-    }
-    out
+    })
 }
 
 /// Band `i` of the pixel square between the level lines `ω = bounds[i]`
@@ -325,18 +305,35 @@ pub(crate) fn filter_projective(
             i => lo * ratio.powf(f64::from(i) / f64::from(n)),
         })
         .collect();
-    if let Some(mut out) = banded_outline(fp, &hm, &bounds, texture, cell_delta, options) {
-        out.weight_cells = n;
-        out.weight_error = e;
-        out.coarsened |= e > e_max;
-        return Some(out);
-    }
+    // one pass for all bands where the texture and options allow it, the
+    // bands one by one everywhere else
+    let mut out = banded_outline(fp, &hm, &bounds, texture, cell_delta, options)
+        .or_else(|| banded_descent(fp, &hm, &bounds, texture, cell_delta, options))
+        .or_else(|| bands_one_by_one(fp, &hm, &bounds, texture, cell_delta, options))?;
+    out.weight_cells = n;
+    out.weight_error = e;
+    out.coarsened |= e > e_max;
+    Some(out)
+}
+
+/// The bands looked up one by one, each in its own frame at the quad's
+/// level, and summed by their screen areas: the general path (any wrap,
+/// mode and magnification), and the one a band too thin for the quad's
+/// frame needs.
+fn bands_one_by_one(
+    fp: &Footprint,
+    hm: &Homography,
+    bounds: &[f64],
+    texture: &Texture,
+    cell_delta: f64,
+    options: &FilterOptions,
+) -> Option<Filtered> {
     let min_budget = MIN_CELL_BUDGET.min(options.budget);
     let mut sum = [0.0f64; 4];
     let mut total_area = 0.0;
     let mut out: Option<Filtered> = None;
-    for i in 0..n {
-        let band = band(&hm, &bounds, i as usize);
+    for i in 0..bounds.len() - 1 {
+        let band = band(hm, bounds, i);
         let screen_area = band.signed_area().abs();
         if band.len < 3 || screen_area <= 0.0 {
             continue;
@@ -349,14 +346,25 @@ pub(crate) fn filter_projective(
         // and its budget are the quad's, scaled by its share of the quad's
         // area (see "Levels" in the module documentation).
         let share = (image.signed_area() / fp.area).clamp(0.0, 1.0);
-        let Some(cell) =
-            Footprint::from_polys(fp.origin, [image], fp.perimeter * share, Kind::Area)
-        else {
+        // A band far from corner `a` (a huge quad's far end) is looked up
+        // in its own frame: at 1e7 texels from the origin the fragments'
+        // clipped areas round to 1e-9, a thin band's whole area there, and
+        // its mean left the texels' range (`fuzz/regressions/filter_extreme/
+        // far-thin-band`).
+        let d = image.pts[0];
+        let image = image.map(|p| [p[0] - d[0], p[1] - d[1]]);
+        let Some(cell) = Footprint::from_polys(
+            fp.origin.shifted(d),
+            [image],
+            fp.perimeter * share,
+            Kind::Area,
+        ) else {
             continue;
         };
         let cell_options = FilterOptions {
             budget: ((f64::from(options.budget) * share) as u32).max(min_budget),
-            ..uniform
+            weighting: Weighting::Uniform,
+            ..*options
         };
         let f = filter_normalised(&cell, texture, cell_delta, &cell_options);
         for (s, v) in sum.iter_mut().zip(f.colour) {
@@ -378,9 +386,6 @@ pub(crate) fn filter_projective(
     out.kind = fp.kind;
     out.area = fp.area;
     out.weighting = Weighting::Projective;
-    out.weight_cells = n;
-    out.weight_error = e;
-    out.coarsened |= e > e_max;
     Some(out)
 }
 
@@ -498,6 +503,84 @@ fn banded_outline(
     })
 }
 
+/// The bands' sum `Σ_i W_i ∫∫_(B_i) f_g` in one descent of the tree
+/// ([`crate::lookup::band`]): the number the bands' own descents at the
+/// quad's level give, for one traversal. `None` where it does not apply
+/// (clamp or black wrap, bilinear magnification, the strips mode) or where
+/// the covered weighted area strays from the bands' screen area by more
+/// than rounding (a band too thin for the local frame's precision, far from
+/// corner `a`): the caller then looks the bands up one by one, each in its
+/// own frame.
+fn banded_descent(
+    fp: &Footprint,
+    hm: &Homography,
+    bounds: &[f64],
+    texture: &Texture,
+    delta: f64,
+    options: &FilterOptions,
+) -> Option<Filtered> {
+    if options.mode == Mode::Strips
+        || options.magnification != Magnification::Box
+        || !(options.wrap[0].is_tiled() && options.wrap[1].is_tiled())
+    {
+        return None;
+    }
+    let n = bounds.len() - 1;
+    let mut areas = [(0.0, 0.0); MAX_CELLS as usize];
+    for (i, a) in areas.iter_mut().enumerate().take(n) {
+        let b = band(hm, bounds, i);
+        *a = (
+            b.signed_area().abs(),
+            b.map(|p| hm.map(p)).signed_area().abs(),
+        );
+    }
+    let depth = i32::from(texture.tree().depth());
+    let k = split_level(delta, fp.area, fp.perimeter);
+    let g = level_within_budget(k.min(depth), fp.perimeter, options.budget);
+    if options.mode == Mode::Adaptive
+        && let Some(tables) = texture.prefix_tables()
+    {
+        // Tables for the level: the bands one by one may each take their
+        // own outline, cheaper than descending where the texture has
+        // detail (bands cut across the quad's long side, so a band's
+        // strips are few even where the quad's are many). The middle band
+        // stands for them in the cost model.
+        let mid = band(hm, bounds, n / 2).map(|p| hm.map(p));
+        let mid = if mid.signed_area() < 0.0 {
+            let mut m = mid;
+            m.pts[..m.len].reverse();
+            m
+        } else {
+            mid
+        };
+        let share = (mid.signed_area() / fp.area).clamp(0.0, 1.0);
+        if let Some(cell) =
+            Footprint::from_polys(fp.origin, [mid], fp.perimeter * share, Kind::Area)
+            && adaptive::family(&cell, tables, g).is_some()
+        {
+            return None;
+        }
+    }
+    let bands = Bands::new(hm, bounds, &areas[..n])?;
+    let mut out = Filtered::start(fp, k, depth);
+    let uniform = FilterOptions {
+        weighting: Weighting::Uniform,
+        ..*options
+    };
+    let (sum, covered) =
+        adaptive::integrate(fp, texture, k, &uniform, false, Some(&bands), &mut out);
+    if !(covered > 0.0 && (covered - bands.total).abs() <= 1e-9 * bands.total) {
+        return None;
+    }
+    let ch = usize::from(texture.tree().channels());
+    for (c, v) in out.colour.iter_mut().zip(sum).take(ch) {
+        *c = (v / covered) as f32;
+    }
+    texture.touch();
+    out.weighting = Weighting::Projective;
+    Some(out)
+}
+
 /// Work counters of two cells added; levels kept at their extremes (the
 /// finest asked, the coarsest used).
 fn merge(mut a: Filtered, b: &Filtered) -> Filtered {
@@ -518,6 +601,88 @@ fn merge(mut a: Filtered, b: &Filtered) -> Filtered {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::texture::raster::{Texels, build_texture};
+
+    /// Pixel `(i, j)`'s quad on a ground plane seen from height 1 (screen
+    /// rows `j > 0` below the horizon, 40 pixels a unit of screen), about
+    /// texture point `(s0, t0)`: quads of a few to hundreds of texels.
+    fn ground(i: f64, j: f64, s0: f64, t0: f64) -> Quad {
+        let uv = |x: f64, y: f64| {
+            let (x, y) = (x / 40.0 - 0.4, y / 40.0);
+            [s0 + x / y / 4.0, t0 + 1.0 / y / 16.0]
+        };
+        [
+            uv(i, j),
+            uv(i + 1.0, j),
+            uv(i + 1.0, j + 1.0),
+            uv(i, j + 1.0),
+        ]
+    }
+
+    /// The joint descent ([`banded_descent`]) integrates every band's
+    /// level-`g` squares as the bands' own descents do ([`bands_one_by_one`]):
+    /// the same colour to f32 rounding, on a texture with uniform squares and
+    /// one of texels, for quads from the horizon to the foreground.
+    #[test]
+    fn banded_descent_matches_the_bands_one_by_one() {
+        let checker: Vec<f32> = (0..64 * 64u32)
+            .map(|i| (((i % 64) / 8 + (i / 64) / 8) % 2) as f32)
+            .collect();
+        let noise: Vec<f32> = (0..64 * 64u32)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0)
+            .collect();
+        let (mut compared, mut weighted) = (0, 0);
+        for texels in [checker, noise] {
+            let t = build_texture(
+                &Texels::from_linear_premultiplied(texels, 64, 64, 1).unwrap(),
+                None,
+            )
+            .unwrap();
+            for (j, s0, t0) in [
+                (1.0, 0.3, 0.1),
+                (2.5, 1e3 + 0.7, -2.2),
+                (7.0, 0.0, 0.0),
+                (40.0, 0.5, 0.5),
+            ] {
+                for i in [0.0, 3.5, 16.0, 39.0] {
+                    let q = ground(i, j, s0, t0);
+                    let fp = Footprint::new(&q).unwrap();
+                    let a = q[0];
+                    let hm =
+                        Homography::from_square(&q.map(|p| [p[0] - a[0], p[1] - a[1]])).unwrap();
+                    let (lo, hi) = omega_range(&hm);
+                    let n = 6;
+                    let bounds: Vec<f64> = (0..=n)
+                        .map(|k| lo * (hi / lo).powf(f64::from(k) / f64::from(n)))
+                        .collect();
+                    // the descent mode: the adaptive one may leave textured
+                    // bands to their own outlines
+                    for delta in [0.05, 0.01] {
+                        let o = FilterOptions {
+                            mode: Mode::Descent,
+                            budget: 1 << 20,
+                            ..FilterOptions::default()
+                        };
+                        let d = banded_descent(&fp, &hm, &bounds, &t, delta, &o).unwrap();
+                        let b = bands_one_by_one(&fp, &hm, &bounds, &t, delta, &o).unwrap();
+                        assert!(!d.coarsened && !b.coarsened);
+                        assert!(
+                            (d.colour[0] - b.colour[0]).abs() < 2e-6,
+                            "({i}, {j}) delta {delta}: {:?} {:?}",
+                            d.colour,
+                            b.colour
+                        );
+                        let u = filter_normalised(&fp, &t, delta, &o);
+                        weighted += usize::from((u.colour[0] - d.colour[0]).abs() > 1e-4);
+                        compared += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(compared, 64);
+        // the weighting shows: most of these are not the uniform mean
+        assert!(weighted >= 40, "{weighted} of 64 differ from uniform");
+    }
 
     fn local(q: &Quad) -> [Pt; 4] {
         q.map(|p| [p[0] - q[0][0], p[1] - q[0][1]])
