@@ -73,6 +73,19 @@
 //! `ρ`, so the interior lines add `O(ρ - 1)` of what the quad's outline
 //! does.
 //!
+//! # One pass for all bands
+//! The bands' sum needs no lookup a band. Where the texture has prefix
+//! tables for the level and the outline suits the quad, one outline pass
+//! integrates every band (`banded_outline`). Where the bands would
+//! descend, one descent of the tree does (`banded_descent`,
+//! [`crate::lookup::band`]): a square inside one band counts with that
+//! band's weight, a square straddling a band line is descended like the
+//! bands' own descents would, and a terminal square's covered part is cut
+//! along the band lines. Both give the bands' own lookups' sum at the
+//! quad's level. Elsewhere (clamp and black wraps, bilinear magnification,
+//! the strips mode, bands whose own outlines are cheaper) the bands are
+//! looked up one by one, each in its own frame.
+//!
 //! # When the pixel's measure is not defined
 //! Bow-ties, non-convex and degenerate quads (lines, points) have no
 //! homography from the square with `ω > 0` everywhere: the pixel does not
