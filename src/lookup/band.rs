@@ -67,8 +67,8 @@ impl Bands {
             weights: [0.0; MAX_CELLS as usize],
             total: 0.0,
         };
-        for k in 1..n {
-            bands.cuts[k - 1] = 1.0 / bounds[k];
+        for (c, b) in bands.cuts.iter_mut().zip(&bounds[1..n]) {
+            *c = 1.0 / b;
         }
         for (i, &(s, area)) in areas.iter().enumerate() {
             if s > 0.0 && area > 0.0 {

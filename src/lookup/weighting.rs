@@ -102,7 +102,7 @@ use crate::lookup::filter::{FilterOptions, Filtered, Magnification, Mode, filter
 use crate::lookup::level::{estimated_error, level_within_budget, split_level};
 use crate::lookup::outline::{self, Outline};
 use crate::lookup::quad::{Footprint, Kind, Quad};
-use crate::polygon::{Poly, Pt, signed_area};
+use crate::polygon::{Poly, Pt, Rect, signed_area};
 use crate::texture::Texture;
 
 /// Which measure a lookup averages the texture under.
@@ -364,14 +364,23 @@ fn bands_one_by_one(
         // clipped areas round to 1e-9, a thin band's whole area there, and
         // its mean left the texels' range (`fuzz/regressions/filter_extreme/
         // far-thin-band`).
+        // Only there: near the origin the quad's frame is as precise, and
+        // moving a sliver of a near-degenerate quad moves its rounding
+        // (`fuzz/regressions/filter/sliver-band-moved`).
+        let b = Rect::bounding(image.points());
+        let extent = (b.x1 - b.x0).max(b.y1 - b.y0);
         let d = image.pts[0];
-        let image = image.map(|p| [p[0] - d[0], p[1] - d[1]]);
-        let Some(cell) = Footprint::from_polys(
-            fp.origin.shifted(d),
-            [image],
-            fp.perimeter * share,
-            Kind::Area,
-        ) else {
+        let far = d[0].abs().max(d[1].abs()) > 1e6 * extent;
+        let (origin, image) = if far {
+            (
+                fp.origin.shifted(d),
+                image.map(|p| [p[0] - d[0], p[1] - d[1]]),
+            )
+        } else {
+            (fp.origin, image)
+        };
+        let Some(cell) = Footprint::from_polys(origin, [image], fp.perimeter * share, Kind::Area)
+        else {
             continue;
         };
         let cell_options = FilterOptions {
