@@ -238,10 +238,10 @@ impl Footprint {
 
     /// A line sample: the segment between the two corners farthest apart,
     /// widened to a rectangle of half-width [`LINE_HALF_WIDTH`] x length.
-    fn line(origin: Origin, local: &[Pt; 4]) -> Footprint {
+    pub(crate) fn line(origin: Origin, local: &[Pt]) -> Footprint {
         let mut best = (0.0, 0, 1);
-        for i in 0..4 {
-            for j in i + 1..4 {
+        for i in 0..local.len() {
+            for j in i + 1..local.len() {
                 let d = (local[j][0] - local[i][0]).hypot(local[j][1] - local[i][1]);
                 if d > best.0 {
                     best = (d, i, j);

@@ -83,8 +83,9 @@
 //! bands' own descents would, and a terminal square's covered part is cut
 //! along the band lines. Both give the bands' own lookups' sum at the
 //! quad's level. Elsewhere (clamp and black wraps, bilinear magnification,
-//! the strips mode, bands whose own outlines are cheaper) the bands are
-//! looked up one by one, each in its own frame.
+//! the strips mode, bands whose own outlines are cheaper, thin bands whose
+//! own budget would cut them finer than the quad) the bands are looked up
+//! one by one, each in its own frame.
 //!
 //! # When the pixel's measure is not defined
 //! Bow-ties, non-convex and degenerate quads (lines, points) have no
@@ -101,7 +102,7 @@ use crate::lookup::band::Bands;
 use crate::lookup::filter::{FilterOptions, Filtered, Magnification, Mode, filter_normalised};
 use crate::lookup::level::{estimated_error, level_within_budget, split_level};
 use crate::lookup::outline::{self, Outline};
-use crate::lookup::quad::{Footprint, Kind, Quad};
+use crate::lookup::quad::{DEGENERATE_AREA, Footprint, Kind, Quad};
 use crate::polygon::{Poly, Pt, Rect, signed_area};
 use crate::texture::Texture;
 
@@ -379,8 +380,17 @@ fn bands_one_by_one(
         } else {
             (fp.origin, image)
         };
-        let Some(cell) = Footprint::from_polys(origin, [image], fp.perimeter * share, Kind::Area)
-        else {
+        // A band that is a sliver in the texture plane (next to a vanishing
+        // line: thin there, wide on screen) is a line sample, as a sliver
+        // quad is: clipped as an area, its fragments' rounding was of the
+        // order of its area, and its mean left the texels' range
+        // (fuzz/regressions/filter/sliver-band-moved, ci-fresh-1).
+        let cell = if image.signed_area() <= DEGENERATE_AREA * extent * extent {
+            Some(Footprint::line(origin, image.points()))
+        } else {
+            Footprint::from_polys(origin, [image], fp.perimeter * share, Kind::Area)
+        };
+        let Some(cell) = cell else {
             continue;
         };
         let cell_options = FilterOptions {
@@ -528,7 +538,9 @@ fn banded_outline(
 /// The bands' sum `Σ_i W_i ∫∫_(B_i) f_g` in one descent of the tree
 /// ([`crate::lookup::band`]): the number the bands' own descents at the
 /// quad's level give, for one traversal. `None` where it does not apply
-/// (clamp or black wrap, bilinear magnification, the strips mode) or where
+/// (clamp or black wrap, bilinear magnification, the strips mode, a band
+/// whose own lookup would stop at another level or take its own outline)
+/// or where
 /// the covered weighted area strays from the bands' screen area by more
 /// than rounding (a band too thin for the local frame's precision, far from
 /// corner `a`): the caller then looks the bands up one by one, each in its
@@ -559,6 +571,25 @@ fn banded_descent(
     let depth = i32::from(texture.tree().depth());
     let k = split_level(delta, fp.area, fp.perimeter);
     let g = level_within_budget(k.min(depth), fp.perimeter, options.budget);
+    // Each band's own lookup has the quad's level, but a thin band's work
+    // budget has a floor (`MIN_CELL_BUDGET`): where the quad's budget binds
+    // (next to the horizon) such a band is cut finer than the quad. Those
+    // bands are thin in the texture plane and wide on screen, the part of
+    // the pixel nearest the eye, so their finer cut shows: the joint
+    // descent at the quad's level doubled the photo's near-horizon error
+    // (0.00031 to 0.00066). It has one stop level, so those pixels keep
+    // their bands' own lookups. (Stopping each square at the finest level
+    // of the bands it meets instead cost the checker 3.4x the uniform
+    // lookups; the quad's level at the bands' summed budget kept the
+    // error.)
+    let min_budget = MIN_CELL_BUDGET.min(options.budget);
+    for &(_, area) in &areas[..n] {
+        let share = (area / fp.area).clamp(0.0, 1.0);
+        let b = ((f64::from(options.budget) * share) as u32).max(min_budget);
+        if level_within_budget(k.min(depth), fp.perimeter * share, b) != g {
+            return None;
+        }
+    }
     if options.mode == Mode::Adaptive
         && let Some(tables) = texture.prefix_tables()
     {
@@ -653,7 +684,7 @@ mod tests {
         let noise: Vec<f32> = (0..64 * 64u32)
             .map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0)
             .collect();
-        let (mut compared, mut weighted) = (0, 0);
+        let (mut compared, mut weighted, mut declined) = (0, 0, 0);
         for texels in [checker, noise] {
             let t = build_texture(
                 &Texels::from_linear_premultiplied(texels, 64, 64, 1).unwrap(),
@@ -679,15 +710,24 @@ mod tests {
                         .collect();
                     // the descent mode: the adaptive one may leave textured
                     // bands to their own outlines
-                    for delta in [0.05, 0.01] {
+                    // A budget that never binds: the same sum. And one
+                    // that coarsens the quad: where its thinnest bands'
+                    // budget floor would cut them finer, the joint descent
+                    // declines (tested below); elsewhere the same sum.
+                    for (delta, budget) in [(0.05, 1 << 20), (0.01, 1 << 20), (0.01, 96)] {
                         let o = FilterOptions {
                             mode: Mode::Descent,
-                            budget: 1 << 20,
+                            budget,
                             ..FilterOptions::default()
                         };
-                        let d = banded_descent(&fp, &hm, &bounds, &t, delta, &o).unwrap();
                         let b = bands_one_by_one(&fp, &hm, &bounds, &t, delta, &o).unwrap();
-                        assert!(!d.coarsened && !b.coarsened);
+                        let Some(d) = banded_descent(&fp, &hm, &bounds, &t, delta, &o) else {
+                            assert!(budget < 1 << 20, "({i}, {j}): declined");
+                            declined += 1;
+                            continue;
+                        };
+                        assert_eq!(d.coarsened, b.coarsened);
+                        assert!(budget < 1 << 20 || !d.coarsened);
                         assert!(
                             (d.colour[0] - b.colour[0]).abs() < 2e-6,
                             "({i}, {j}) delta {delta}: {:?} {:?}",
@@ -701,9 +741,14 @@ mod tests {
                 }
             }
         }
-        assert_eq!(compared, 64);
+        assert_eq!(compared + declined, 96);
         // the weighting shows: most of these are not the uniform mean
-        assert!(weighted >= 40, "{weighted} of 64 differ from uniform");
+        assert!(
+            weighted >= 50,
+            "{weighted} of {compared} differ from uniform"
+        );
+        // the small budget's decision is exercised
+        assert!(declined >= 4, "only {declined} declined");
     }
 
     fn local(q: &Quad) -> [Pt; 4] {
