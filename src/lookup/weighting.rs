@@ -360,31 +360,24 @@ fn bands_one_by_one(
         // and its budget are the quad's, scaled by its share of the quad's
         // area (see "Levels" in the module documentation).
         let share = (image.signed_area() / fp.area).clamp(0.0, 1.0);
-        // A band far from corner `a` (a huge quad's far end) is looked up
-        // in its own frame: at 1e7 texels from the origin the fragments'
-        // clipped areas round to 1e-9, a thin band's whole area there, and
+        // Every band is looked up in its own frame: one far from corner `a`
+        // (a huge quad's far end, 1e7 texels away) had its fragments'
+        // clipped areas rounded to 1e-9, a thin band's whole area there, and
         // its mean left the texels' range (`fuzz/regressions/filter_extreme/
-        // far-thin-band`).
-        // Only there: near the origin the quad's frame is as precise, and
-        // moving a sliver of a near-degenerate quad moves its rounding
-        // (`fuzz/regressions/filter/sliver-band-moved`).
+        // far-thin-band`, `ci-fresh-2`: no distance threshold held for all
+        // band widths).
         let b = Rect::bounding(image.points());
         let extent = (b.x1 - b.x0).max(b.y1 - b.y0);
         let d = image.pts[0];
-        let far = d[0].abs().max(d[1].abs()) > 1e6 * extent;
-        let (origin, image) = if far {
-            (
-                fp.origin.shifted(d),
-                image.map(|p| [p[0] - d[0], p[1] - d[1]]),
-            )
-        } else {
-            (fp.origin, image)
-        };
+        let origin = fp.origin.shifted(d);
+        let image = image.map(|p| [p[0] - d[0], p[1] - d[1]]);
         // A band that is a sliver in the texture plane (next to a vanishing
         // line: thin there, wide on screen) is a line sample, as a sliver
         // quad is: clipped as an area, its fragments' rounding was of the
         // order of its area, and its mean left the texels' range
-        // (fuzz/regressions/filter/sliver-band-moved, ci-fresh-1).
+        // (fuzz/regressions/filter/sliver-band-moved, ci-fresh-1; the first
+        // showed once bands were moved to their own frame, which moved the
+        // sliver's rounding).
         let cell = if image.signed_area() <= DEGENERATE_AREA * extent * extent {
             Some(Footprint::line(origin, image.points()))
         } else {
