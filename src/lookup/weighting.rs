@@ -264,6 +264,22 @@ fn band(hm: &Homography, bounds: &[f64], i: usize) -> Poly {
     b
 }
 
+/// Band `i`'s image in the texture plane, counter-clockwise (the quad may
+/// be clockwise there).
+fn band_image(hm: &Homography, band: &Poly) -> Poly {
+    let mut image = band.map(|p| hm.map(p));
+    if image.signed_area() < 0.0 {
+        image.pts[..image.len].reverse();
+    }
+    image
+}
+
+/// A band's work budget as its own lookup has it: its share of the quad's,
+/// but at least [`MIN_CELL_BUDGET`] (or the whole budget, if smaller).
+fn band_budget(options: &FilterOptions, share: f64) -> u32 {
+    ((f64::from(options.budget) * share) as u32).max(MIN_CELL_BUDGET.min(options.budget))
+}
+
 /// A projective lookup, or `None` when the quad has no projective measure
 /// (the caller then takes the uniform lookup of `fp` and flags it).
 ///
@@ -342,7 +358,6 @@ fn bands_one_by_one(
     cell_delta: f64,
     options: &FilterOptions,
 ) -> Option<Filtered> {
-    let min_budget = MIN_CELL_BUDGET.min(options.budget);
     let mut sum = [0.0f64; 4];
     let mut total_area = 0.0;
     let mut out: Option<Filtered> = None;
@@ -352,10 +367,7 @@ fn bands_one_by_one(
         if band.len < 3 || screen_area <= 0.0 {
             continue;
         }
-        let mut image = band.map(|p| hm.map(p));
-        if image.signed_area() < 0.0 {
-            image.pts[..image.len].reverse();
-        }
+        let image = band_image(hm, &band);
         // Every band at the quad's own level: its perimeter for formula (9)
         // and its budget are the quad's, scaled by its share of the quad's
         // area (see "Levels" in the module documentation).
@@ -387,7 +399,7 @@ fn bands_one_by_one(
             continue;
         };
         let cell_options = FilterOptions {
-            budget: ((f64::from(options.budget) * share) as u32).max(min_budget),
+            budget: band_budget(options, share),
             weighting: Weighting::Uniform,
             ..*options
         };
@@ -575,10 +587,9 @@ fn banded_descent(
     // of the bands it meets instead cost the checker 3.4x the uniform
     // lookups; the quad's level at the bands' summed budget kept the
     // error.)
-    let min_budget = MIN_CELL_BUDGET.min(options.budget);
     for &(_, area) in &areas[..n] {
         let share = (area / fp.area).clamp(0.0, 1.0);
-        let b = ((f64::from(options.budget) * share) as u32).max(min_budget);
+        let b = band_budget(options, share);
         if level_within_budget(k.min(depth), fp.perimeter * share, b) != g {
             return None;
         }
@@ -591,14 +602,7 @@ fn banded_descent(
         // detail (bands cut across the quad's long side, so a band's
         // strips are few even where the quad's are many). The middle band
         // stands for them in the cost model.
-        let mid = band(hm, bounds, n / 2).map(|p| hm.map(p));
-        let mid = if mid.signed_area() < 0.0 {
-            let mut m = mid;
-            m.pts[..m.len].reverse();
-            m
-        } else {
-            mid
-        };
+        let mid = band_image(hm, &band(hm, bounds, n / 2));
         let share = (mid.signed_area() / fp.area).clamp(0.0, 1.0);
         if let Some(cell) =
             Footprint::from_polys(fp.origin, [mid], fp.perimeter * share, Kind::Area)
