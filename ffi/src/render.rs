@@ -310,6 +310,7 @@ unsafe fn render_options(
         light_samples: d.light_samples,
         dome_samples: d.dome_samples,
         weighting,
+        split_curved: d.split_curved,
         budget: if o.budget == 0 {
             DEFAULT_RENDER_BUDGET
         } else {

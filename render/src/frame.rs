@@ -8,7 +8,13 @@
 //! lookup over it. Any other pixel (silhouettes, misses, seams that don't
 //! unwrap, poles) is split 2 x 2 with 5 more corner rays, recursively to
 //! [`RenderOptions::max_depth`]; parts are weighted by screen area. A part
-//! still mixed at the bottom takes one centre sample (point lookup). Pixels
+//! still mixed at the bottom is its centre sample (weight 1/2) and its four
+//! corner samples (1/8 each), point lookups. On a curved surface (not a
+//! plane, not one mesh triangle) the projective weighting's homography is
+//! only the first-order model of a part's map, so a part there first traces
+//! its centre ray: where the quad misplaces more than δ of its area
+//! ([`crate::mapping::quad_misfit`]) the part is split like a mixed one,
+//! the centre ray its centre sample ([`RenderOptions::split_curved`]). Pixels
 //! whose 4 corners all miss are background (0): objects thinner than a pixel
 //! that fall between corner rays are missed, as in any corner-ray scheme.
 //!
@@ -46,8 +52,8 @@ use serde::Serialize;
 
 use crate::camera::{Camera, Ray};
 use crate::environment::Environment;
-use crate::mapping::{to_filter, unwrap_periodic};
-use crate::scene::{Scene, TextureRef};
+use crate::mapping::{quad_misfit, to_filter, unwrap_periodic};
+use crate::scene::{Scene, Shape, TextureRef};
 use crate::surfaces::{Coverage, Emission, Layer, Surface, load_surfaces, straight_rgb};
 use crate::textures::{Tex, load_textures};
 use crate::trace::{Hit, Tracer};
@@ -181,6 +187,12 @@ pub struct RenderOptions {
     /// dome's background stays uniform over its lat-long quad: no surface
     /// is seen there.
     pub weighting: Weighting,
+    /// Split a part on a curved surface (anything but a plane or one mesh
+    /// triangle) whose quad misplaces more than δ of its area
+    /// ([`crate::mapping::quad_misfit`], one centre ray a part), down to
+    /// `max_depth`. Projective weighting only: the uniform weighting is the
+    /// method's one-quad model as published. Default true.
+    pub split_curved: bool,
 }
 
 impl Default for RenderOptions {
@@ -198,6 +210,7 @@ impl Default for RenderOptions {
             light_samples: DEFAULT_LIGHT_SAMPLES,
             dome_samples: DEFAULT_DOME_SAMPLES,
             weighting: Weighting::Projective,
+            split_curved: true,
         }
     }
 }
@@ -229,8 +242,13 @@ pub struct Phases {
 pub struct Rays {
     /// The shared `(w+1) x (h+1)` grid.
     pub corner: u64,
-    /// Extra corner and centre rays of subdivided pixels.
+    /// Extra corner and centre rays of subdivided pixels (the centre ray
+    /// of a part split for curvature is counted under `probe`).
     pub subdivision: u64,
+    /// Centre rays testing whether a part's quad fits a curved surface
+    /// ([`crate::mapping::quad_misfit`]): one per part on a surface that is
+    /// not one plane with an affine mapping.
+    pub probe: u64,
     /// Centre/jittered rays of the point, bilinear and supersample filters.
     pub sample: u64,
     /// Shadow rays of distant and area lights.
@@ -293,6 +311,9 @@ pub struct Stats {
     pub mean_fragments: f64,
     pub pixels: u64,
     pub pixels_subdivided: u64,
+    /// Of those, the pixels split because their quad misplaced more than δ
+    /// of its area on a curved surface.
+    pub pixels_curved: u64,
     /// Lookups that `filter_footprint` refused (non-finite quads), answered
     /// by a point sample instead.
     pub lookup_fallbacks: u64,
@@ -311,6 +332,8 @@ pub(crate) struct Counts {
     pub lookups: u64,
     pub fragments: u64,
     pub subdivided: u64,
+    pub curved: u64,
+    pub probe: u64,
     pub fallbacks: u64,
 }
 
@@ -324,6 +347,8 @@ impl Counts {
         self.lookups += o.lookups;
         self.fragments += o.fragments;
         self.subdivided += o.subdivided;
+        self.curved += o.curved;
+        self.probe += o.probe;
         self.fallbacks += o.fallbacks;
         self
     }
@@ -578,6 +603,7 @@ pub fn render(
     stats.rays = Rays {
         corner: corner_rays,
         subdivision: counts.subdivision,
+        probe: counts.probe,
         sample: counts.sample,
         shadow: counts.shadow,
         continuation: counts.continuation,
@@ -592,6 +618,7 @@ pub fn render(
     };
     stats.pixels = u64::from(w) * u64::from(h);
     stats.pixels_subdivided = counts.subdivided;
+    stats.pixels_curved = counts.curved;
     stats.lookup_fallbacks = counts.fallbacks;
     stats.time_s.total = t0.elapsed().as_secs_f64();
     Ok((
@@ -683,7 +710,11 @@ impl Ctx<'_> {
     }
 
     fn trace_ray(&self, ray: &Ray, depth: u32, c: &mut Counts) -> Sample {
-        let hit = self.tracer.closest(ray);
+        self.sample_of(self.tracer.closest(ray), depth, c)
+    }
+
+    /// The sample of a traced hit: its shading for a part at `depth`.
+    fn sample_of(&self, hit: Option<Hit>, depth: u32, c: &mut Counts) -> Sample {
         let shade = match (&hit, self.lit) {
             (Some(h), true) if !self.shaded_per_pixel(h.prim) => {
                 self.shade_at(h, h.normal, depth, c)
@@ -1231,6 +1262,7 @@ impl Ctx<'_> {
         if hits.iter().all(Option::is_none) {
             return self.background_quad(x, y, size, depth, c);
         }
+        let hs = size * 0.5;
         if let [Some(a), Some(b), Some(d), Some(e)] = hits {
             let same = [b, d, e].iter().all(|h| {
                 h.prim == a.prim && h.instance == a.instance && h.chart.chart == a.chart.chart
@@ -1238,24 +1270,106 @@ impl Ctx<'_> {
             if same {
                 let mut st = [a.chart.st, b.chart.st, d.chart.st, e.chart.st];
                 if !a.chart.periodic || unwrap_periodic(&mut st) {
-                    return self.surface_quad(&a, &s, &st, p, c);
+                    if depth >= self.opts.max_depth
+                        || !self.opts.split_curved
+                        || self.opts.weighting == Weighting::Uniform
+                        || !self.textured(a.prim)
+                        || self.quad_is_exact(&[&a, &b, &d, &e])
+                    {
+                        return self.surface_quad(&a, &s, &st, p, c);
+                    }
+                    // a curved surface (or a mesh part over several
+                    // triangles): one centre ray says whether the quad fits
+                    c.probe += 1;
+                    let centre = self.tracer.closest(&self.camera.ray(x + hs, y + hs));
+                    let fits = centre.as_ref().is_some_and(|m| {
+                        m.prim == a.prim
+                            && m.instance == a.instance
+                            && m.chart.chart == a.chart.chart
+                            && quad_misfit(&st, self.unwrapped_centre(&a, &st, m)) <= self.opts.delta
+                    });
+                    if fits {
+                        return self.surface_quad(&a, &s, &st, p, c);
+                    }
+                    if depth == 0 && layer == 0 {
+                        c.curved += 1;
+                    }
+                    let mid = self.sample_of(centre, depth + 1, c);
+                    return self.split(s, p, mid, c);
                 }
             }
         }
+        if depth >= self.opts.max_depth {
+            if depth == 0 && layer == 0 {
+                c.subdivided += 1;
+            }
+            let m = self.trace(x + hs, y + hs, Kind::Subdivision, depth + 1, c);
+            // the part's centre and its four corners (traced already), weighted
+            // 1/2 and 1/8 each: a silhouette's coverage to about a quarter
+            // of the error of the centre alone, for no extra ray
+            let centre = self.point_sample(m, x + hs, y + hs, false, layer, depth + 1, c);
+            let mut out = centre.map(|v| 0.5 * v);
+            for (k, (cx, cy)) in p.corners().into_iter().enumerate() {
+                let v = self.point_sample(s[k], cx, cy, false, layer, depth + 1, c);
+                for (o, v) in out.iter_mut().zip(v) {
+                    *o += 0.125 * v;
+                }
+            }
+            return out;
+        }
+        let mid = self.trace(x + hs, y + hs, Kind::Subdivision, depth + 1, c);
+        self.split(s, p, mid, c)
+    }
+
+    /// Whether a part's quad is exact: its four corners on one plane with an
+    /// affine mapping (a plane prim, or one mesh triangle), where the
+    /// homography the corners fix is the part's true map to the texture.
+    fn quad_is_exact(&self, hits: &[&Hit; 4]) -> bool {
+        match self.scene.prims.get(hits[0].prim as usize).map(|p| &p.shape) {
+            Some(Shape::Plane { .. }) => true,
+            Some(Shape::Mesh(_)) => hits.iter().all(|h| h.element == hits[0].element),
+            _ => false,
+        }
+    }
+
+    /// Whether prim `prim` reads any texture over its quads (its diffuse
+    /// colour, or a layer of its surface: coverage, emission, normal map).
+    /// An untextured prim's quad is never looked up, so never probed.
+    fn textured(&self, prim: u32) -> bool {
+        let p = self.scene.prims.get(prim as usize);
+        p.is_some_and(|p| p.material.texture.is_some())
+            || self.surfaces.get(prim as usize).is_some_and(Option::is_some)
+    }
+
+    /// The centre hit's `st` in the branch of the part's unwrapped corners.
+    fn unwrapped_centre(&self, a: &Hit, st: &[DVec2; 4], m: &Hit) -> DVec2 {
+        let mut c = m.chart.st;
+        if a.chart.periodic {
+            c.x -= (c.x - st[0].x).round();
+        }
+        c
+    }
+
+    /// Split a part 2 x 2 (its centre sample `mid` already traced): 4 more
+    /// edge-midpoint rays, the quarters rendered and averaged.
+    fn split(&self, s: [Sample; 4], p: Part, mid: Sample, c: &mut Counts) -> [f64; 4] {
+        let Part {
+            x,
+            y,
+            size,
+            depth,
+            layer,
+            ..
+        } = p;
         if depth == 0 && layer == 0 {
             c.subdivided += 1;
         }
         let hs = size * 0.5;
-        if depth >= self.opts.max_depth {
-            let m = self.trace(x + hs, y + hs, Kind::Subdivision, depth + 1, c);
-            return self.point_sample(m, x + hs, y + hs, false, layer, depth + 1, c);
-        }
         let t = |dx: f64, dy: f64, c: &mut Counts| {
             self.trace(x + dx, y + dy, Kind::Subdivision, depth + 1, c)
         };
         let top = t(hs, 0.0, c);
         let left = t(0.0, hs, c);
-        let mid = t(hs, hs, c);
         let right = t(size, hs, c);
         let bottom = t(hs, size, c);
         let child = |x: f64, y: f64| Part {

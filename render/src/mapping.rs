@@ -234,6 +234,43 @@ pub fn unwrap_periodic(st: &mut [DVec2; 4]) -> bool {
     wind.abs() < 0.5 && hi - lo <= MAX_PERIODIC_SPREAD && lo.is_finite()
 }
 
+/// How far a pixel's quad misses the surface it stands for: the fraction
+/// of the quad's area its model misplaces, estimated from one more ray.
+///
+/// `st` are a part's corner coordinates in the order of the pixel corners
+/// (USD `st`, unwrapped), `centre` the coordinates the ray through the
+/// part's screen centre hit. The lookup models the part's map to the
+/// texture plane as the homography its corners fix, which sends the
+/// screen centre to the crossing `X` of the quad's diagonals (a projective
+/// map keeps lines and their intersections). On a plane with an affine
+/// mapping the true centre is `X`; on a curved surface it is displaced by
+/// the map's second-order term: for `u = L x + ½ xᵀ B x` over a part of side
+/// `h`, by `(h² / 8) (u_xx + u_yy)`, while each edge bulges at its middle by
+/// `(h² / 8) u_xx` (or `u_yy`), about half of it, and a parabolic bulge's
+/// area is 2/3 of its height times its length. The true outline and the
+/// quad's then differ by about `(2/3)(d/2) P = d P / 3` (perimeter `P`,
+/// centre displacement `d`), and the result is that area over the quad's
+/// area `A`, `|centre − X| · P / (3 A)`: dimensionless, the same measure as
+/// the lookup's relative accuracy δ (formula (5)). Infinite for a quad
+/// that is degenerate, not convex (its diagonals do not cross inside it),
+/// or not finite.
+pub fn quad_misfit(st: &[DVec2; 4], centre: DVec2) -> f64 {
+    let (d0, d1) = (st[2] - st[0], st[3] - st[1]);
+    let den = d0.perp_dot(d1);
+    let area = 0.5 * den.abs();
+    let perimeter: f64 = (0..4).map(|i| (st[(i + 1) % 4] - st[i]).length()).sum();
+    let w = st[1] - st[0];
+    // st[0] + a d0 = st[1] + b d1
+    let (a, b) = (w.perp_dot(d1) / den, w.perp_dot(d0) / den);
+    let inside = (0.0..=1.0).contains(&a) && (0.0..=1.0).contains(&b);
+    let m = (centre - (st[0] + a * d0)).length() * perimeter / (3.0 * area);
+    if inside && area > 0.0 && m.is_finite() {
+        m
+    } else {
+        f64::INFINITY
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -263,5 +300,33 @@ mod tests {
         let a = Affine2::usd_transform2d([2.0, 3.0], 90.0, [0.5, 0.0]);
         let p = a.apply(DVec2::new(1.0, 1.0));
         assert!((p - DVec2::new(-2.5, 2.0)).length() < 1e-12);
+    }
+
+    #[test]
+    fn quad_misfit_is_zero_for_a_homography_and_grows_with_the_bulge() {
+        // a square seen in perspective: the corners of the unit square under
+        // u = (x, y) / (1 + 0.5 x), the centre under the same map
+        let h = |x: f64, y: f64| DVec2::new(x, y) / (1.0 + 0.5 * x);
+        let q = [h(0.0, 0.0), h(1.0, 0.0), h(1.0, 1.0), h(0.0, 1.0)];
+        assert!(quad_misfit(&q, h(0.5, 0.5)) < 1e-12);
+        // the affine centre (the corners' mean) is not the projective one
+        let mean = (q[0] + q[1] + q[2] + q[3]) / 4.0;
+        assert!(quad_misfit(&q, mean) > 1e-3);
+        // a unit square whose centre is off by 0.03: 0.03 * 4 / 3
+        let sq = [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(1.0, 0.0),
+            DVec2::new(1.0, 1.0),
+            DVec2::new(0.0, 1.0),
+        ];
+        assert!((quad_misfit(&sq, DVec2::new(0.53, 0.5)) - 0.04).abs() < 1e-12);
+        // degenerate, bow-tie and non-finite quads never pass
+        let line = [sq[0], sq[1], sq[1], sq[0]];
+        assert_eq!(quad_misfit(&line, sq[0]), f64::INFINITY);
+        let bow = [sq[0], sq[1], sq[3], sq[2]];
+        assert_eq!(quad_misfit(&bow, DVec2::splat(0.5)), f64::INFINITY);
+        let nan = [sq[0], sq[1], DVec2::NAN, sq[3]];
+        assert_eq!(quad_misfit(&nan, DVec2::splat(0.5)), f64::INFINITY);
+        assert_eq!(quad_misfit(&sq, DVec2::NAN), f64::INFINITY);
     }
 }

@@ -82,6 +82,39 @@ fn objects_fragment_close_to_supersampled() {
     assert!(e < 0.04, "fragment RMSE {e}");
 }
 
+#[test]
+fn curved_surfaces_split_where_their_quad_does_not_fit() {
+    let s = scene("objects.usda");
+    let (w, h) = (120, 80);
+    let (reference, _) = render(&s, &opts(w, h, Filter::Supersample(24)), None).unwrap();
+    let (split, st) = render(&s, &opts(w, h, Filter::Fragment), None).unwrap();
+    let one_quad = RenderOptions {
+        split_curved: false,
+        ..opts(w, h, Filter::Fragment)
+    };
+    let (kept, st1) = render(&s, &one_quad, None).unwrap();
+    all_plausible(&split, 1.0);
+    let (e, e1) = (rmse(&split, &reference, 0..h), rmse(&kept, &reference, 0..h));
+    eprintln!(
+        "objects 120x80: RMSE {e:.5} split ({} probes, {} pixels for curvature), {e1:.5} one quad",
+        st.rays.probe, st.pixels_curved
+    );
+    assert!(st.rays.probe > 0 && st.pixels_curved > 0);
+    assert!(st.pixels_curved <= st.pixels_subdivided);
+    assert_eq!((st1.rays.probe, st1.pixels_curved), (0, 0));
+    assert!(e < 0.85 * e1, "the split should lower the error: {e} vs {e1}");
+    // the uniform weighting keeps the method's one quad a pixel
+    let uniform = RenderOptions {
+        weighting: fragtex::Weighting::Uniform,
+        ..opts(w, h, Filter::Fragment)
+    };
+    let (_, su) = render(&s, &uniform, None).unwrap();
+    assert_eq!(su.rays.probe, 0);
+    // a plane's quads are exact: no probe ray at all
+    let (_, sh) = render(&scene("horizon.usda"), &opts(64, 48, Filter::Fragment), None).unwrap();
+    assert_eq!((sh.rays.probe, sh.pixels_curved), (0, 0));
+}
+
 /// Camera looking straight down at the globe's pole (its local +Z is world
 /// +Y); the seam meridian runs from the pole across the image.
 fn pole_view(s: &mut Scene) {

@@ -95,6 +95,11 @@ enum Cmd {
         /// Deepest 2x2 subdivision of pixels that are not one quad.
         #[arg(long, default_value_t = 3)]
         max_depth: u32,
+        /// Keep one quad a pixel on curved surfaces (the method as
+        /// published): no centre ray testing whether the quad fits, no split
+        /// where it misplaces more than delta of its area.
+        #[arg(long)]
+        no_curvature_split: bool,
         /// filter_footprint work budget per pixel quad (see the library docs).
         #[arg(long, default_value_t = fragtex_render::frame::DEFAULT_RENDER_BUDGET)]
         budget: u32,
@@ -374,6 +379,7 @@ fn run(cli: Cli) -> Result<(), String> {
             filter,
             weighting,
             camera,
+            no_curvature_split,
             light_samples,
             dome_samples,
             region,
@@ -431,6 +437,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 } else {
                     fragtex::Weighting::Projective
                 },
+                split_curved: !no_curvature_split,
             };
             let rows = opts.region.map_or(h, |r| r[3].saturating_sub(r[1]));
             let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
@@ -500,13 +507,14 @@ fn run(cli: Cli) -> Result<(), String> {
                     }
                 };
                 eprintln!(
-                    "fragtex: {}x{} {} in {:.3} s ({} corner + {} subdivision + {} sample + {} shadow{}{} rays, {} lookups, {:.1} fragments/lookup, {} pixels subdivided) -> {}",
+                    "fragtex: {}x{} {} in {:.3} s ({} corner + {} subdivision{} + {} sample + {} shadow{}{} rays, {} lookups, {:.1} fragments/lookup, {} pixels subdivided{}) -> {}",
                     img.width,
                     img.height,
                     st.filter,
                     st.time_s.total,
                     st.rays.corner,
                     st.rays.subdivision,
+                    more(st.rays.probe, "curvature probe"),
                     st.rays.sample,
                     st.rays.shadow,
                     more(st.rays.continuation, "continuation"),
@@ -514,6 +522,11 @@ fn run(cli: Cli) -> Result<(), String> {
                     st.lookups,
                     st.mean_fragments,
                     st.pixels_subdivided,
+                    if st.pixels_curved > 0 {
+                        format!(", {} of them for curvature", st.pixels_curved)
+                    } else {
+                        String::new()
+                    },
                     output.display()
                 );
             }

@@ -985,6 +985,26 @@ fn objects(
         }
         rows.push(r);
     }
+    // the projective weighting with one quad a pixel (no curvature split):
+    // what the split buys, side by side
+    let one_quad = RenderOptions {
+        split_curved: false,
+        ..method_options(w, h, Filter::Fragment, 0.05, Weighting::Projective, Some(o.threads))
+    };
+    let (img, st, frame, runs) = timed(&scene, &one_quad, o.min_time)?;
+    let mut r = blank_row("objects", "grid", "fragtex-one-quad", "delta=0.05".into(), 20.0);
+    r.threads = st.threads;
+    r.width = w;
+    r.height = h;
+    r.frame_s = frame;
+    r.runs = runs;
+    r.lookups_per_pixel = st.lookups as f64 / f64::from(w * h);
+    let r = judge.row(&img.pixels, r);
+    say(
+        o,
+        &format!("objects: fragtex-one-quad delta=0.05: {frame:.4} s, RMSE {:.5}", r.rmse_all),
+    );
+    rows.push(r);
     let dmin = o.deltas.iter().copied().fold(f64::INFINITY, f64::min);
     let conv = RenderOptions {
         budget: 16384,
@@ -1369,7 +1389,7 @@ pub fn markdown(o: &StudyOptions, study: &Study) -> String {
     if let Some(c) = &study.curved {
         let _ = writeln!(
             m,
-            "\n### Curved scene: quad approximation against fragment error\n\nConverged quad integral (δ = min, budget 16384) against the reference: RMSE **{:.5}** (the quad approximation and silhouette handling; no δ removes it).\n\n| δ | RMSE vs reference | RMSE vs converged quad integral (fragment error) |\n|---|---|---|",
+            "\n### Curved scene: quad approximation against fragment error\n\nConverged render (δ = min, budget 16384: the fragment cover converged, the curvature split at that δ) against the reference: RMSE **{:.5}** (what remains: silhouettes at the deepest subdivision, and quads that misplace less than δ of their area).\n\n| δ | RMSE vs reference | RMSE vs converged quad integral (fragment error) |\n|---|---|---|",
             c.quad_error
         );
         for (d, a, b) in &c.by_delta {
