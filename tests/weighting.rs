@@ -223,11 +223,13 @@ proptest! {
     }
 }
 
-/// The banded outline (one Green's-theorem pass over every band, the
-/// lines between bands taken once) and the bands looked up one by one by
-/// the descent integrate the same level-`g` means: they agree.
+/// The banded outline (one Green's-theorem pass over every band) and the
+/// descent mode (one descent weighting every piece by its exact screen
+/// area) agree within the weighting bound they both report; the outline's
+/// exact agreement with the bands looked up one by one is a unit test of
+/// `lookup::weighting`.
 #[test]
-fn banded_outline_matches_the_bands_one_by_one() {
+fn banded_outline_and_the_descent_agree_within_the_bound() {
     let t = common::photo(256, 256);
     let mut checked = 0;
     for j in [109u32, 110, 112, 118, 130, 160, 250] {
@@ -250,7 +252,7 @@ fn banded_outline_matches_the_bands_one_by_one() {
                 assert_eq!(a.weight_cells, d.weight_cells);
                 if a.family.is_some() && a.weight_cells > 1 && !a.coarsened && !d.coarsened {
                     assert!(
-                        (a.colour[0] - d.colour[0]).abs() < 2e-5,
+                        (a.colour[0] - d.colour[0]).abs() <= a.weight_error as f32 + 2e-5,
                         "({i}, {j}) delta {delta}: {a:?} {d:?}"
                     );
                     checked += 1;

@@ -1286,7 +1286,8 @@ impl Ctx<'_> {
                         m.prim == a.prim
                             && m.instance == a.instance
                             && m.chart.chart == a.chart.chart
-                            && quad_misfit(&st, self.unwrapped_centre(&a, &st, m)) <= self.opts.delta
+                            && quad_misfit(&st, self.unwrapped_centre(&a, &st, m))
+                                <= self.opts.delta
                     });
                     if fits {
                         return self.surface_quad(&a, &s, &st, p, c);
@@ -1325,7 +1326,12 @@ impl Ctx<'_> {
     /// affine mapping (a plane prim, or one mesh triangle), where the
     /// homography the corners fix is the part's true map to the texture.
     fn quad_is_exact(&self, hits: &[&Hit; 4]) -> bool {
-        match self.scene.prims.get(hits[0].prim as usize).map(|p| &p.shape) {
+        match self
+            .scene
+            .prims
+            .get(hits[0].prim as usize)
+            .map(|p| &p.shape)
+        {
             Some(Shape::Plane { .. }) => true,
             Some(Shape::Mesh(_)) => hits.iter().all(|h| h.element == hits[0].element),
             _ => false,
@@ -1338,7 +1344,10 @@ impl Ctx<'_> {
     fn textured(&self, prim: u32) -> bool {
         let p = self.scene.prims.get(prim as usize);
         p.is_some_and(|p| p.material.texture.is_some())
-            || self.surfaces.get(prim as usize).is_some_and(Option::is_some)
+            || self
+                .surfaces
+                .get(prim as usize)
+                .is_some_and(Option::is_some)
     }
 
     /// The centre hit's `st` in the branch of the part's unwrapped corners.

@@ -94,7 +94,10 @@ fn curved_surfaces_split_where_their_quad_does_not_fit() {
     };
     let (kept, st1) = render(&s, &one_quad, None).unwrap();
     all_plausible(&split, 1.0);
-    let (e, e1) = (rmse(&split, &reference, 0..h), rmse(&kept, &reference, 0..h));
+    let (e, e1) = (
+        rmse(&split, &reference, 0..h),
+        rmse(&kept, &reference, 0..h),
+    );
     eprintln!(
         "objects 120x80: RMSE {e:.5} split ({} probes, {} pixels for curvature), {e1:.5} one quad",
         st.rays.probe, st.pixels_curved
@@ -102,7 +105,10 @@ fn curved_surfaces_split_where_their_quad_does_not_fit() {
     assert!(st.rays.probe > 0 && st.pixels_curved > 0);
     assert!(st.pixels_curved <= st.pixels_subdivided);
     assert_eq!((st1.rays.probe, st1.pixels_curved), (0, 0));
-    assert!(e < 0.85 * e1, "the split should lower the error: {e} vs {e1}");
+    assert!(
+        e < 0.85 * e1,
+        "the split should lower the error: {e} vs {e1}"
+    );
     // the uniform weighting keeps the method's one quad a pixel
     let uniform = RenderOptions {
         weighting: fragtex::Weighting::Uniform,
@@ -111,7 +117,12 @@ fn curved_surfaces_split_where_their_quad_does_not_fit() {
     let (_, su) = render(&s, &uniform, None).unwrap();
     assert_eq!(su.rays.probe, 0);
     // a plane's quads are exact: no probe ray at all
-    let (_, sh) = render(&scene("horizon.usda"), &opts(64, 48, Filter::Fragment), None).unwrap();
+    let (_, sh) = render(
+        &scene("horizon.usda"),
+        &opts(64, 48, Filter::Fragment),
+        None,
+    )
+    .unwrap();
     assert_eq!((sh.rays.probe, sh.pixels_curved), (0, 0));
 }
 

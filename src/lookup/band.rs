@@ -6,77 +6,71 @@
 //! ([`Homography`]). Its image is where `λ = 1/ω` lies between `1/b_(i+1)`
 //! and `1/b_i`, and `λ` is **affine in the texture plane**: from
 //! `u = M p / (1 + w·p)`, `q = M⁻¹ u` gives `w·p = w·q / (1 - w·q)`, so
-//! `λ(u) = 1 - w·M⁻¹u = 1 - v·u` with `v = M⁻ᵀ w`. A square of the tree
-//! therefore knows from `λ` at its corners which bands it meets, and a piece
-//! of the footprint is cut into its bands by half-planes.
+//! `λ(u) = 1 - w·M⁻¹u = 1 - v·u` with `v = M⁻ᵀ w`, and the screen point of
+//! `u` is `p = M⁻¹ u / λ(u)`.
 //!
-//! Each band carries its weight `W_i` (screen area over texture-plane area,
-//! so `Σ W_i · area_i` is the pixel's screen area, 1): a square inside one
-//! band adds `mean · W_i · area`, exactly what that band's own lookup adds
-//! for it; a square that straddles a band line is descended to the stop
-//! level like the per-band lookups do, and its covered part is then split
-//! by the band lines. The sum is the bands' lookups at the quad's level, for
-//! one traversal of the tree instead of one per band.
+//! So the descent needs no band lines at all:
+//! - **a piece's weight is its screen area, exactly:** `H⁻¹` is a
+//!   homography, so it maps a convex piece of the footprint (straight
+//!   edges) to a convex polygon of the pixel square, whose area is the
+//!   piece's exact measure under the pixel's box filter. A square's mean
+//!   times that area is exact where the square is uniform (a leaf), and
+//!   elsewhere off by at most what the bands' own bound allows;
+//! - **a square is taken whole only where the weight varies as little as
+//!   across one band:** `λ`'s extremes over a rectangle are at opposite
+//!   corners, and a square whose `λ` varies by at most a band's factor
+//!   `b_(i+1) / b_i` has a weight (`∝ λ⁻³`) varying by at most the band's
+//!   `ρ`, so the module bound of [`crate::lookup::weighting`] holds for it
+//!   as for a square inside one band. Wider squares are descended to the
+//!   stop level, as the bands' own descents would.
 //!
 //! Coordinates: the footprint's local frame (texture units, origin at the
-//! quad's first corner), the frame [`Homography`] maps into.
+//! quad's first corner), the frame [`Homography`] maps into; screen areas in
+//! pixel units (the whole pixel is 1).
 
-use crate::lookup::weighting::{Homography, MAX_CELLS};
+use crate::lookup::weighting::Homography;
 use crate::polygon::{Poly, Pt, Rect};
 
-/// The bands of one pixel in the texture plane (local frame).
+/// A pixel's measure in the texture plane (local frame), for the descent.
 #[derive(Clone, Debug)]
 pub struct Bands {
     /// `λ(u) = 1 - v·u`, the reciprocal of `ω` at the pixel point mapping
     /// to `u`.
     v: [f64; 2],
-    /// The interior cuts `c_k = 1/b_k`, `k = 1 .. n-1`, decreasing: band
-    /// `i` is `c_(i+1) <= λ <= c_i` (band 0 has no upper cut, band `n-1` no
-    /// lower one, so nothing of the quad is lost to rounding at its ends).
-    cuts: [f64; MAX_CELLS as usize],
-    /// Band count `n`.
-    n: usize,
-    /// `W_i`: band `i`'s screen area over its area in the texture plane
-    /// (0 for a band with no area in either).
-    weights: [f64; MAX_CELLS as usize],
-    /// `Σ W_i · area_i`: the screen area the bands cover (1 up to rounding).
+    /// `M⁻¹`, row-major: the screen point of `u` is `M⁻¹ u / λ(u)`.
+    inv: [f64; 4],
+    /// Largest ratio of `λ` across a square taken whole: one band's.
+    ratio: f64,
+    /// The pixel's screen area the bands cover (1 up to rounding).
     pub total: f64,
 }
 
 impl Bands {
-    /// The bands between `bounds` (`ω` values, increasing, `n + 1` of them,
-    /// `n <= MAX_CELLS`), with `areas[i] = (screen, texture)`: band `i`'s
-    /// exact screen area and its image's area in the texture plane. `None`
-    /// where the map is not invertible or a weight is not finite.
-    pub fn new(hm: &Homography, bounds: &[f64], areas: &[(f64, f64)]) -> Option<Bands> {
-        let n = bounds.len().checked_sub(1)?;
-        if n == 0 || n > MAX_CELLS as usize || areas.len() != n {
-            return None;
-        }
+    /// The measure of `hm`, with squares taken whole where `λ` varies by at
+    /// most the largest ratio of neighbouring `bounds` (`ω` values,
+    /// increasing, at least two) and `total` the bands' summed screen area.
+    /// `None` where the map is not invertible or a value is not finite.
+    pub fn new(hm: &Homography, bounds: &[f64], total: f64) -> Option<Bands> {
+        let ratio = bounds
+            .windows(2)
+            .map(|w| w[1] / w[0])
+            .fold(f64::NAN, f64::max);
         let [a, b, d, e] = hm.m;
         let det = a * e - b * d;
         let [g, h] = hm.w;
         let v = [(g * e - h * d) / det, (h * a - g * b) / det];
-        if !(v[0].is_finite() && v[1].is_finite()) {
-            return None;
-        }
-        let mut bands = Bands {
+        let inv = [e / det, -b / det, -d / det, a / det];
+        let ok = v.iter().chain(&inv).all(|x| x.is_finite())
+            && ratio.is_finite()
+            && ratio >= 1.0
+            && total.is_finite()
+            && total > 0.0;
+        ok.then_some(Bands {
             v,
-            cuts: [0.0; MAX_CELLS as usize],
-            n,
-            weights: [0.0; MAX_CELLS as usize],
-            total: 0.0,
-        };
-        for (c, b) in bands.cuts.iter_mut().zip(&bounds[1..n]) {
-            *c = 1.0 / b;
-        }
-        for (i, &(s, area)) in areas.iter().enumerate() {
-            if s > 0.0 && area > 0.0 {
-                bands.weights[i] = s / area;
-                bands.total += s;
-            }
-        }
-        (bands.total > 0.0 && bands.weights.iter().all(|w| w.is_finite())).then_some(bands)
+            inv,
+            ratio,
+            total,
+        })
     }
 
     /// `λ` at a texture-plane point.
@@ -85,16 +79,18 @@ impl Bands {
         1.0 - (self.v[0] * u[0] + self.v[1] * u[1])
     }
 
-    /// The band holding a point where `λ` has value `l`.
+    /// The screen point (pixel units) a texture-plane point comes from.
     #[inline]
-    fn index(&self, l: f64) -> usize {
-        self.cuts[..self.n - 1].iter().filter(|&&c| l <= c).count()
+    pub fn screen(&self, u: Pt) -> Pt {
+        let l = self.lambda(u);
+        let [a, b, c, d] = self.inv;
+        [(a * u[0] + b * u[1]) / l, (c * u[0] + d * u[1]) / l]
     }
 
-    /// The first and last band a rectangle meets (`λ` is affine: its
-    /// extremes are at opposite corners).
+    /// Whether the weight varies across `r` by more than across one band
+    /// (then a square there is not taken whole above the stop level).
     #[inline]
-    pub fn span(&self, r: &Rect) -> (usize, usize) {
+    pub fn too_wide(&self, r: &Rect) -> bool {
         let hi = self.lambda([
             if self.v[0] > 0.0 { r.x0 } else { r.x1 },
             if self.v[1] > 0.0 { r.y0 } else { r.y1 },
@@ -103,31 +99,17 @@ impl Bands {
             if self.v[0] > 0.0 { r.x1 } else { r.x0 },
             if self.v[1] > 0.0 { r.y1 } else { r.y0 },
         ]);
-        (self.index(hi), self.index(lo))
+        // also true for NaN and for lo <= 0 (outside the pixel's image)
+        !(hi <= self.ratio * lo && lo > 0.0)
     }
 
-    /// `W_i`.
-    #[inline]
-    pub fn weight(&self, i: usize) -> f64 {
-        self.weights[i]
-    }
-
-    /// `Σ_i W_i · area(polys ∩ band i)` over bands `lo ..= hi`, the only
-    /// ones the convex pieces meet: each piece is cut along the band lines
-    /// in turn, band `i` taking what lies on its side of cut `c_(i+1)`.
-    pub fn weighted_area(&self, polys: &[Poly], lo: usize, hi: usize) -> f64 {
-        let mut sum = 0.0;
-        for p in polys {
-            let mut rest = *p;
-            for i in lo..hi {
-                let c = self.cuts[i];
-                let piece = rest.clip_side(|u| self.lambda(u) - c);
-                sum += self.weights[i] * piece.signed_area().max(0.0);
-                rest = rest.clip_side(|u| c - self.lambda(u));
-            }
-            sum += self.weights[hi] * rest.signed_area().max(0.0);
-        }
-        sum
+    /// The exact screen area of convex pieces of the footprint: each mapped
+    /// vertex by vertex to the pixel square (see the module documentation).
+    pub fn screen_area(&self, polys: &[Poly]) -> f64 {
+        polys
+            .iter()
+            .map(|p| p.map(|u| self.screen(u)).signed_area().abs())
+            .sum()
     }
 }
 
@@ -141,65 +123,66 @@ mod tests {
     }
 
     #[test]
-    fn lambda_is_the_reciprocal_of_omega_on_the_image() {
+    fn lambda_is_the_reciprocal_of_omega_and_screen_inverts_the_map() {
         let hm = hm();
-        // no area: no bands
-        assert!(Bands::new(&hm, &[1.0, 2.0], &[(1.0, 0.0)]).is_none());
-        let sq = Poly::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
-        let quad = sq.map(|p| hm.map(p));
-        let (lo, hi) = (
-            hm.omega([0.0, 0.0]),
-            hm.omega([1.0, 1.0]).max(hm.omega([0.0, 1.0])),
-        );
-        let b = Bands::new(&hm, &[lo, hi], &[(1.0, quad.signed_area())]).unwrap();
-        for p in [[0.2, 0.3], [0.9, 0.1], [0.5, 0.95], [1.0, 1.0]] {
-            let l = b.lambda(hm.map(p));
-            assert!((l * hm.omega(p) - 1.0).abs() < 1e-12, "{p:?}: {l}");
+        let b = Bands::new(&hm, &[1.0, 2.0], 1.0).unwrap();
+        for p in [[0.2, 0.3], [0.9, 0.1], [0.5, 0.95], [1.0, 1.0], [0.0, 0.0]] {
+            let u = hm.map(p);
+            assert!((b.lambda(u) * hm.omega(p) - 1.0).abs() < 1e-12, "{p:?}");
+            let q = b.screen(u);
+            assert!((q[0] - p[0]).abs() < 1e-12 && (q[1] - p[1]).abs() < 1e-12);
         }
+        // no finite ratio or no area: none
+        assert!(Bands::new(&hm, &[1.0], 1.0).is_none());
+        assert!(Bands::new(&hm, &[1.0, 2.0], 0.0).is_none());
     }
 
     #[test]
-    fn weighted_areas_add_up_to_the_screen_area() {
+    fn screen_areas_are_exact_for_any_convex_piece() {
         let hm = hm();
+        let b = Bands::new(&hm, &[1.0, 1.5, 2.0], 1.0).unwrap();
         let sq = Poly::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
         let quad = sq.map(|p| hm.map(p));
-        let (lo, hi) = (1.0, hm.omega([1.0, 1.0]));
-        let n = 5;
-        let bounds: Vec<f64> = (0..=n)
-            .map(|i| lo * (hi / lo).powf(f64::from(i) / f64::from(n)))
-            .collect();
-        // screen areas of the bands: ω is linear in y here (g = 0)
-        assert!(hm.w[0].abs() < 1e-12);
-        let screen: Vec<f64> = bounds
-            .windows(2)
-            .map(|w| (w[1] - w[0]) / (hi - lo))
-            .collect();
-        // g = 0: a screen row maps to a texture row, so band i's image is
-        // the trapezoid between the images of its two level lines
-        let y_of = |w: f64| hm.map([0.0, (w - 1.0) / hm.w[1]])[1];
-        let areas: Vec<(f64, f64)> = (0..n as usize)
-            .map(|i| {
-                let (y0, y1) = (y_of(bounds[i]), y_of(bounds[i + 1]));
-                let piece = quad.clip_half(1, y0, true).clip_half(1, y1, false);
-                (screen[i], piece.signed_area())
-            })
-            .collect();
-        let b = Bands::new(&hm, &bounds, &areas).unwrap();
-        assert!((b.total - 1.0).abs() < 1e-12);
-        let whole = b.weighted_area(&[quad], 0, n as usize - 1);
-        assert!((whole - 1.0).abs() < 1e-12, "{whole}");
-        // the quad's bounding box meets every band
-        let r = Rect::bounding(quad.points());
-        assert_eq!(b.span(&r), (0, n as usize - 1));
-        // weights grow away from corner a, as the pixel's density does
-        assert!((1..n as usize).all(|i| b.weight(i) > b.weight(i - 1)));
-        // a small square near corner a lies in band 0 only
-        let r = Rect {
+        assert!((b.screen_area(&[quad]) - 1.0).abs() < 1e-12);
+        // pieces of the pixel square, mapped to the texture plane, come back
+        // with their screen areas, however the perspective stretches them
+        let tri = Poly::new(&[[0.1, 0.2], [0.9, 0.4], [0.3, 0.95]]);
+        let strip = sq.clip_half(1, 0.7, true).clip_half(1, 0.8, false);
+        for piece in [tri, strip] {
+            let want = piece.signed_area().abs();
+            let got = b.screen_area(&[piece.map(|p| hm.map(p))]);
+            assert!(
+                (got - want).abs() < 1e-12 * want.max(1.0),
+                "{got} vs {want}"
+            );
+        }
+        // their texture-plane areas are not the screen ones
+        let far = strip.map(|p| hm.map(p)).signed_area().abs();
+        assert!((far - strip.signed_area().abs()).abs() > 0.01);
+    }
+
+    #[test]
+    fn squares_wider_than_a_band_are_too_wide() {
+        let hm = hm();
+        // bands of ω ratio 1.1
+        let b = Bands::new(&hm, &[1.0, 1.1, 1.21], 1.0).unwrap();
+        let sq = Poly::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+        let quad = sq.map(|p| hm.map(p));
+        assert!(b.too_wide(&Rect::bounding(quad.points())));
+        let small = Rect {
             x0: 0.4,
             y0: 0.01,
             x1: 0.41,
             y1: 0.02,
         };
-        assert_eq!(b.span(&r), (0, 0));
+        assert!(!b.too_wide(&small));
+        // a rectangle reaching past the vanishing line (λ <= 0) is too wide
+        let past = Rect {
+            x0: 0.0,
+            y0: 0.0,
+            x1: 1.0,
+            y1: 1e6,
+        };
+        assert!(b.too_wide(&past));
     }
 }

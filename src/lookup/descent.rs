@@ -116,9 +116,10 @@ pub struct Descent<'a> {
     pub cap: u32,
     /// Multiplier of this piece (clamp squash).
     pub weight: f64,
-    /// The projective weighting's bands ([`crate::lookup::band`]): a square
-    /// is taken whole only inside one band, and its covered area counts
-    /// with its bands' weights. Only on a tiled plane (repeat and mirror).
+    /// The projective weighting's measure ([`crate::lookup::band`]): a
+    /// square is taken whole only where the weight varies as little as
+    /// across one band, and its covered part counts with its exact screen
+    /// area. Only on a tiled plane (repeat and mirror).
     pub bands: Option<&'a Bands>,
 }
 
@@ -249,23 +250,21 @@ impl Descent<'_> {
         acc.fragments = acc.fragments.saturating_add(1);
     }
 
-    /// Which bands the covered parts meet: `None` without bands or inside
-    /// one band (a square there may be taken whole when fully covered).
+    /// Whether the weight varies across the covered parts by more than
+    /// across one band (never without bands): then a fully covered square
+    /// is descended, not taken whole.
     #[inline]
-    fn straddles(&self, parts: &Parts) -> Option<(usize, usize)> {
-        let span = self.bands?.span(&parts.bbox);
-        (span.0 != span.1).then_some(span)
+    fn straddles(&self, parts: &Parts) -> bool {
+        self.bands.is_some_and(|b| b.too_wide(&parts.bbox))
     }
 
-    /// The covered area a square adds: with bands, each band's part times
-    /// its weight.
+    /// The covered area a square adds: with bands, its exact screen area.
     #[inline]
     fn covered(&self, parts: &Parts) -> f64 {
-        let Some(b) = self.bands else {
-            return parts.area;
-        };
-        let (lo, hi) = b.span(&parts.bbox);
-        b.weighted_area(&parts.polys[..parts.count], lo, hi)
+        match self.bands {
+            None => parts.area,
+            Some(b) => b.screen_area(&parts.polys[..parts.count]),
+        }
     }
 
     /// A square of level `j <= 0` with lower corner `(x0, y0)` (local), side
@@ -286,7 +285,7 @@ impl Descent<'_> {
         if a <= 0.0 {
             return;
         }
-        let full = a >= r.area() * (1.0 - 1e-12) && self.straddles(parts).is_none();
+        let full = a >= r.area() * (1.0 - 1e-12) && !self.straddles(parts);
         let capped = acc.visited >= self.cap;
         acc.capped |= capped && j < self.stop && !full;
         if j >= self.stop || full || capped {
@@ -338,7 +337,7 @@ impl Descent<'_> {
     fn node(&self, node: NodeRef, r: Rect, place: &TilePlace, parts: &Parts, acc: &mut Accum) {
         let a = parts.area;
         let nd = self.tree.node(node.index);
-        let full = a >= r.area() * (1.0 - 1e-12) && self.straddles(parts).is_none();
+        let full = a >= r.area() * (1.0 - 1e-12) && !self.straddles(parts);
         let at_stop = i32::from(node.level) >= self.stop;
         let capped = acc.visited >= self.cap;
         if nd.is_leaf() || at_stop || full || capped {

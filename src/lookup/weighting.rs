@@ -76,13 +76,14 @@
 //! # One pass for all bands
 //! The bands' sum needs no lookup a band. Where the texture has prefix
 //! tables for the level and the outline suits the quad, one outline pass
-//! integrates every band (`banded_outline`). Where the bands would
-//! descend, one descent of the tree does (`banded_descent`,
-//! [`crate::lookup::band`]): a square inside one band counts with that
-//! band's weight, a square straddling a band line is descended like the
-//! bands' own descents would, and a terminal square's covered part is cut
-//! along the band lines. Both give the bands' own lookups' sum at the
-//! quad's level. Elsewhere (clamp and black wraps, bilinear magnification,
+//! integrates every band (`banded_outline`), giving the bands' own lookups'
+//! sum at the quad's level. Where the bands would descend, one descent of
+//! the tree does (`banded_descent`, [`crate::lookup::band`]): each piece a
+//! square adds counts with its exact screen area (the inverse homography
+//! maps it to a polygon of the pixel square), and a square is taken whole
+//! only where the weight varies across it as little as across one band, so
+//! the bound above holds for it; a uniform square (a leaf) is exact
+//! whatever its size. Elsewhere (clamp and black wraps, bilinear magnification,
 //! the strips mode, bands whose own outlines are cheaper, thin bands whose
 //! own budget would cut them finer than the quad) the bands are looked up
 //! one by one, each in its own frame.
@@ -540,9 +541,13 @@ fn banded_outline(
     })
 }
 
-/// The bands' sum `Σ_i W_i ∫∫_(B_i) f_g` in one descent of the tree
-/// ([`crate::lookup::band`]): the number the bands' own descents at the
-/// quad's level give, for one traversal. `None` where it does not apply
+/// The pixel's measure in one descent of the tree at the quad's level
+/// ([`crate::lookup::band`]): every piece a square adds weighted by its
+/// exact screen area, squares taken whole only where the weight varies as
+/// little as across one band. Within the bands' bound of the exact
+/// weighted integral, as the bands' own descents are (closer: their
+/// pieces carry their band's mean weight), for one traversal and no cut
+/// along the band lines. `None` where it does not apply
 /// (clamp or black wrap, bilinear magnification, the strips mode, a band
 /// whose own lookup would stop at another level or take its own outline)
 /// or where
@@ -611,7 +616,8 @@ fn banded_descent(
             return None;
         }
     }
-    let bands = Bands::new(hm, bounds, &areas[..n])?;
+    let total: f64 = areas[..n].iter().map(|a| a.0).sum();
+    let bands = Bands::new(hm, bounds, total)?;
     let mut out = Filtered::start(fp, k, depth);
     let uniform = FilterOptions {
         weighting: Weighting::Uniform,
@@ -669,12 +675,53 @@ mod tests {
         ]
     }
 
-    /// The joint descent ([`banded_descent`]) integrates every band's
-    /// level-`g` squares as the bands' own descents do ([`bands_one_by_one`]):
-    /// the same colour to f32 rounding, on a texture with uniform squares and
-    /// one of texels, for quads from the horizon to the foreground.
+    /// The pixel's exact box-filtered value over texels `f` (64 x 64,
+    /// repeated): every texel square clipped against the quad, mapped back
+    /// to the pixel square by the inverse homography (`p = M⁻¹ u / λ(u)`,
+    /// written out here on its own) and weighted by its screen area.
+    fn exact_pixel(q: &Quad, hm: &Homography, f: &[f32]) -> f64 {
+        let [a, b, d, e] = hm.m;
+        let det = a * e - b * d;
+        let [g, h] = hm.w;
+        let to_screen = |u: Pt| {
+            let u = [u[0] - q[0][0], u[1] - q[0][1]];
+            let (x, y) = ((e * u[0] - b * u[1]) / det, (a * u[1] - d * u[0]) / det);
+            let l = 1.0 - g * x - h * y;
+            [x / l, y / l]
+        };
+        let poly = Poly::new(q);
+        let bb = Rect::bounding(q);
+        let (mut sum, mut area) = (0.0, 0.0);
+        for j in (bb.y0 * 64.0).floor() as i64..=(bb.y1 * 64.0).floor() as i64 {
+            for i in (bb.x0 * 64.0).floor() as i64..=(bb.x1 * 64.0).floor() as i64 {
+                let r = Rect {
+                    x0: i as f64 / 64.0,
+                    y0: j as f64 / 64.0,
+                    x1: (i + 1) as f64 / 64.0,
+                    y1: (j + 1) as f64 / 64.0,
+                };
+                let c = poly.clip_rect(&r);
+                if c.len < 3 {
+                    continue;
+                }
+                let s = c.map(to_screen).signed_area().abs();
+                sum += s * f64::from(f[(j.rem_euclid(64) * 64 + i.rem_euclid(64)) as usize]);
+                area += s;
+            }
+        }
+        assert!((area - 1.0).abs() < 1e-9, "screen areas add up to {area}");
+        sum
+    }
+
+    /// The joint descent ([`banded_descent`]) and the bands one by one
+    /// ([`bands_one_by_one`]) both stay within the weighting bound of the
+    /// pixel's exact value where the cover is exact (the stop level at the
+    /// texels), the joint descent closer (its pieces carry their exact
+    /// screen areas); on a texture with uniform squares and one of texels,
+    /// for quads from the horizon to the foreground. Where the budget binds
+    /// the joint descent declines as the bands' own budgets require.
     #[test]
-    fn banded_descent_matches_the_bands_one_by_one() {
+    fn banded_descent_is_within_the_bound_of_the_exact_pixel() {
         let checker: Vec<f32> = (0..64 * 64u32)
             .map(|i| (((i % 64) / 8 + (i / 64) / 8) % 2) as f32)
             .collect();
@@ -682,9 +729,10 @@ mod tests {
             .map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0)
             .collect();
         let (mut compared, mut weighted, mut declined) = (0, 0, 0);
+        let (mut sq_joint, mut sq_bands) = (0.0, 0.0);
         for texels in [checker, noise] {
             let t = build_texture(
-                &Texels::from_linear_premultiplied(texels, 64, 64, 1).unwrap(),
+                &Texels::from_linear_premultiplied(texels.clone(), 64, 64, 1).unwrap(),
                 None,
             )
             .unwrap();
@@ -700,52 +748,116 @@ mod tests {
                     let a = q[0];
                     let hm =
                         Homography::from_square(&q.map(|p| [p[0] - a[0], p[1] - a[1]])).unwrap();
+                    let exact = exact_pixel(&q, &hm, &texels);
                     let (lo, hi) = omega_range(&hm);
-                    let n = 6;
-                    let bounds: Vec<f64> = (0..=n)
-                        .map(|k| lo * (hi / lo).powf(f64::from(k) / f64::from(n)))
-                        .collect();
-                    // the descent mode: the adaptive one may leave textured
-                    // bands to their own outlines
-                    // A budget that never binds: the same sum. And one
-                    // that coarsens the quad: where its thinnest bands'
-                    // budget floor would cut them finer, the joint descent
-                    // declines (tested below); elsewhere the same sum.
-                    for (delta, budget) in [(0.05, 1 << 20), (0.01, 1 << 20), (0.01, 96)] {
-                        let o = FilterOptions {
-                            mode: Mode::Descent,
-                            budget,
-                            ..FilterOptions::default()
-                        };
-                        let b = bands_one_by_one(&fp, &hm, &bounds, &t, delta, &o).unwrap();
-                        let Some(d) = banded_descent(&fp, &hm, &bounds, &t, delta, &o) else {
-                            assert!(budget < 1 << 20, "({i}, {j}): declined");
-                            declined += 1;
-                            continue;
-                        };
-                        assert_eq!(d.coarsened, b.coarsened);
-                        assert!(budget < 1 << 20 || !d.coarsened);
-                        assert!(
-                            (d.colour[0] - b.colour[0]).abs() < 2e-6,
-                            "({i}, {j}) delta {delta}: {:?} {:?}",
-                            d.colour,
-                            b.colour
-                        );
-                        let u = filter_normalised(&fp, &t, delta, &o);
-                        weighted += usize::from((u.colour[0] - d.colour[0]).abs() > 1e-4);
-                        compared += 1;
+                    for n in [6u32, 24] {
+                        let bounds: Vec<f64> = (0..=n)
+                            .map(|k| lo * (hi / lo).powf(f64::from(k) / f64::from(n)))
+                            .collect();
+                        let bound = weight_error((hi / lo).powf(3.0 / f64::from(n)));
+                        // the descent mode (the adaptive one may leave
+                        // textured bands to their own outlines); a budget
+                        // that never binds, and one that coarsens the quad
+                        for (delta, budget) in [(1e-3, 1 << 24), (0.05, 1 << 20), (0.01, 96)] {
+                            let o = FilterOptions {
+                                mode: Mode::Descent,
+                                budget,
+                                ..FilterOptions::default()
+                            };
+                            let b = bands_one_by_one(&fp, &hm, &bounds, &t, delta, &o).unwrap();
+                            let Some(d) = banded_descent(&fp, &hm, &bounds, &t, delta, &o) else {
+                                assert!(budget < 1 << 20, "({i}, {j}): declined");
+                                declined += 1;
+                                continue;
+                            };
+                            assert_eq!(d.coarsened, b.coarsened);
+                            assert!(budget < 1 << 20 || !d.coarsened);
+                            let (ed, eb) = (
+                                (f64::from(d.colour[0]) - exact).abs(),
+                                (f64::from(b.colour[0]) - exact).abs(),
+                            );
+                            if delta == 1e-3 {
+                                // the cover is exact: only the weighting's error
+                                for (what, err) in [("joint", ed), ("one by one", eb)] {
+                                    assert!(
+                                        err <= bound + 2e-6,
+                                        "({i}, {j}) n {n}: {what} off by {err}, bound {bound}"
+                                    );
+                                }
+                                sq_joint += ed * ed;
+                                sq_bands += eb * eb;
+                            }
+                            let u = filter_normalised(&fp, &t, delta, &o);
+                            weighted += usize::from((u.colour[0] - d.colour[0]).abs() > 1e-4);
+                            compared += 1;
+                        }
                     }
                 }
             }
         }
-        assert_eq!(compared + declined, 96);
+        assert_eq!(compared + declined, 192);
         // the weighting shows: most of these are not the uniform mean
         assert!(
-            weighted >= 50,
+            weighted >= 100,
             "{weighted} of {compared} differ from uniform"
         );
         // the small budget's decision is exercised
-        assert!(declined >= 4, "only {declined} declined");
+        assert!(declined >= 8, "only {declined} declined");
+        // exact screen areas beat the bands' mean weights
+        assert!(
+            sq_joint < 0.1 * sq_bands,
+            "joint {sq_joint:e} vs one by one {sq_bands:e}"
+        );
+    }
+
+    /// The banded outline (one Green's-theorem pass over every band, the
+    /// lines between bands taken once) and the bands looked up one by one
+    /// by the descent integrate the same level-`g` means: they agree.
+    #[test]
+    fn banded_outline_matches_the_bands_one_by_one() {
+        let noise: Vec<f32> = (0..256 * 256u32)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0)
+            .collect();
+        let t = build_texture(
+            &Texels::from_linear_premultiplied(noise, 256, 256, 1).unwrap(),
+            None,
+        )
+        .unwrap();
+        assert!(t.prefix_tables().is_some());
+        let mut checked = 0;
+        for (j, s0, t0) in [(1.0, 0.3, 0.1), (2.5, 0.7, 0.2), (7.0, 0.0, 0.0)] {
+            for i in [0.0, 3.5, 16.0, 39.0] {
+                let q = ground(i, j, s0, t0);
+                let fp = Footprint::new(&q).unwrap();
+                let hm = Homography::from_square(&local(&q)).unwrap();
+                let (lo, hi) = omega_range(&hm);
+                for (n, delta) in [(6u32, 0.05), (17, 0.05), (6, 0.01)] {
+                    let bounds: Vec<f64> = (0..=n)
+                        .map(|k| lo * (hi / lo).powf(f64::from(k) / f64::from(n)))
+                        .collect();
+                    let o = FilterOptions::default();
+                    let Some(a) = banded_outline(&fp, &hm, &bounds, &t, delta, &o) else {
+                        continue;
+                    };
+                    let d = FilterOptions {
+                        mode: Mode::Descent,
+                        ..o
+                    };
+                    let b = bands_one_by_one(&fp, &hm, &bounds, &t, delta, &d).unwrap();
+                    if a.coarsened || b.coarsened {
+                        // a binding budget: the bands' own budget floors
+                        // may cut them at other levels
+                        continue;
+                    }
+                    assert!(
+                        (a.colour[0] - b.colour[0]).abs() < 2e-5,
+                        "({i}, {j}) n {n} delta {delta}: {a:?} {b:?}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked >= 10, "only {checked} banded outlines compared");
     }
 
     fn local(q: &Quad) -> [Pt; 4] {

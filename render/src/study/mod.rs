@@ -989,10 +989,23 @@ fn objects(
     // what the split buys, side by side
     let one_quad = RenderOptions {
         split_curved: false,
-        ..method_options(w, h, Filter::Fragment, 0.05, Weighting::Projective, Some(o.threads))
+        ..method_options(
+            w,
+            h,
+            Filter::Fragment,
+            0.05,
+            Weighting::Projective,
+            Some(o.threads),
+        )
     };
     let (img, st, frame, runs) = timed(&scene, &one_quad, o.min_time)?;
-    let mut r = blank_row("objects", "grid", "fragtex-one-quad", "delta=0.05".into(), 20.0);
+    let mut r = blank_row(
+        "objects",
+        "grid",
+        "fragtex-one-quad",
+        "delta=0.05".into(),
+        20.0,
+    );
     r.threads = st.threads;
     r.width = w;
     r.height = h;
@@ -1002,7 +1015,10 @@ fn objects(
     let r = judge.row(&img.pixels, r);
     say(
         o,
-        &format!("objects: fragtex-one-quad delta=0.05: {frame:.4} s, RMSE {:.5}", r.rmse_all),
+        &format!(
+            "objects: fragtex-one-quad delta=0.05: {frame:.4} s, RMSE {:.5}",
+            r.rmse_all
+        ),
     );
     rows.push(r);
     let dmin = o.deltas.iter().copied().fold(f64::INFINITY, f64::min);
