@@ -13,7 +13,14 @@ from __future__ import annotations
 
 from typing import Any
 
-_SUMMED = ("lookups", "fragments", "pixels", "pixels_subdivided", "lookup_fallbacks")
+_SUMMED = (
+    "lookups",
+    "fragments",
+    "pixels",
+    "pixels_subdivided",
+    "pixels_curved",
+    "lookup_fallbacks",
+)
 
 
 def merge_frame(tiles: list[dict[str, Any]], width: int, height: int) -> dict[str, Any]:

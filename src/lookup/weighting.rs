@@ -104,7 +104,7 @@ use crate::lookup::filter::{FilterOptions, Filtered, Magnification, Mode, filter
 use crate::lookup::level::{estimated_error, level_within_budget, split_level};
 use crate::lookup::outline::{self, Outline};
 use crate::lookup::quad::{DEGENERATE_AREA, Footprint, Kind, Quad};
-use crate::polygon::{Poly, Pt, Rect, signed_area};
+use crate::polygon::{Poly, Pt, Rect, perimeter, signed_area};
 use crate::texture::Texture;
 
 /// Which measure a lookup averages the texture under.
@@ -470,6 +470,15 @@ fn banded_outline(
         let image = b.map(|p| hm.map(p));
         let area = image.signed_area().abs();
         if b.len < 3 || !(a > 0.0 && area > 0.0 && area.is_finite()) {
+            return None;
+        }
+        // A band narrower than the outline's precision floor (the uniform
+        // outline's `MIN_EXTENT`) goes to the descent: its edges integrate
+        // prefix sums whose rounding is that of the table values, not of the
+        // band, and divided by its tiny area left the texels' range (a band
+        // 4e-8 wide at a quad's collapsed edge read 1.0018:
+        // fuzz/regressions/filter_extreme/collapsed-edge-band).
+        if 2.0 * area < outline::MIN_EXTENT * perimeter(image.points()) {
             return None;
         }
         bands.push((b, a / area));
