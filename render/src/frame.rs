@@ -1306,8 +1306,8 @@ impl Ctx<'_> {
             }
             let m = self.trace(x + hs, y + hs, Kind::Subdivision, depth + 1, c);
             // the part's centre and its four corners (traced already), weighted
-            // 1/2 and 1/8 each: a silhouette's coverage to about a quarter
-            // of the error of the centre alone, for no extra ray
+            // 1/2 and 1/8 each, for no extra ray: on the objects scene the
+            // silhouettes' RMSE went from 0.00150 (centre alone) to 0.00109
             let centre = self.point_sample(m, x + hs, y + hs, false, layer, depth + 1, c);
             let mut out = centre.map(|v| 0.5 * v);
             for (k, (cx, cy)) in p.corners().into_iter().enumerate() {
