@@ -1304,16 +1304,20 @@ impl Ctx<'_> {
             if depth == 0 && layer == 0 {
                 c.subdivided += 1;
             }
-            let m = self.trace(x + hs, y + hs, Kind::Subdivision, depth + 1, c);
-            // the part's centre and its four corners (traced already), weighted
-            // 1/2 and 1/8 each, for no extra ray: on the objects scene the
-            // silhouettes' RMSE went from 0.00150 (centre alone) to 0.00109
-            let centre = self.point_sample(m, x + hs, y + hs, false, layer, depth + 1, c);
-            let mut out = centre.map(|v| 0.5 * v);
-            for (k, (cx, cy)) in p.corners().into_iter().enumerate() {
-                let v = self.point_sample(s[k], cx, cy, false, layer, depth + 1, c);
+            // four samples on the part's 2 x 2 grid, not its centre alone:
+            // an edge anywhere but on that grid's own lines is seen at the
+            // resolution of one more level, and an edge on the part's
+            // boundary or midlines (geometry aligned with the pixels) is
+            // still exact, which the corner samples are not (they lie on
+            // it). On the objects scene the silhouettes' RMSE went from
+            // 0.00150 (centre alone) to 0.00105, one quad a pixel.
+            let q = 0.5 * hs;
+            let mut out = [0.0; 4];
+            for (dx, dy) in [(q, q), (hs + q, q), (q, hs + q), (hs + q, hs + q)] {
+                let m = self.trace(x + dx, y + dy, Kind::Subdivision, depth + 1, c);
+                let v = self.point_sample(m, x + dx, y + dy, false, layer, depth + 1, c);
                 for (o, v) in out.iter_mut().zip(v) {
-                    *o += 0.125 * v;
+                    *o += 0.25 * v;
                 }
             }
             return out;
