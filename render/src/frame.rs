@@ -8,8 +8,8 @@
 //! lookup over it. Any other pixel (silhouettes, misses, seams that don't
 //! unwrap, poles) is split 2 x 2 with 5 more corner rays, recursively to
 //! [`RenderOptions::max_depth`]; parts are weighted by screen area. A part
-//! still mixed at the bottom is its centre sample (weight 1/2) and its four
-//! corner samples (1/8 each), point lookups. On a curved surface (not a
+//! still mixed at the bottom is the mean of four point samples on its 2 x 2
+//! grid (at the quarters' centres). On a curved surface (not a
 //! plane, not one mesh triangle) the projective weighting's homography is
 //! only the first-order model of a part's map, so a part there first traces
 //! its centre ray: where the quad misplaces more than δ of its area
