@@ -958,14 +958,10 @@ fn objects(
         bands: None,
         channels: 3,
     };
-    let mut frag_imgs = Vec::new();
-    for (fam, setting, effort, filter, delta, weighting) in renderer_methods(o) {
-        let (img, st, frame, runs) = timed(
-            &scene,
-            &method_options(w, h, filter, delta, weighting, Some(o.threads)),
-            o.min_time,
-        )?;
-        let mut r = blank_row("objects", "grid", fam, setting.clone(), effort);
+    // one timed, judged row of the objects table, and its image
+    let judged = |fam: &str, setting: &str, effort: f64, opts: &RenderOptions| {
+        let (img, st, frame, runs) = timed(&scene, opts, o.min_time)?;
+        let mut r = blank_row("objects", "grid", fam, setting.to_string(), effort);
         r.threads = st.threads;
         r.width = w;
         r.height = h;
@@ -980,6 +976,12 @@ fn objects(
                 r.rmse_all
             ),
         );
+        Ok::<_, String>((r, img))
+    };
+    let mut frag_imgs = Vec::new();
+    for (fam, setting, effort, filter, delta, weighting) in renderer_methods(o) {
+        let opts = method_options(w, h, filter, delta, weighting, Some(o.threads));
+        let (r, img) = judged(fam, &setting, effort, &opts)?;
         if fam == "fragtex" {
             frag_imgs.push((delta, img));
         }
@@ -998,29 +1000,7 @@ fn objects(
             Some(o.threads),
         )
     };
-    let (img, st, frame, runs) = timed(&scene, &one_quad, o.min_time)?;
-    let mut r = blank_row(
-        "objects",
-        "grid",
-        "fragtex-one-quad",
-        "delta=0.05".into(),
-        20.0,
-    );
-    r.threads = st.threads;
-    r.width = w;
-    r.height = h;
-    r.frame_s = frame;
-    r.runs = runs;
-    r.lookups_per_pixel = st.lookups as f64 / f64::from(w * h);
-    let r = judge.row(&img.pixels, r);
-    say(
-        o,
-        &format!(
-            "objects: fragtex-one-quad delta=0.05: {frame:.4} s, RMSE {:.5}",
-            r.rmse_all
-        ),
-    );
-    rows.push(r);
+    rows.push(judged("fragtex-one-quad", "delta=0.05", 20.0, &one_quad)?.0);
     let dmin = o.deltas.iter().copied().fold(f64::INFINITY, f64::min);
     let conv = RenderOptions {
         budget: 16384,
