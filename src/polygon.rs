@@ -88,10 +88,16 @@ pub struct Poly {
 }
 
 impl Poly {
+    /// No vertices.
+    pub const EMPTY: Poly = Poly {
+        len: 0,
+        pts: [[0.0; 2]; MAX_CLIPPED],
+    };
+
     pub fn new(pts: &[Pt]) -> Poly {
         let mut p = Poly {
             len: pts.len().min(MAX_CLIPPED),
-            pts: [[0.0; 2]; MAX_CLIPPED],
+            ..Poly::EMPTY
         };
         p.pts[..p.len].copy_from_slice(&pts[..p.len]);
         p
@@ -143,18 +149,24 @@ impl Poly {
     }
 
     fn clip_axis(&self, axis: usize, v: f64, keep_above: bool) -> Poly {
-        let mut out = Poly {
-            len: 0,
-            pts: [[0.0; 2]; MAX_CLIPPED],
-        };
+        let mut out = Poly::EMPTY;
         self.clip_axis_into(&mut out, axis, v, keep_above);
         out
     }
 
-    /// The polygon clipped to a rectangle (Sutherland–Hodgman); passes whose
-    /// line the polygon does not cross are skipped, and the passes alternate
-    /// between two buffers instead of building a polygon each.
+    /// The polygon clipped to a rectangle (Sutherland–Hodgman).
     pub fn clip_rect(&self, r: &Rect) -> Poly {
+        let mut out = Poly::EMPTY;
+        self.clip_rect_into(r, &mut out);
+        out
+    }
+
+    /// [`Poly::clip_rect`] into `out` (overwritten). Passes whose line the
+    /// polygon does not cross are skipped, and the passes alternate between
+    /// `out` and one scratch buffer, ordered so the last lands in `out`:
+    /// the descent clips a part per tree square, and copying the 264-byte
+    /// polygons between buffers was a tenth of a lookup's time.
+    pub fn clip_rect_into(&self, r: &Rect, out: &mut Poly) {
         let b = Rect::bounding(self.points());
         let cuts = [
             (b.x0 < r.x0, 0, r.x0, true),
@@ -162,26 +174,29 @@ impl Poly {
             (b.y0 < r.y0, 1, r.y0, true),
             (b.y1 > r.y1, 1, r.y1, false),
         ];
-        let mut bufs = [
-            *self,
-            Poly {
-                len: 0,
-                pts: [[0.0; 2]; MAX_CLIPPED],
-            },
-        ];
-        let mut src = 0;
-        for (needed, axis, v, above) in cuts {
-            if needed {
-                let [a, b] = &mut bufs;
-                if src == 0 {
-                    a.clip_axis_into(b, axis, v, above);
-                } else {
-                    b.clip_axis_into(a, axis, v, above);
-                }
-                src = 1 - src;
-            }
+        let mut left = cuts.iter().filter(|c| c.0).count();
+        if left == 0 {
+            *out = *self;
+            return;
         }
-        bufs[src]
+        let mut scratch = Poly::EMPTY;
+        let mut from_self = true;
+        for &(needed, axis, v, above) in &cuts {
+            if !needed {
+                continue;
+            }
+            // an odd number of passes left ends in `out`; after the first,
+            // the source is the buffer the previous pass wrote, the other one
+            let to_out = left % 2 == 1;
+            match (from_self, to_out) {
+                (true, true) => self.clip_axis_into(out, axis, v, above),
+                (true, false) => self.clip_axis_into(&mut scratch, axis, v, above),
+                (false, true) => scratch.clip_axis_into(out, axis, v, above),
+                (false, false) => out.clip_axis_into(&mut scratch, axis, v, above),
+            }
+            from_self = false;
+            left -= 1;
+        }
     }
 
     /// Area of the part of the polygon inside `r`, without building it when
@@ -201,10 +216,7 @@ impl Poly {
     /// (Sutherland–Hodgman against one line; a convex polygon gains at most
     /// one vertex a cut).
     pub fn clip_side(&self, f: impl Fn(Pt) -> f64) -> Poly {
-        let mut out = Poly {
-            len: 0,
-            pts: [[0.0; 2]; MAX_CLIPPED],
-        };
+        let mut out = Poly::EMPTY;
         let pts = self.points();
         for (i, &a) in pts.iter().enumerate() {
             let b = pts[(i + 1) % pts.len()];
@@ -228,6 +240,26 @@ impl Poly {
     /// Signed area (positive counter-clockwise in a y-up frame).
     pub fn signed_area(&self) -> f64 {
         signed_area(self.points())
+    }
+
+    /// Signed area of the polygon with `f` applied to every vertex: the
+    /// same sum as `self.map(f).signed_area()`, without building the copy.
+    pub fn mapped_signed_area(&self, f: impl Fn(Pt) -> Pt) -> f64 {
+        let pts = self.points();
+        if pts.len() < 3 {
+            return 0.0;
+        }
+        let o = f(pts[0]);
+        let mut prev = f(pts[1]);
+        let mut acc = 0.0;
+        for &q in &pts[2..] {
+            let cur = f(q);
+            let (ax, ay) = (prev[0] - o[0], prev[1] - o[1]);
+            let (bx, by) = (cur[0] - o[0], cur[1] - o[1]);
+            acc += ax * by - bx * ay;
+            prev = cur;
+        }
+        0.5 * acc
     }
 
     /// Apply `f` to every vertex.
@@ -339,6 +371,55 @@ pub fn contains(pts: &[Pt], p: Pt) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Clipping into a buffer gives the passes one by one, whatever the
+    /// number of passes (the buffers alternate by its parity) and whatever
+    /// the buffer held.
+    #[test]
+    fn clip_rect_into_is_the_passes_one_by_one() {
+        let quad = Poly::new(&[[0.1, 0.2], [2.3, -0.4], [2.9, 1.7], [-0.6, 1.1]]);
+        let mut dirty = Poly::new(&[[9.0, 9.0]; 7]);
+        for r in [
+            Rect {
+                x0: -1.0,
+                y0: -1.0,
+                x1: 4.0,
+                y1: 4.0,
+            },
+            Rect {
+                x0: 0.5,
+                y0: -1.0,
+                x1: 4.0,
+                y1: 4.0,
+            },
+            Rect {
+                x0: 0.5,
+                y0: -1.0,
+                x1: 2.0,
+                y1: 4.0,
+            },
+            Rect {
+                x0: 0.5,
+                y0: 0.0,
+                x1: 2.0,
+                y1: 4.0,
+            },
+            Rect {
+                x0: 0.5,
+                y0: 0.0,
+                x1: 2.0,
+                y1: 1.0,
+            },
+        ] {
+            let want = quad
+                .clip_half(0, r.x0, true)
+                .clip_half(0, r.x1, false)
+                .clip_half(1, r.y0, true)
+                .clip_half(1, r.y1, false);
+            quad.clip_rect_into(&r, &mut dirty);
+            assert_eq!(dirty.points(), want.points(), "{r:?}");
+        }
+    }
 
     #[test]
     fn area_and_moments_of_unit_square() {

@@ -108,7 +108,7 @@ impl Bands {
     pub fn screen_area(&self, polys: &[Poly]) -> f64 {
         polys
             .iter()
-            .map(|p| p.map(|u| self.screen(u)).signed_area().abs())
+            .map(|p| p.mapped_signed_area(|u| self.screen(u)).abs())
             .sum()
     }
 }

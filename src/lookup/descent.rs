@@ -138,7 +138,7 @@ struct Parts {
 impl Parts {
     fn of(fp: &Footprint) -> Parts {
         let mut p = Parts {
-            polys: [Poly::new(&[]); 2],
+            polys: [Poly::EMPTY; 2],
             count: 0,
             bbox: fp.bbox,
             area: fp.area,
@@ -162,13 +162,15 @@ impl Parts {
             return *self;
         }
         let mut out = Parts {
-            polys: [Poly::new(&[]); 2],
+            polys: [Poly::EMPTY; 2],
             count: 0,
             bbox: Rect::bounding(&[]),
             area: 0.0,
         };
         for poly in &self.polys[..self.count] {
-            let c = poly.clip_rect(r);
+            // clipped in place; a part that comes out empty is overwritten
+            let c = &mut out.polys[out.count];
+            poly.clip_rect_into(r, c);
             let a = c.signed_area();
             if c.len >= 3 && a > 0.0 {
                 let b = Rect::bounding(c.points());
@@ -178,7 +180,6 @@ impl Parts {
                     x1: out.bbox.x1.max(b.x1),
                     y1: out.bbox.y1.max(b.y1),
                 };
-                out.polys[out.count] = c;
                 out.count += 1;
                 out.area += a;
             }

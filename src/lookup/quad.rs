@@ -165,16 +165,43 @@ fn ccw(pts: &[Pt]) -> Poly {
 /// A simple quad as convex CCW parts: itself, or two triangles split at
 /// the reflex corner (found by exact orientation, so a corner a hair from
 /// straight is classified right).
-fn convex_parts(q: &[Pt; 4]) -> Vec<Poly> {
+fn convex_parts(q: &[Pt; 4]) -> Lobes {
     let area = signed_area(q);
     // a straight corner (turn 0) is not reflex
     let reflex = |i: usize| opposite(orient(q[(i + 3) % 4], q[i], q[(i + 1) % 4]), area);
     match (0..4).find(|&i| reflex(i)) {
-        None => vec![ccw(q)],
-        Some(r) => vec![
+        None => Lobes::one(ccw(q)),
+        Some(r) => Lobes::two(
             ccw(&[q[r], q[(r + 1) % 4], q[(r + 2) % 4]]),
             ccw(&[q[(r + 2) % 4], q[(r + 3) % 4], q[r]]),
-        ],
+        ),
+    }
+}
+
+/// One or two convex CCW polygons, on the stack (a quad's parts are built
+/// for every lookup).
+struct Lobes {
+    polys: [Poly; 2],
+    count: usize,
+}
+
+impl Lobes {
+    fn one(a: Poly) -> Lobes {
+        Lobes {
+            polys: [a, Poly::EMPTY],
+            count: 1,
+        }
+    }
+
+    fn two(a: Poly, b: Poly) -> Lobes {
+        Lobes {
+            polys: [a, b],
+            count: 2,
+        }
+    }
+
+    fn polys(&self) -> &[Poly] {
+        &self.polys[..self.count]
     }
 }
 
@@ -208,21 +235,21 @@ impl Footprint {
         let ext = (bbox.x1 - bbox.x0).max(bbox.y1 - bbox.y0);
         let per = perimeter(&local);
         let [la, lb, lc, ld] = local;
-        let lobes: Vec<Poly> = if let Some(x) = crossing(la, lb, lc, ld) {
-            vec![ccw(&[x, lb, lc]), ccw(&[x, ld, la])]
+        let lobes = if let Some(x) = crossing(la, lb, lc, ld) {
+            Lobes::two(ccw(&[x, lb, lc]), ccw(&[x, ld, la]))
         } else if let Some(x) = crossing(lb, lc, ld, la) {
-            vec![ccw(&[la, lb, x]), ccw(&[x, lc, ld])]
+            Lobes::two(ccw(&[la, lb, x]), ccw(&[x, lc, ld]))
         } else {
             convex_parts(&local)
         };
-        let area: f64 = lobes.iter().map(|p| p.signed_area().abs()).sum();
+        let area: f64 = lobes.polys().iter().map(|p| p.signed_area().abs()).sum();
         if ext < MIN_EXTENT {
             return Ok(Self::point(origin));
         }
         if area.is_nan() || area <= DEGENERATE_AREA * ext * ext {
             return Ok(Self::line(origin, &local));
         }
-        let mut fp = Self::from_polys(origin, lobes, per, Kind::Area)
+        let mut fp = Self::from_polys(origin, lobes.polys().iter().copied(), per, Kind::Area)
             .ok_or_else(|| Error::InvalidArgument("quad has no area".into()))?;
         fp.bbox = bbox;
         Ok(fp)
@@ -295,7 +322,7 @@ impl Footprint {
     ) -> Option<Footprint> {
         let mut fp = Footprint {
             origin,
-            parts: [Poly::new(&[]); 2],
+            parts: [Poly::EMPTY; 2],
             count: 0,
             bounds: [Rect {
                 x0: 0.0,
