@@ -34,22 +34,46 @@
 //!
 //! # The bound
 //! Within a band the pulled-back density `w` (normalised to mean 1 over the
-//! band's screen area) lies in `[m, ρ m]` with `ρ = (ω_(i+1) / ω_i)³`. For
-//! any constant `c`, the band's uniform mean on the quad and its mean on the
-//! pixel differ by
+//! band's screen area) is `φ(ω) / mean φ`, `φ = ω⁻³`, with `ω` in
+//! `[ω_i, ω_(i+1)]`. For any constant `c`, the band's uniform mean on the
+//! quad and its mean on the pixel differ by
 //!
 //! ```text
 //! |∫ (f - c)(w - 1)| <= sup |f - c| · ∫ |w - 1| <= (range f / 2) · ∫ |w - 1|
 //! ```
 //!
-//! (take `c` mid-range). Among all densities with mean 1 and values in
-//! `[m, ρ m]`, `∫ |w - 1|` is largest for the two-point one at `m` and
-//! `ρ m`, which gives `2 (ρm - 1)(1 - m) / ((ρ - 1) m)`, maximal at
-//! `m = 1/√ρ`: `∫ |w - 1| <= 2 (√ρ - 1) / (√ρ + 1)`. So the band's weighting
-//! error is at most [`weight_error`]`(ρ) = (√ρ - 1) / (√ρ + 1)` of the
-//! channel's range over it (about `(ρ - 1) / 4`), whatever the band's
-//! shape. The pixel's error is the screen-area-weighted sum of its bands',
-//! at most the largest.
+//! (take `c` mid-range; `w` depends on `ω` only, so `f` may be replaced by
+//! its mean along each level line first). What `∫ |w - 1|` can be depends
+//! on how `ω` is spread over the band:
+//!
+//! - **Any spread:** among all densities with mean 1 and values in
+//!   `[m, ρ m]`, `ρ = (ω_(i+1) / ω_i)³`, `∫ |w - 1|` is largest for the
+//!   two-point one at `m` and `ρ m`, which gives
+//!   `2 (ρm - 1)(1 - m) / ((ρ - 1) m)`, maximal at `m = 1/√ρ`:
+//!   `∫ |w - 1| <= 2 (√ρ - 1) / (√ρ + 1)`.
+//! - **A band's spread:** a band is a convex polygon of the pixel square
+//!   and `ω` is affine on it, so `ω` is spread over `[ω_i, ω_(i+1)]` with a
+//!   density proportional to the length of the band's chord along the
+//!   level line: a **concave** density (Brunn's theorem in the plane). It
+//!   cannot put its mass at the two ends. A concave density on an interval
+//!   is a mixture of tent densities (its linear part is a mix of the two
+//!   end tents, its curvature a mix of interior ones), and for each value
+//!   of `mean φ` the objective is linear in the density, so the supremum
+//!   is over mixtures of two tents. A search over all such pairs finds it
+//!   at the **linear** densities (mixtures of the two end tents), at
+//!   0.500 of the two-point bound for `r = ω_(i+1) / ω_i` near 1, 0.512 at
+//!   `r = 1.5`, 0.534 at 2, 0.579 at 3, and tending to 1 as `r` grows.
+//!   [`weight_error`] takes `κ(r) = min(1, 0.5 + 0.1 (r - 1))` of the
+//!   two-point bound, above that curve everywhere; the unit tests check it
+//!   against the linear family and against random concave densities.
+//!
+//! So the band's weighting error is at most
+//! [`weight_error`]`(ρ) = κ(ρ^(1/3)) (√ρ - 1) / (√ρ + 1)` of the channel's
+//! range over it, about `(ρ - 1) / 8` for `ρ` near 1, whatever the band's
+//! shape. The same holds for any convex piece of a band (the joint
+//! descent's pieces), and for the whole pixel square when it is one band.
+//! The pixel's error is the screen-area-weighted sum of its bands', at most
+//! the largest.
 //!
 //! Bands are cut until that is at most [`WEIGHT_SHARE`]` · δ`, and each is
 //! looked up at `δ` minus its bound (at least `(1 - WEIGHT_SHARE) δ`):
@@ -83,10 +107,11 @@
 //! maps it to a polygon of the pixel square), and a square is taken whole
 //! only where the weight varies across it as little as across one band, so
 //! the bound above holds for it; a uniform square (a leaf) is exact
-//! whatever its size. Elsewhere (clamp and black wraps, bilinear magnification,
-//! the strips mode, bands whose own outlines are cheaper, thin bands whose
-//! own budget would cut them finer than the quad) the bands are looked up
-//! one by one, each in its own frame.
+//! whatever its size. Where a thin band's own budget (its floor,
+//! [`MIN_CELL_BUDGET`]) would cut it finer than the quad, the descent runs
+//! under the bands' summed budget. Elsewhere (clamp and black wraps,
+//! bilinear magnification, the strips mode, bands whose own outlines are
+//! cheaper) the bands are looked up one by one, each in its own frame.
 //!
 //! # When the pixel's measure is not defined
 //! Bow-ties, non-convex and degenerate quads (lines, points) have no
@@ -126,27 +151,61 @@ pub enum Weighting {
 /// Most bands a projective lookup cuts a pixel into. Past it the weighting
 /// error bound exceeds `WEIGHT_SHARE · δ` and the lookup is flagged
 /// coarsened: at δ = 0.05 only pixels whose `ω` varies by more than a factor
-/// of 1.7 across them need more (on the horizon scene, the two rows
-/// nearest the horizon, where `ω` varies by factors of 8 and 1.9).
+/// of 2.9 across them need more. The default budget allows 16 bands, a
+/// factor of 1.7 (on the horizon scene, the two rows nearest the horizon,
+/// where `ω` varies by factors of 8 and 1.9).
 pub const MAX_CELLS: u32 = 32;
 
 /// Share of `δ` the weighting error may take; the bands are looked up at
-/// the rest (at least `(1 - WEIGHT_SHARE) δ`). A quarter: the weighting
+/// the rest (at least `(1 - WEIGHT_SHARE) δ`). A fifth: the weighting
 /// bound is worst-case (a texture at its extremes on either side of a band)
 /// while the cover's errors are usually far below `δ`, so the weighting
 /// gets the finer tolerance. Measured on the horizon scene at δ = 0.05
-/// (`docs/study.md`): a half left the checker's near-horizon RMSE at 0.0024
-/// (1.37x the uniform lookups' time), a quarter brings it to 0.0008
-/// (1.52x), a tenth costs 2.1x.
-pub const WEIGHT_SHARE: f64 = 0.25;
+/// (`fragtex study --quick` and `cargo bench --bench horizon -- --weighting
+/// both`, `docs/benchmarks.md`), checker RMSE below the horizon and
+/// lookups' time against the uniform weighting's: a quarter 0.00158 (1.26x
+/// before the summed-budget descent), a fifth 0.00121 (1.18x), 0.15
+/// 0.00077 (1.19x, the zoneplate 1.22x), a tenth 0.00035 (1.29x).
+pub const WEIGHT_SHARE: f64 = 0.2;
 
 /// Bound on the weighting error of one band, as a fraction of the
 /// channel's range over it, when the pulled-back weight varies by at most
-/// the factor `ρ` across it: `(√ρ - 1) / (√ρ + 1)` (see the module
-/// documentation), about `(ρ - 1) / 4` for `ρ` near 1.
+/// the factor `ρ` across it: `κ(r) (√ρ - 1) / (√ρ + 1)`, `r = ρ^(1/3)` the
+/// band's ratio of `ω`, `κ(r) = min(1, 0.5 + 0.1 (r - 1))` (see "The
+/// bound" in the module documentation), about `(ρ - 1) / 8` for `ρ` near 1.
 pub fn weight_error(rho: f64) -> f64 {
-    let r = rho.sqrt();
-    (r - 1.0) / (r + 1.0)
+    band_error(rho.cbrt())
+}
+
+/// [`weight_error`] of a band whose `ω` varies by the factor `r` (`>= 1`).
+#[inline]
+fn band_error(r: f64) -> f64 {
+    let s = r * r.sqrt(); // √ρ
+    (0.5 + 0.1 * (r - 1.0)).min(1.0) * (s - 1.0) / (s + 1.0)
+}
+
+/// Fewest bands, at most `cap`, for which a pixel whose `ω` varies by the
+/// factor `ratio` has [`band_error`] at most `e_max` in every band (bands
+/// of equal ratio `ratio^(1/n)`).
+fn bands_needed(ratio: f64, e_max: f64, cap: u32) -> u32 {
+    if band_error(ratio) <= e_max {
+        return 1;
+    }
+    // κ >= 1/2, so the two-point bound at 2 e_max gives a lower bound on n:
+    // (√ρ - 1) / (√ρ + 1) <= e  <=>  ln ρ <= 2 ln((1 + e) / (1 - e))
+    let e2 = 2.0 * e_max;
+    let mut n = if e2 >= 1.0 {
+        1
+    } else {
+        let ln_rho = 2.0 * (e2.ln_1p() - (-e2).ln_1p());
+        (3.0 * ratio.ln() / ln_rho)
+            .ceil()
+            .clamp(1.0, f64::from(cap)) as u32
+    };
+    while n < cap && band_error(ratio.powf(1.0 / f64::from(n))) > e_max {
+        n += 1;
+    }
+    n
 }
 
 /// Least work budget a band is given: below it the band's level would be
@@ -307,18 +366,14 @@ pub(crate) fn filter_projective(
         weighting: Weighting::Uniform,
         ..*options
     };
-    // bands needed for weight_error(ρ) <= WEIGHT_SHARE δ, ρ = (ω_(i+1) / ω_i)³:
-    // (√ρ - 1) / (√ρ + 1) <= e  <=>  ln ρ <= 2 ln((1 + e) / (1 - e))
     let e_max = WEIGHT_SHARE * delta;
-    let needed = if e_max >= 1.0 {
-        1.0
-    } else {
-        let ln_rho_max = 2.0 * (e_max.ln_1p() - (-e_max).ln_1p());
-        (3.0 * ratio.ln() / ln_rho_max).ceil().max(1.0)
-    };
     let by_budget = (options.budget / MIN_CELL_BUDGET).max(1);
-    let n = needed.min(f64::from(MAX_CELLS.min(by_budget))) as u32;
-    let e = weight_error(ratio.powf(3.0 / f64::from(n)));
+    let n = bands_needed(ratio, e_max, MAX_CELLS.min(by_budget));
+    let e = band_error(if n == 1 {
+        ratio
+    } else {
+        ratio.powf(1.0 / f64::from(n))
+    });
     let cell_delta = (delta - e).max((1.0 - WEIGHT_SHARE) * delta);
     if n == 1 {
         // one band: the quad itself
@@ -556,10 +611,11 @@ fn banded_outline(
 /// little as across one band. Within the bands' bound of the exact
 /// weighted integral, as the bands' own descents are (closer: their
 /// pieces carry their band's mean weight), for one traversal and no cut
-/// along the band lines. `None` where it does not apply
-/// (clamp or black wrap, bilinear magnification, the strips mode, a band
-/// whose own lookup would stop at another level or take its own outline)
-/// or where
+/// along the band lines. Where a thin band's own lookup would stop at a
+/// finer level (its budget's floor) the descent runs under the bands'
+/// summed budget. `None` where it does not apply
+/// (clamp or black wrap, bilinear magnification, the strips mode, bands
+/// that would take their own outlines) or where
 /// the covered weighted area strays from the bands' screen area by more
 /// than rounding (a band too thin for the local frame's precision, far from
 /// corner `a`): the caller then looks the bands up one by one, each in its
@@ -584,7 +640,7 @@ fn banded_descent(
         let b = band(hm, bounds, i);
         *a = (
             b.signed_area().abs(),
-            b.map(|p| hm.map(p)).signed_area().abs(),
+            b.mapped_signed_area(|p| hm.map(p)).abs(),
         );
     }
     let depth = i32::from(texture.tree().depth());
@@ -594,20 +650,27 @@ fn banded_descent(
     // budget has a floor (`MIN_CELL_BUDGET`): where the quad's budget binds
     // (next to the horizon) such a band is cut finer than the quad. Those
     // bands are thin in the texture plane and wide on screen, the part of
-    // the pixel nearest the eye, so their finer cut shows: the joint
-    // descent at the quad's level doubled the photo's near-horizon error
-    // (0.00031 to 0.00066). It has one stop level, so those pixels keep
-    // their bands' own lookups. (Stopping each square at the finest level
-    // of the bands it meets instead cost the checker 3.4x the uniform
-    // lookups; the quad's level at the bands' summed budget kept the
-    // error.)
+    // the pixel nearest the eye. There the descent runs under the bands'
+    // summed budget, the work their own lookups would be allowed, at the
+    // level that budget gives the quad. Against the bands one by one (their
+    // own levels) on the horizon scene at δ = 0.05: the checker's lookups
+    // 1.27x → 1.18x the uniform ones' time, its near-horizon RMSE 0.00018 →
+    // 0.00011, the photo's 0.00052 → 0.00078. (At the quad's own budget the
+    // photo's doubled; stopping each square at the finest level of the
+    // bands it meets cost the checker 3.4x the uniform lookups.)
+    let mut summed = 0u32;
+    let mut finer = false;
     for &(_, area) in &areas[..n] {
         let share = (area / fp.area).clamp(0.0, 1.0);
         let b = band_budget(options, share);
-        if level_within_budget(k.min(depth), fp.perimeter * share, b) != g {
-            return None;
-        }
+        summed = summed.saturating_add(b);
+        finer |= level_within_budget(k.min(depth), fp.perimeter * share, b) != g;
     }
+    let options = &FilterOptions {
+        budget: if finer { summed } else { options.budget },
+        ..*options
+    };
+    let g = level_within_budget(k.min(depth), fp.perimeter, options.budget);
     if options.mode == Mode::Adaptive
         && let Some(tables) = texture.prefix_tables()
     {
@@ -728,7 +791,8 @@ mod tests {
     /// texels), the joint descent closer (its pieces carry their exact
     /// screen areas); on a texture with uniform squares and one of texels,
     /// for quads from the horizon to the foreground. Where the budget binds
-    /// the joint descent declines as the bands' own budgets require.
+    /// the joint descent runs under the bands' summed budget, never coarser
+    /// than the quad's own.
     #[test]
     fn banded_descent_is_within_the_bound_of_the_exact_pixel() {
         let checker: Vec<f32> = (0..64 * 64u32)
@@ -737,7 +801,7 @@ mod tests {
         let noise: Vec<f32> = (0..64 * 64u32)
             .map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0)
             .collect();
-        let (mut compared, mut weighted, mut declined) = (0, 0, 0);
+        let (mut compared, mut weighted, mut finer) = (0, 0, 0);
         let (mut sq_joint, mut sq_bands) = (0.0, 0.0);
         for texels in [checker, noise] {
             let t = build_texture(
@@ -774,13 +838,18 @@ mod tests {
                                 ..FilterOptions::default()
                             };
                             let b = bands_one_by_one(&fp, &hm, &bounds, &t, delta, &o).unwrap();
-                            let Some(d) = banded_descent(&fp, &hm, &bounds, &t, delta, &o) else {
-                                assert!(budget < 1 << 20, "({i}, {j}): declined");
-                                declined += 1;
-                                continue;
-                            };
-                            assert_eq!(d.coarsened, b.coarsened);
-                            assert!(budget < 1 << 20 || !d.coarsened);
+                            let d = banded_descent(&fp, &hm, &bounds, &t, delta, &o)
+                                .unwrap_or_else(|| panic!("({i}, {j}) n {n}: declined"));
+                            let u = filter_normalised(&fp, &t, delta, &o);
+                            if budget < 1 << 20 {
+                                // where thin bands' floors would cut them finer,
+                                // the summed budget: never coarser than the quad's
+                                assert!(d.traversal_level >= u.traversal_level);
+                                finer += usize::from(d.traversal_level > u.traversal_level);
+                            } else {
+                                assert_eq!(d.coarsened, b.coarsened);
+                                assert!(!d.coarsened);
+                            }
                             let (ed, eb) = (
                                 (f64::from(d.colour[0]) - exact).abs(),
                                 (f64::from(b.colour[0]) - exact).abs(),
@@ -796,7 +865,6 @@ mod tests {
                                 sq_joint += ed * ed;
                                 sq_bands += eb * eb;
                             }
-                            let u = filter_normalised(&fp, &t, delta, &o);
                             weighted += usize::from((u.colour[0] - d.colour[0]).abs() > 1e-4);
                             compared += 1;
                         }
@@ -804,14 +872,14 @@ mod tests {
                 }
             }
         }
-        assert_eq!(compared + declined, 192);
+        assert_eq!(compared, 192);
         // the weighting shows: most of these are not the uniform mean
         assert!(
             weighted >= 100,
             "{weighted} of {compared} differ from uniform"
         );
-        // the small budget's decision is exercised
-        assert!(declined >= 8, "only {declined} declined");
+        // the small budget's summed budget is exercised
+        assert!(finer >= 8, "only {finer} cut finer");
         // exact screen areas beat the bands' mean weights
         assert!(
             sq_joint < 0.1 * sq_bands,
@@ -907,9 +975,9 @@ mod tests {
         assert!(Homography::from_square(&local(&line)).is_none());
     }
 
-    /// The two-point bound holds for the real densities of bands, and is
-    /// not loose by more than the shape explains (a band of the square cut
-    /// along `y` has a near-uniform spread of `ω`: about half the bound).
+    /// The bound holds for the real densities of bands, and is not loose
+    /// (the whole square of a strong perspective, `ω` from 1 to 2: 0.88 of
+    /// it).
     #[test]
     fn weight_error_bounds_the_weight_spread_of_a_band() {
         for q in [
@@ -933,9 +1001,73 @@ mod tests {
             let spread = w.iter().map(|v| (v / mean - 1.0).abs()).sum::<f64>() / w.len() as f64;
             let bound = 2.0 * weight_error((hi / lo).powi(3));
             assert!(spread <= bound, "{spread} > {bound}");
-            assert!(spread >= 0.3 * bound, "{spread} vs {bound}");
+            assert!(spread >= 0.8 * bound, "{spread} vs {bound}");
         }
-        assert!((weight_error(1.0 + 1e-6) - 0.25e-6).abs() < 1e-12);
+        // (ρ - 1) / 8 near 1
+        assert!((weight_error(1.0 + 1e-6) - 0.125e-6).abs() < 1e-12);
+    }
+
+    /// `∫ |w - 1|` for `ω` spread over `[1, r]` with density `p` (midpoint
+    /// rule), `w = ω⁻³ / mean`.
+    fn spread_1d(r: f64, p: impl Fn(f64) -> f64) -> f64 {
+        let m = 4000;
+        let dt = (r - 1.0) / f64::from(m);
+        let ts: Vec<f64> = (0..m).map(|k| 1.0 + (f64::from(k) + 0.5) * dt).collect();
+        let mass: f64 = ts.iter().map(|&t| p(t)).sum();
+        let phi: f64 = ts.iter().map(|&t| p(t) * t.powi(-3)).sum::<f64>() / mass;
+        ts.iter()
+            .map(|&t| p(t) * (t.powi(-3) / phi - 1.0).abs())
+            .sum::<f64>()
+            / mass
+    }
+
+    /// The bound's `κ` holds for the densities a band's `ω` can have
+    /// (concave: mixtures of tents) and is tight where bands live: the
+    /// linear densities, where the supremum is, come within 5% of it for
+    /// `r <= 1.2`.
+    #[test]
+    fn weight_error_bounds_every_concave_spread() {
+        let tent = |c: f64, r: f64, t: f64| {
+            if t <= c && c > 1.0 {
+                (t - 1.0) / (c - 1.0)
+            } else if c < r {
+                (r - t) / (r - c)
+            } else {
+                (t - 1.0) / (r - 1.0)
+            }
+        };
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut uniform = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for r in [1.001, 1.01, 1.05, 1.2, 1.5, 2.0, 3.0, 5.0, 10.0, 100.0, 1e4] {
+            let bound = 2.0 * weight_error(r * r * r);
+            // the linear family: a mix of the two end tents
+            let linear = (0..=100)
+                .map(|k| {
+                    let a = f64::from(k) / 100.0;
+                    spread_1d(r, |t| a * (r - t) + (1.0 - a) * (t - 1.0))
+                })
+                .fold(0.0, f64::max);
+            assert!(linear <= bound * (1.0 + 1e-6), "r {r}: {linear} > {bound}");
+            if r <= 1.2 {
+                assert!(linear >= 0.95 * bound, "r {r}: {linear} vs {bound}");
+            }
+            // random concave densities: mixtures of five tents (each of
+            // unit mass, so the mixture's weights are the tents' shares)
+            for _ in 0..100 {
+                let tents: Vec<(f64, f64)> = (0..5)
+                    .map(|_| (1.0 + (r - 1.0) * uniform(), uniform()))
+                    .collect();
+                let got = spread_1d(r, |t| {
+                    tents.iter().map(|&(c, a)| a * tent(c, r, t)).sum::<f64>()
+                });
+                assert!(got <= bound * (1.0 + 1e-6), "r {r}: {got} > {bound}");
+            }
+        }
     }
 
     #[test]
