@@ -245,21 +245,7 @@ impl Poly {
     /// Signed area of the polygon with `f` applied to every vertex: the
     /// same sum as `self.map(f).signed_area()`, without building the copy.
     pub fn mapped_signed_area(&self, f: impl Fn(Pt) -> Pt) -> f64 {
-        let pts = self.points();
-        if pts.len() < 3 {
-            return 0.0;
-        }
-        let o = f(pts[0]);
-        let mut prev = f(pts[1]);
-        let mut acc = 0.0;
-        for &q in &pts[2..] {
-            let cur = f(q);
-            let (ax, ay) = (prev[0] - o[0], prev[1] - o[1]);
-            let (bx, by) = (cur[0] - o[0], cur[1] - o[1]);
-            acc += ax * by - bx * ay;
-            prev = cur;
-        }
-        0.5 * acc
+        fan_area(self.points(), f)
     }
 
     /// Apply `f` to every vertex.
@@ -289,15 +275,26 @@ fn cross_axis(a: Pt, b: Pt, axis: usize, v: f64) -> Pt {
 /// that the result keeps its relative precision for tiny polygons far from
 /// the origin.
 pub fn signed_area(pts: &[Pt]) -> f64 {
+    fan_area(pts, |p| p)
+}
+
+/// Shoelace sum over the fan from the first vertex (about it, so it keeps
+/// its precision far from the origin), of the vertices mapped by `f`, each
+/// once.
+#[inline]
+fn fan_area(pts: &[Pt], f: impl Fn(Pt) -> Pt) -> f64 {
     if pts.len() < 3 {
         return 0.0;
     }
-    let o = pts[0];
+    let o = f(pts[0]);
+    let mut prev = f(pts[1]);
     let mut acc = 0.0;
-    for w in pts[1..].windows(2) {
-        let (ax, ay) = (w[0][0] - o[0], w[0][1] - o[1]);
-        let (bx, by) = (w[1][0] - o[0], w[1][1] - o[1]);
+    for &q in &pts[2..] {
+        let cur = f(q);
+        let (ax, ay) = (prev[0] - o[0], prev[1] - o[1]);
+        let (bx, by) = (cur[0] - o[0], cur[1] - o[1]);
         acc += ax * by - bx * ay;
+        prev = cur;
     }
     0.5 * acc
 }

@@ -184,12 +184,14 @@ fn band_error(r: f64) -> f64 {
     (0.5 + 0.1 * (r - 1.0)).min(1.0) * (s - 1.0) / (s + 1.0)
 }
 
-/// Fewest bands, at most `cap`, for which a pixel whose `ω` varies by the
-/// factor `ratio` has [`band_error`] at most `e_max` in every band (bands
-/// of equal ratio `ratio^(1/n)`).
-fn bands_needed(ratio: f64, e_max: f64, cap: u32) -> u32 {
-    if band_error(ratio) <= e_max {
-        return 1;
+/// Fewest bands `n`, at most `cap`, for which a pixel whose `ω` varies by
+/// the factor `ratio` has [`band_error`] at most `e_max` in every band
+/// (bands of equal ratio `ratio^(1/n)`), and that bound at `n` (above
+/// `e_max` when the cap binds).
+fn bands_needed(ratio: f64, e_max: f64, cap: u32) -> (u32, f64) {
+    let e1 = band_error(ratio);
+    if e1 <= e_max {
+        return (1, e1);
     }
     // κ >= 1/2, so the two-point bound at 2 e_max gives a lower bound on n:
     // (√ρ - 1) / (√ρ + 1) <= e  <=>  ln ρ <= 2 ln((1 + e) / (1 - e))
@@ -202,10 +204,13 @@ fn bands_needed(ratio: f64, e_max: f64, cap: u32) -> u32 {
             .ceil()
             .clamp(1.0, f64::from(cap)) as u32
     };
-    while n < cap && band_error(ratio.powf(1.0 / f64::from(n))) > e_max {
+    let at = |n: u32| band_error(ratio.powf(1.0 / f64::from(n)));
+    let mut e = if n == 1 { e1 } else { at(n) };
+    while n < cap && e > e_max {
         n += 1;
+        e = at(n);
     }
-    n
+    (n, e)
 }
 
 /// Least work budget a band is given: below it the band's level would be
@@ -368,12 +373,7 @@ pub(crate) fn filter_projective(
     };
     let e_max = WEIGHT_SHARE * delta;
     let by_budget = (options.budget / MIN_CELL_BUDGET).max(1);
-    let n = bands_needed(ratio, e_max, MAX_CELLS.min(by_budget));
-    let e = band_error(if n == 1 {
-        ratio
-    } else {
-        ratio.powf(1.0 / f64::from(n))
-    });
+    let (n, e) = bands_needed(ratio, e_max, MAX_CELLS.min(by_budget));
     let cell_delta = (delta - e).max((1.0 - WEIGHT_SHARE) * delta);
     if n == 1 {
         // one band: the quad itself
@@ -539,7 +539,7 @@ fn banded_outline(
         bands.push((b, a / area));
     }
     // the integrator wants counter-clockwise outlines in the texture plane
-    let flip = square.map(|p| hm.map(p)).signed_area() < 0.0;
+    let flip = square.mapped_signed_area(|p| hm.map(p)) < 0.0;
     let on = |p: Pt, c: f64| (hm.omega(p) - c).abs() <= 1e-12 * c;
     let mut edges = Vec::with_capacity(4 * n + 4);
     let mut shoelace = 0.0;
@@ -1028,12 +1028,11 @@ mod tests {
     #[test]
     fn weight_error_bounds_every_concave_spread() {
         let tent = |c: f64, r: f64, t: f64| {
+            // t > c only where c < r, so neither side divides by zero
             if t <= c && c > 1.0 {
                 (t - 1.0) / (c - 1.0)
-            } else if c < r {
-                (r - t) / (r - c)
             } else {
-                (t - 1.0) / (r - 1.0)
+                (r - t) / (r - c)
             }
         };
         let mut seed = 0x2545_F491_4F6C_DD1Du64;
