@@ -232,6 +232,32 @@ impl Poly {
         out
     }
 
+    /// A convex polygon cut by the zero line of the affine function `f`:
+    /// `(f <= 0 part, f >= 0 part)`, each as [`Poly::clip_side`] would give
+    /// it, for one pass. The crossing points are computed once and shared,
+    /// so the two parts meet exactly; a vertex on the line goes to both.
+    pub fn split_side(&self, f: impl Fn(Pt) -> f64) -> (Poly, Poly) {
+        let (mut below, mut above) = (Poly::EMPTY, Poly::EMPTY);
+        let pts = self.points();
+        for (i, &a) in pts.iter().enumerate() {
+            let b = pts[(i + 1) % pts.len()];
+            let (fa, fb) = (f(a), f(b));
+            if fa <= 0.0 {
+                below.push(a);
+            }
+            if fa >= 0.0 {
+                above.push(a);
+            }
+            if (fa < 0.0 && fb > 0.0) || (fa > 0.0 && fb < 0.0) {
+                let t = fa / (fa - fb);
+                let x = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+                below.push(x);
+                above.push(x);
+            }
+        }
+        (below, above)
+    }
+
     /// Clip to a half-plane `x >= v` / `x <= v` (axis 0) or on `y` (axis 1).
     pub fn clip_half(&self, axis: usize, v: f64, keep_above: bool) -> Poly {
         self.clip_axis(axis, v, keep_above)
@@ -368,6 +394,57 @@ pub fn contains(pts: &[Pt], p: Pt) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Splitting gives both sides `clip_side` gives, sharing the crossing
+    /// points: the parts' areas add up to the whole, and a line missing the
+    /// polygon leaves it whole on one side and nothing on the other.
+    #[test]
+    fn split_side_is_both_clips() {
+        let quad = Poly::new(&[[0.1, 0.2], [2.3, -0.4], [2.9, 1.7], [-0.6, 1.1]]);
+        let whole = quad.signed_area();
+        for (g, h, c) in [
+            (1.0, 0.0, 1.0),
+            (0.3, -0.8, 0.1),
+            (-0.5, 1.0, 0.6),
+            (1.0, 1.0, 0.3),  // through vertex [0.1, 0.2]
+            (0.0, 1.0, -0.4), // along the vertex at y = -0.4
+            (1.0, 0.0, 5.0),  // misses: all below
+            (1.0, 0.0, -5.0), // misses: all above
+        ] {
+            let f = |p: Pt| g * p[0] + h * p[1] - c;
+            let (below, above) = quad.split_side(f);
+            let want_above = quad.clip_side(f).signed_area();
+            let want_below = quad.clip_side(|p| -f(p)).signed_area();
+            assert!(
+                (above.signed_area() - want_above).abs() < 1e-12,
+                "{g} {h} {c}"
+            );
+            assert!(
+                (below.signed_area() - want_below).abs() < 1e-12,
+                "{g} {h} {c}"
+            );
+            assert!(
+                (below.signed_area() + above.signed_area() - whole).abs() < 1e-12,
+                "{g} {h} {c}"
+            );
+            // where the line cuts the polygon the parts share two points,
+            // bit for bit; every other vertex is on its own part's side
+            let shared = below
+                .points()
+                .iter()
+                .filter(|p| above.points().contains(p))
+                .count();
+            if want_above > 1e-9 && want_below > 1e-9 {
+                assert_eq!(shared, 2, "{g} {h} {c}");
+            }
+            for p in below.points() {
+                assert!(f(*p) < 0.0 || above.points().contains(p), "{p:?}");
+            }
+            for p in above.points() {
+                assert!(f(*p) > 0.0 || below.points().contains(p), "{p:?}");
+            }
+        }
+    }
 
     /// Clipping into a buffer gives the passes one by one, whatever the
     /// number of passes (the buffers alternate by its parity) and whatever

@@ -231,7 +231,7 @@ proptest! {
 #[test]
 fn banded_outline_and_the_descent_agree_within_the_bound() {
     let t = common::photo(256, 256);
-    let mut checked = 0;
+    let (mut checked, mut upgraded) = (0, 0);
     for j in [109u32, 110, 112, 118, 130, 160, 250] {
         for i in [3u32, 130, 256, 400, 509] {
             let c = |dx: f64, dy: f64| horizon_uv(f64::from(i) + dx, f64::from(j) + dy).unwrap();
@@ -249,6 +249,13 @@ fn banded_outline_and_the_descent_agree_within_the_bound() {
                     },
                 )
                 .unwrap();
+                if a.weight_cells == 2 && d.weight_cells == 1 {
+                    // a pixel one band would do: only the outline takes it
+                    // in two (at another level), within the tighter bound
+                    assert!(a.weight_error < d.weight_error, "{a:?} {d:?}");
+                    upgraded += 1;
+                    continue;
+                }
                 assert_eq!(a.weight_cells, d.weight_cells);
                 if a.family.is_some() && a.weight_cells > 1 && !a.coarsened && !d.coarsened {
                     assert!(
@@ -261,4 +268,5 @@ fn banded_outline_and_the_descent_agree_within_the_bound() {
         }
     }
     assert!(checked >= 10, "only {checked} banded outlines compared");
+    assert!(upgraded >= 10, "only {upgraded} two-band outlines");
 }

@@ -235,10 +235,44 @@ impl Eval<'_> {
 
     /// `∫ F dt` along the edge `p -> q` (plane coordinates).
     fn edge(&self, p: Pt, q: Pt, acc: &mut Outline) -> [f64; 4] {
-        let mut out = [0.0; 4];
+        self.edge_split(p, q, None, acc).0
+    }
+
+    /// Mean of `F` over `[sa, sx]` and over `[sx, sb]` along row `r`: the
+    /// two halves of an edge piece cut at `sx`, sharing `G(sx)` where both
+    /// are long enough for the `G` difference.
+    fn mean_f_split(&self, r: usize, sa: f64, sx: f64, sb: f64) -> ([f64; 4], [f64; 4]) {
+        let w = self.st.along.min_width;
+        if (sx - sa).abs() < w || (sb - sx).abs() < w {
+            return (self.mean_f(r, sa, sx), self.mean_f(r, sx, sb));
+        }
+        let (_, ga) = self.plane(r, sa);
+        let (_, gx) = self.plane(r, sx);
+        let (_, gb) = self.plane(r, sb);
+        let (mut m1, mut m2) = ([0.0; 4], [0.0; 4]);
+        for c in 0..self.ch {
+            m1[c] = (gx[c] - ga[c]) / (sx - sa);
+            m2[c] = (gb[c] - gx[c]) / (sb - sx);
+        }
+        (m1, m2)
+    }
+
+    /// `∫ F dt` along the edge `p -> q` (plane coordinates), as two sums:
+    /// over `t < x_t` and over `t > x_t` for the point `x = (x_s, x_t)` of
+    /// the edge `split` gives (all in the first sum without one). The piece
+    /// holding `x` is cut there, at `x` itself.
+    #[inline(always)]
+    fn edge_split(
+        &self,
+        p: Pt,
+        q: Pt,
+        split: Option<Pt>,
+        acc: &mut Outline,
+    ) -> ([f64; 4], [f64; 4]) {
+        let (mut low, mut high) = ([0.0; 4], [0.0; 4]);
         let dt = q[1] - p[1];
         if dt == 0.0 {
-            return out;
+            return (low, high);
         }
         let (lo, hi, sign) = if dt > 0.0 {
             (p[1], q[1], 1.0)
@@ -265,10 +299,26 @@ impl Eval<'_> {
             let (b0, b1, r) = self.band(mt, i);
             let (ta, tb) = (b0.max(lo), b1.min(hi));
             if tb > ta {
-                acc.steps = acc.steps.saturating_add(1);
-                let m = self.mean_f(r, at(ta), at(tb));
-                for c in 0..self.ch {
-                    out[c] += sign * (tb - ta) * m[c];
+                match split {
+                    Some(x) if ta < x[1] && x[1] < tb => {
+                        acc.steps = acc.steps.saturating_add(2);
+                        let (m1, m2) = self.mean_f_split(r, at(ta), x[0], at(tb));
+                        for c in 0..self.ch {
+                            low[c] += sign * (x[1] - ta) * m1[c];
+                            high[c] += sign * (tb - x[1]) * m2[c];
+                        }
+                    }
+                    _ => {
+                        acc.steps = acc.steps.saturating_add(1);
+                        let m = self.mean_f(r, at(ta), at(tb));
+                        let side = match split {
+                            Some(x) if ta >= x[1] => &mut high,
+                            _ => &mut low,
+                        };
+                        for c in 0..self.ch {
+                            side[c] += sign * (tb - ta) * m[c];
+                        }
+                    }
                 }
             }
             if b1 >= hi {
@@ -280,7 +330,7 @@ impl Eval<'_> {
                 mt += 1;
             }
         }
-        out
+        (low, high)
     }
 }
 
@@ -372,6 +422,38 @@ pub fn integrate(
     }
 }
 
+/// A directed edge of a weighted outline, in a footprint's local frame
+/// (tile units): from `a` to `b`, weighted `w`; with `split`, weighted `w`
+/// from `a` up to the point `x` of the segment and `w_after` from `x` on
+/// (one edge the projective weighting's line between two bands crosses,
+/// integrated in one pass with one evaluation at `x`).
+#[derive(Clone, Copy, Debug)]
+pub struct WeightedEdge {
+    pub a: Pt,
+    pub b: Pt,
+    pub w: f64,
+    pub split: Option<(Pt, f64)>,
+}
+
+impl WeightedEdge {
+    /// The same edge traversed from `b` to `a`.
+    pub fn reversed(self) -> WeightedEdge {
+        match self.split {
+            None => WeightedEdge {
+                a: self.b,
+                b: self.a,
+                ..self
+            },
+            Some((x, w_after)) => WeightedEdge {
+                a: self.b,
+                b: self.a,
+                w: w_after,
+                split: Some((x, self.w)),
+            },
+        }
+    }
+}
+
 /// `Σ_e w_e ∮_e F dt` over weighted, directed edges in the local frame of
 /// `origin` (tile units), added to `acc.sum` like [`integrate`]: with the
 /// edges of polygons `P_i` each weighted `w_i`, `Σ_i w_i ∫∫_(P_i) f_g`. An
@@ -386,7 +468,7 @@ pub fn integrate_edges(
     g: usize,
     family: Family,
     origin: &Origin,
-    edges: &[(Pt, Pt, f64)],
+    edges: &[WeightedEdge],
     bbox: &crate::polygon::Rect,
     wrap: [Wrap; 2],
     acc: &mut Outline,
@@ -395,10 +477,27 @@ pub fn integrate_edges(
     let frac = ax.map(|a| origin.frac[a]);
     let own = |p: &Pt| [p[ax[0]] + frac[0], p[ax[1]] + frac[1]];
     let mut sum = [0.0; 4];
-    for (a, b, w) in edges {
-        let e = ev.edge(own(a), own(b), acc);
-        for c in 0..ev.ch {
-            sum[c] += w * e[c];
+    for e in edges {
+        let (a, b) = (own(&e.a), own(&e.b));
+        match e.split {
+            None => {
+                let v = ev.edge(a, b, acc);
+                for c in 0..ev.ch {
+                    sum[c] += e.w * v[c];
+                }
+            }
+            Some((x, w_after)) => {
+                let (low, high) = ev.edge_split(a, b, Some(own(&x)), acc);
+                // `low` is the side of the edge's lower end across the strips
+                let (wl, wh) = if a[1] <= b[1] {
+                    (e.w, w_after)
+                } else {
+                    (w_after, e.w)
+                };
+                for c in 0..ev.ch {
+                    sum[c] += wl * low[c] + wh * high[c];
+                }
+            }
         }
     }
     let lo = own(&[bbox.x0, bbox.y0]);

@@ -113,6 +113,24 @@
 //! bilinear magnification, the strips mode, bands whose own outlines are
 //! cheaper) the bands are looked up one by one, each in its own frame.
 //!
+//! # Two bands where one would do
+//! The bound is worst-case: a texture at its extremes on either side of
+//! a level line. Most of a pixel's actual weighting error is its first
+//! order, the texture's gradient along `ω`'s, and that a second band takes
+//! out. So a pixel the bound lets be one band is cut in two at
+//! `ω = √(ω_min ω_max)` where one outline pass takes both
+//! (`two_band_edges`: the square's four sides, the two the line crosses
+//! integrated in one pass each with one evaluation at the crossing, and
+//! the line once), and is looked up at `δ` minus the two bands' bound;
+//! elsewhere (no prefix tables, other wraps, modes and magnifications, a
+//! line through a corner) it stays one band. On the horizon scene at
+//! δ = 0.05 (`fragtex study --quick`): zoneplate RMSE below the horizon
+//! 0.00053 → 0.00020 (0.00060 → 0.00021 in its middle rows), photo 0.00031
+//! → 0.00023; the lookups' time against the uniform weighting's, 1.15x →
+//! 1.2-1.25x on both (`cargo bench --bench horizon -- --weighting both`,
+//! `docs/benchmarks.md`). The descent's textures (the checker's uniform
+//! squares) keep one band: there a second would cost a second descent.
+//!
 //! # When the pixel's measure is not defined
 //! Bow-ties, non-convex and degenerate quads (lines, points) have no
 //! homography from the square with `ω > 0` everywhere: the pixel does not
@@ -126,11 +144,13 @@
 use crate::lookup::adaptive;
 use crate::lookup::band::Bands;
 use crate::lookup::filter::{FilterOptions, Filtered, Magnification, Mode, filter_normalised};
+use crate::lookup::fragment::Family;
 use crate::lookup::level::{estimated_error, level_within_budget, split_level};
-use crate::lookup::outline::{self, Outline};
+use crate::lookup::outline::{self, Outline, WeightedEdge};
 use crate::lookup::quad::{DEGENERATE_AREA, Footprint, Kind, Quad};
-use crate::polygon::{Poly, Pt, Rect, perimeter, signed_area};
+use crate::polygon::{MAX_CLIPPED, Poly, Pt, Rect, signed_area};
 use crate::texture::Texture;
+use arrayvec::ArrayVec;
 
 /// Which measure a lookup averages the texture under.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Hash)]
@@ -315,11 +335,15 @@ fn clip_omega(p: &Poly, hm: &Homography, c: f64, keep_above: bool) -> Poly {
     })
 }
 
+/// The pixel square `P` (pixel units), corner `k` the image of the quad's
+/// corner `k`.
+const SQUARE: [Pt; 4] = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+
 /// Band `i` of the pixel square between the level lines `ω = bounds[i]`
 /// and `bounds[i + 1]`; the outer bands keep the square's own sides, so no
 /// sliver is lost to rounding at `ω_min` and `ω_max`.
 fn band(hm: &Homography, bounds: &[f64], i: usize) -> Poly {
-    let mut b = Poly::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+    let mut b = Poly::new(&SQUARE);
     if i > 0 {
         b = clip_omega(&b, hm, bounds[i], true);
     }
@@ -376,6 +400,19 @@ pub(crate) fn filter_projective(
     let (n, e) = bands_needed(ratio, e_max, MAX_CELLS.min(by_budget));
     let cell_delta = (delta - e).max((1.0 - WEIGHT_SHARE) * delta);
     if n == 1 {
+        // Two bands where one outline pass takes them (see "One pass for
+        // all bands"), unless one band's bound is below an f32 colour's
+        // precision already
+        if e > f64::from(f32::EPSILON) {
+            let e2 = band_error(ratio.sqrt());
+            let two_delta = (delta - e2).max((1.0 - WEIGHT_SHARE) * delta);
+            let bounds = [lo, (lo * hi).sqrt(), hi];
+            if let Some(mut out) = banded_outline(fp, &hm, &bounds, texture, two_delta, options) {
+                out.weight_cells = 2;
+                out.weight_error = e2;
+                return Some(out);
+            }
+        }
         // one band: the quad itself
         let mut out = filter_normalised(fp, texture, cell_delta, &uniform);
         out.weighting = Weighting::Projective;
@@ -384,18 +421,21 @@ pub(crate) fn filter_projective(
         out.coarsened |= e > e_max;
         return Some(out);
     }
-    let bounds: Vec<f64> = (0..=n)
-        .map(|i| match i {
+    let mut all = [0.0; MAX_CELLS as usize + 1];
+    let bounds = &mut all[..=n as usize];
+    for (i, b) in bounds.iter_mut().enumerate() {
+        *b = match i as u32 {
             0 => lo,
             i if i == n => hi,
             i => lo * ratio.powf(f64::from(i) / f64::from(n)),
-        })
-        .collect();
+        };
+    }
+    let bounds = &*bounds;
     // one pass for all bands where the texture and options allow it, the
     // bands one by one everywhere else
-    let mut out = banded_outline(fp, &hm, &bounds, texture, cell_delta, options)
-        .or_else(|| banded_descent(fp, &hm, &bounds, texture, cell_delta, options))
-        .or_else(|| bands_one_by_one(fp, &hm, &bounds, texture, cell_delta, options))?;
+    let mut out = banded_outline(fp, &hm, bounds, texture, cell_delta, options)
+        .or_else(|| banded_descent(fp, &hm, bounds, texture, cell_delta, options))
+        .or_else(|| bands_one_by_one(fp, &hm, bounds, texture, cell_delta, options))?;
     out.weight_cells = n;
     out.weight_error = e;
     out.coarsened |= e > e_max;
@@ -482,6 +522,190 @@ fn bands_one_by_one(
     Some(out)
 }
 
+/// Most edges of a banded outline: a band has at most six sides (the
+/// square cut by two level lines), and each line comes once.
+const MAX_BAND_EDGES: usize = 6 * MAX_CELLS as usize;
+
+/// A banded outline's weighted edges, counter-clockwise in the texture
+/// plane (the quad's local frame).
+type BandEdges = ArrayVec<WeightedEdge, MAX_BAND_EDGES>;
+
+/// The bands' weighted outline ([`banded_outline`]) for any number of
+/// bands `bounds` gives: the square cut one level line at a time (each
+/// cut's crossing points shared by the bands either side, the outer bands
+/// keeping the square's own sides as `band` does), every band's sides
+/// weighted by its weight `W_i` (screen area over texture-plane area) and
+/// each line between bands once, from the band below, weighted by the
+/// difference. `None` for a degenerate band or one narrower than the
+/// outline's precision floor.
+fn band_edges(hm: &Homography, bounds: &[f64], edges: &mut BandEdges) -> Option<()> {
+    let n = bounds.len() - 1;
+    let square = Poly::new(&SQUARE);
+    let mut bands: ArrayVec<(Poly, f64), { MAX_CELLS as usize }> = ArrayVec::new();
+    let mut rest = square;
+    for i in 0..n {
+        let b = if i + 1 < n {
+            let (below, above) = rest.split_side(|p| hm.omega(p) - bounds[i + 1]);
+            rest = above;
+            below
+        } else {
+            rest
+        };
+        let a = b.signed_area().abs();
+        let image: ArrayVec<Pt, MAX_CLIPPED> = b.points().iter().map(|&p| hm.map(p)).collect();
+        let area = signed_area(&image).abs();
+        if b.len < 3 || !(a > 0.0 && area > 0.0 && area.is_finite()) || too_thin(area, &image) {
+            return None;
+        }
+        bands.try_push((b, a / area)).ok()?;
+    }
+    // the integrator wants counter-clockwise outlines in the texture plane
+    let flip = square.mapped_signed_area(|p| hm.map(p)) < 0.0;
+    let on = |p: Pt, c: f64| (hm.omega(p) - c).abs() <= 1e-12 * c;
+    for (i, (b, w)) in bands.iter().enumerate() {
+        let pts = b.points();
+        for j in 0..pts.len() {
+            let (p, q) = (pts[j], pts[(j + 1) % pts.len()]);
+            let weight = if i > 0 && on(p, bounds[i]) && on(q, bounds[i]) {
+                continue; // the line below: band i-1 takes it
+            } else if i + 1 < n && on(p, bounds[i + 1]) && on(q, bounds[i + 1]) {
+                w - bands[i + 1].1
+            } else {
+                *w
+            };
+            let (a, c) = (hm.map(p), hm.map(q));
+            let (a, b) = if flip { (c, a) } else { (a, c) };
+            edges
+                .try_push(WeightedEdge {
+                    a,
+                    b,
+                    w: weight,
+                    split: None,
+                })
+                .ok()?;
+        }
+    }
+    Some(())
+}
+
+/// [`band_edges`] for two bands, cut at the level line `ω = c`, straight
+/// from the pixel square: its four sides, the two the line crosses split
+/// there ([`WeightedEdge::split`]: one pass along each, one evaluation at
+/// the crossing), and the line once. The same integral for two edge passes
+/// fewer, and the bands' areas from the same six points: this is every
+/// projective lookup the bound lets be one band (see "Two bands where one
+/// would do" in the module documentation). `None` where the line does not
+/// cross two sides strictly (through a corner: the general cut takes it)
+/// or a band is degenerate or too thin.
+fn two_band_edges(hm: &Homography, c: f64, edges: &mut BandEdges) -> Option<()> {
+    let cross = |a: Pt, b: Pt| a[0] * b[1] - b[0] * a[1];
+    let l1 = |a: Pt, b: Pt| (b[0] - a[0]).abs() + (b[1] - a[1]).abs();
+    // per band (0: ω < c): twice the screen and texture-plane areas and the
+    // texture-plane L1 perimeter, summed side piece by side piece
+    let mut screen = [0.0; 2];
+    let mut plane = [0.0; 2];
+    let mut length = [0.0; 2];
+    let mut add = |band: usize, (p, q): (Pt, Pt), (a, b): (Pt, Pt)| {
+        screen[band] += cross(p, q);
+        plane[band] += cross(a, b);
+        length[band] += l1(a, b);
+    };
+    // (side's start, end, crossing, band at the start)
+    let mut sides = [([0.0; 2], [0.0; 2], None, 0usize); 4];
+    let (mut exit, mut entry) = (None, None);
+    for (k, side) in sides.iter_mut().enumerate() {
+        let (p, q) = (SQUARE[k], SQUARE[(k + 1) % 4]);
+        let (fp, fq) = (hm.omega(p) - c, hm.omega(q) - c);
+        if fp == 0.0 || fq == 0.0 || !(fp.is_finite() && fq.is_finite()) {
+            return None;
+        }
+        let (bp, bq) = (usize::from(fp > 0.0), usize::from(fq > 0.0));
+        let (a, b) = (hm.map(p), hm.map(q));
+        let mut x = None;
+        if bp != bq {
+            // the crossing `Poly::split_side` computes for the bands
+            let t = fp / (fp - fq);
+            let xs = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])];
+            let xm = hm.map(xs);
+            add(bp, (p, xs), (a, xm));
+            add(bq, (xs, q), (xm, b));
+            if bp == 0 {
+                exit = Some((xs, xm));
+            } else {
+                entry = Some((xs, xm));
+            }
+            x = Some(xm);
+        } else {
+            add(bp, (p, q), (a, b));
+        }
+        *side = (a, b, x, bp);
+    }
+    let ((x1s, x1), (x2s, x2)) = (exit?, entry?);
+    add(0, (x1s, x2s), (x1, x2));
+    add(1, (x2s, x1s), (x2, x1));
+    let mut w = [0.0; 2];
+    for i in 0..2 {
+        let (a, area) = (0.5 * screen[i].abs(), 0.5 * plane[i].abs());
+        if !(a > 0.0 && area > 0.0 && area.is_finite())
+            || 2.0 * area < outline::MIN_EXTENT * length[i]
+        {
+            return None;
+        }
+        w[i] = a / area;
+    }
+    // the integrator wants counter-clockwise outlines in the texture plane
+    let flip = plane[0] + plane[1] < 0.0;
+    for (a, b, x, bp) in sides {
+        let e = match x {
+            None => WeightedEdge {
+                a,
+                b,
+                w: w[bp],
+                split: None,
+            },
+            Some(x) => WeightedEdge {
+                a,
+                b,
+                w: w[bp],
+                split: Some((x, w[1 - bp])),
+            },
+        };
+        edges.push(if flip { e.reversed() } else { e });
+    }
+    let line = WeightedEdge {
+        a: x1,
+        b: x2,
+        w: w[0] - w[1],
+        split: None,
+    };
+    edges.push(if flip { line.reversed() } else { line });
+    Some(())
+}
+
+/// Whether a band's image (texture plane, area `area`) is narrower than
+/// the outline's precision floor (the uniform outline's `MIN_EXTENT`): its
+/// edges would integrate prefix sums whose rounding is that of the table
+/// values, not of the band, and divided by its tiny area left the texels'
+/// range (a band 4e-8 wide at a quad's collapsed edge read 1.0018:
+/// fuzz/regressions/filter_extreme/collapsed-edge-band). Such a band goes
+/// to the descent. The L1 perimeter (at least the true one) keeps the
+/// test conservative without a square root an edge.
+fn too_thin(area: f64, image: &[Pt]) -> bool {
+    2.0 * area < outline::MIN_EXTENT * l1_perimeter(image)
+}
+
+/// Sum of `|dx| + |dy|` over a closed polygon's edges: at least its
+/// perimeter, at most `√2` times it.
+fn l1_perimeter(pts: &[Pt]) -> f64 {
+    let n = pts.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (pts[i], pts[(i + 1) % n]);
+            (b[0] - a[0]).abs() + (b[1] - a[1]).abs()
+        })
+        .sum()
+}
+
 /// The bands' sum `Σ_i W_i ∫∫_(B_i) f_g` in one outline integration, `W_i`
 /// band `i`'s screen area over its texture-plane area: Green's theorem on
 /// every band's boundary, each line between two bands integrated once with
@@ -514,57 +738,42 @@ fn banded_outline(
     let k = split_level(delta, fp.area, fp.perimeter);
     let g_wanted = k.min(depth);
     let g = level_within_budget(g_wanted, fp.perimeter, options.budget);
-    let family = adaptive::family(fp, tables, g)?;
-    let n = bounds.len() - 1;
-    let square = Poly::new(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
-    // the bands in screen space, their screen areas and weights
-    let mut bands = Vec::with_capacity(n);
-    for i in 0..n {
-        let b = band(hm, bounds, i);
-        let a = b.signed_area().abs();
-        let image = b.map(|p| hm.map(p));
-        let area = image.signed_area().abs();
-        if b.len < 3 || !(a > 0.0 && area > 0.0 && area.is_finite()) {
-            return None;
-        }
-        // A band narrower than the outline's precision floor (the uniform
-        // outline's `MIN_EXTENT`) goes to the descent: its edges integrate
-        // prefix sums whose rounding is that of the table values, not of the
-        // band, and divided by its tiny area left the texels' range (a band
-        // 4e-8 wide at a quad's collapsed edge read 1.0018:
-        // fuzz/regressions/filter_extreme/collapsed-edge-band).
-        if 2.0 * area < outline::MIN_EXTENT * perimeter(image.points()) {
-            return None;
-        }
-        bands.push((b, a / area));
+    // the outline suits the quad (else the descent does)
+    adaptive::family(fp, tables, g)?;
+    // filled in place: the edges are a 10 KB array
+    let mut edges = BandEdges::new();
+    let built = match bounds {
+        &[_, c, _] => two_band_edges(hm, c, &mut edges),
+        _ => None,
+    };
+    if built.is_none() {
+        edges.clear();
+        band_edges(hm, bounds, &mut edges)?;
     }
-    // the integrator wants counter-clockwise outlines in the texture plane
-    let flip = square.mapped_signed_area(|p| hm.map(p)) < 0.0;
-    let on = |p: Pt, c: f64| (hm.omega(p) - c).abs() <= 1e-12 * c;
-    let mut edges = Vec::with_capacity(4 * n + 4);
-    let mut shoelace = 0.0;
-    for (i, (b, w)) in bands.iter().enumerate() {
-        let pts = b.points();
-        for j in 0..pts.len() {
-            let (p, q) = (pts[j], pts[(j + 1) % pts.len()]);
-            let weight = if i > 0 && on(p, bounds[i]) && on(q, bounds[i]) {
-                continue; // the line below: band i-1 takes it
-            } else if i + 1 < n && on(p, bounds[i + 1]) && on(q, bounds[i + 1]) {
-                w - bands[i + 1].1
-            } else {
-                *w
-            };
-            let (a, c) = (hm.map(p), hm.map(q));
-            let (a, c) = if flip { (c, a) } else { (a, c) };
-            shoelace += weight * (a[0] * c[1] - c[0] * a[1]);
-            edges.push((a, c, weight));
-        }
-    }
+    let cross = |a: Pt, c: Pt| a[0] * c[1] - c[0] * a[1];
+    let shoelace: f64 = edges
+        .iter()
+        .map(|e| match e.split {
+            None => e.w * cross(e.a, e.b),
+            Some((x, w_after)) => e.w * cross(e.a, x) + w_after * cross(x, e.b),
+        })
+        .sum();
     // Σ_i W_i · area(B_i) is the square's screen area, 1: an edge taken
     // twice or lost would show here
     if (0.5 * shoelace - 1.0).abs() > 1e-9 {
         return None;
     }
+    // The family by every edge's cost, the lines between bands included
+    // ([`adaptive::cheaper_family`]'s model): the lines run along `ω`'s
+    // level lines, across the columns where the quad's long side is along
+    // `t`, and can tip the choice.
+    let lv = &tables.levels[g as usize];
+    let (ds, dt) = edges.iter().fold((0.0, 0.0), |(ds, dt), e| {
+        (ds + (e.b[0] - e.a[0]).abs(), dt + (e.b[1] - e.a[1]).abs())
+    });
+    let rows = dt * lv.rows.across.cells() as f64;
+    let cols = ds * lv.cols.across.cells() as f64;
+    let family = if rows <= cols { Family::Gz } else { Family::Gx };
     let mut line = Outline::default();
     outline::integrate_edges(
         tables,
@@ -729,6 +938,7 @@ fn merge(mut a: Filtered, b: &Filtered) -> Filtered {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lookup::wrap::Wrap;
     use crate::texture::raster::{Texels, build_texture};
 
     /// Pixel `(i, j)`'s quad on a ground plane seen from height 1 (screen
@@ -908,7 +1118,7 @@ mod tests {
                 let fp = Footprint::new(&q).unwrap();
                 let hm = Homography::from_square(&local(&q)).unwrap();
                 let (lo, hi) = omega_range(&hm);
-                for (n, delta) in [(6u32, 0.05), (17, 0.05), (6, 0.01)] {
+                for (n, delta) in [(2u32, 0.05), (2, 0.01), (6, 0.05), (17, 0.05), (6, 0.01)] {
                     let bounds: Vec<f64> = (0..=n)
                         .map(|k| lo * (hi / lo).powf(f64::from(k) / f64::from(n)))
                         .collect();
@@ -935,6 +1145,73 @@ mod tests {
             }
         }
         assert!(checked >= 10, "only {checked} banded outlines compared");
+    }
+
+    /// Two bands straight from the square (the split sides, one pass
+    /// each) integrate what the general cut's bands do, to rounding, for
+    /// both strip families and any perspective.
+    #[test]
+    fn two_band_edges_are_the_general_cut() {
+        let noise: Vec<f32> = (0..128 * 128u32)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0)
+            .collect();
+        let t = build_texture(
+            &Texels::from_linear_premultiplied(noise, 128, 128, 1).unwrap(),
+            None,
+        )
+        .unwrap();
+        let tables = t.prefix_tables().unwrap();
+        let mut checked = 0;
+        for (j, s0, t0) in [
+            (1.0, 0.3, 0.1),
+            (2.5, 0.7, 0.2),
+            (7.0, 0.0, 0.0),
+            (30.0, 0.4, 0.9),
+        ] {
+            for i in [0.0, 3.5, 16.0, 39.0] {
+                for q in [
+                    ground(i, j, s0, t0),
+                    ground(i, j, s0, t0).map(|p| [p[1], p[0]]),
+                ] {
+                    let fp = Footprint::new(&q).unwrap();
+                    let hm = Homography::from_square(&local(&q)).unwrap();
+                    let (lo, hi) = omega_range(&hm);
+                    let bounds = [lo, (lo * hi).sqrt(), hi];
+                    let (mut fast, mut general) = (BandEdges::new(), BandEdges::new());
+                    if two_band_edges(&hm, bounds[1], &mut fast).is_none() {
+                        continue;
+                    }
+                    band_edges(&hm, &bounds, &mut general).unwrap();
+                    assert_eq!(fast.len(), 5);
+                    for g in [3usize, 7] {
+                        for family in [Family::Gz, Family::Gx] {
+                            let run = |edges: &BandEdges| {
+                                let mut acc = Outline::default();
+                                outline::integrate_edges(
+                                    tables,
+                                    t.tree(),
+                                    g,
+                                    family,
+                                    &fp.origin,
+                                    edges,
+                                    &fp.bbox,
+                                    [Wrap::Repeat; 2],
+                                    &mut acc,
+                                );
+                                acc.sum[0]
+                            };
+                            let (a, b) = (run(&fast), run(&general));
+                            assert!(
+                                (a - b).abs() <= 1e-9 * b.abs().max(1e-3),
+                                "({i}, {j}) g {g} {family:?}: {a} vs {b}"
+                            );
+                            checked += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked >= 100, "only {checked} compared");
     }
 
     fn local(q: &Quad) -> [Pt; 4] {
