@@ -171,9 +171,10 @@ pub struct Filtered {
     /// uniform lookup).
     pub weight_cells: u32,
     /// Projective lookups: bound on the weighting error, as a fraction of
-    /// the channel's range over the footprint (`(ρ - 1) / 2`, see
-    /// [`crate::lookup::weighting`]); 0 for uniform ones, which average
-    /// over the quad and make no claim about the pixel's measure.
+    /// the channel's range over the footprint (the largest band's
+    /// [`crate::lookup::weighting::weight_error`]); 0 for uniform ones,
+    /// which average over the quad and make no claim about the pixel's
+    /// measure.
     pub weight_error: f64,
 }
 

@@ -177,6 +177,7 @@ impl Eval<'_> {
     }
 
     /// Mean of `F` over `[sa, sb]` along row `r`, per channel.
+    #[inline(always)]
     fn mean_f(&self, r: usize, sa: f64, sb: f64) -> [f64; 4] {
         let d = sb - sa;
         let mut out = [0.0; 4];

@@ -148,8 +148,10 @@ use crate::lookup::fragment::Family;
 use crate::lookup::level::{estimated_error, level_within_budget, split_level};
 use crate::lookup::outline::{self, Outline, WeightedEdge};
 use crate::lookup::quad::{DEGENERATE_AREA, Footprint, Kind, Quad};
+use crate::lookup::wrap::Wrap;
 use crate::polygon::{MAX_CLIPPED, Poly, Pt, Rect, signed_area};
 use crate::texture::Texture;
+use crate::texture::tree::Tree;
 use arrayvec::ArrayVec;
 
 /// Which measure a lookup averages the texture under.
@@ -395,14 +397,24 @@ pub(crate) fn filter_projective(
         weighting: Weighting::Uniform,
         ..*options
     };
+    if options.magnification == Magnification::Box && in_one_texel(fp, texture.tree(), options.wrap)
+    {
+        // the texture is constant on the quad: every weighting gives the
+        // same value, and the uniform lookup has no weighting error
+        let mut out = filter_normalised(fp, texture, delta, &uniform);
+        out.weighting = Weighting::Projective;
+        out.weight_cells = 1;
+        out.weight_error = 0.0;
+        return Some(out);
+    }
     let e_max = WEIGHT_SHARE * delta;
     let by_budget = (options.budget / MIN_CELL_BUDGET).max(1);
     let (n, e) = bands_needed(ratio, e_max, MAX_CELLS.min(by_budget));
     let cell_delta = (delta - e).max((1.0 - WEIGHT_SHARE) * delta);
     if n == 1 {
-        // Two bands where one outline pass takes them (see "One pass for
-        // all bands"), unless one band's bound is below an f32 colour's
-        // precision already
+        // Two bands where one outline pass takes them (see "Two bands
+        // where one would do"), unless one band's bound is below an f32
+        // colour's precision
         if e > f64::from(f32::EPSILON) {
             let e2 = band_error(ratio.sqrt());
             let two_delta = (delta - e2).max((1.0 - WEIGHT_SHARE) * delta);
@@ -440,6 +452,36 @@ pub(crate) fn filter_projective(
     out.weight_error = e;
     out.coarsened |= e > e_max;
     Some(out)
+}
+
+/// Whether the footprint lies inside one texel within its origin tile,
+/// for the repeat and mirror wraps: the box-reconstructed texture (box
+/// magnification), and so every level's means, is then constant on it,
+/// and every weighting gives the same value (a magnified texture: the
+/// curved objects scene's 256² grid on a 480 x 320 frame). Tested on the
+/// footprint's bounding box in the texel grid (`s` to columns, `t` to
+/// rows, a reflected tile read backwards); a box on a texel edge counts
+/// as crossing it. (Larger uniform squares would need a descent of the
+/// tree a lookup; on the horizon scene's textures it cost more than the
+/// second bands it saved.)
+fn in_one_texel(fp: &Footprint, tree: &Tree, wrap: [Wrap; 2]) -> bool {
+    let cells = [f64::from(tree.width()), f64::from(tree.height())];
+    let mut span = [[0u32; 2]; 2];
+    for a in 0..2 {
+        let (lo, hi) = match a {
+            0 => (fp.bbox.x0, fp.bbox.x1),
+            _ => (fp.bbox.y0, fp.bbox.y1),
+        };
+        let (mut lo, mut hi) = (lo + fp.origin.frac[a], hi + fp.origin.frac[a]);
+        if !(lo >= 0.0 && hi < 1.0 && wrap[a].is_tiled()) {
+            return false; // across a tile edge (or not finite)
+        }
+        if wrap[a] == Wrap::Mirror && fp.origin.tile[a].rem_euclid(2) == 1 {
+            (lo, hi) = (1.0 - hi, 1.0 - lo);
+        }
+        span[a] = [(lo * cells[a]) as u32, (hi * cells[a]) as u32];
+    }
+    span[0][0] == span[0][1] && span[1][0] == span[1][1]
 }
 
 /// The bands looked up one by one, each in its own frame at the quad's
@@ -938,6 +980,7 @@ fn merge(mut a: Filtered, b: &Filtered) -> Filtered {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lookup::filter::filter_footprint;
     use crate::lookup::wrap::Wrap;
     use crate::texture::raster::{Texels, build_texture};
 
@@ -1212,6 +1255,55 @@ mod tests {
             }
         }
         assert!(checked >= 100, "only {checked} compared");
+    }
+
+    /// A perspective quad inside one texel is the texel's value, exactly,
+    /// with no weighting error and one band, whatever its perspective; a
+    /// quad the bound lets be one band takes two over many texels. In
+    /// either tile parity of the mirror wrap.
+    #[test]
+    fn a_quad_inside_one_texel_is_one_band_and_exact() {
+        let noise: Vec<f32> = (0..64 * 64u32)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 24) as f32 / 255.0)
+            .collect();
+        let t = build_texture(
+            &Texels::from_linear_premultiplied(noise.clone(), 64, 64, 1).unwrap(),
+            None,
+        )
+        .unwrap();
+        // a trapezoid (perspective: no parallelogram) about `c`, `r` wide,
+        // its far side `k` times its near one
+        let quad = |c: Pt, r: f64, k: f64| -> Quad {
+            [
+                [c[0] - r, c[1] - r],
+                [c[0] + r, c[1] - r],
+                [c[0] + k * r, c[1] + r],
+                [c[0] - k * r, c[1] + r],
+            ]
+        };
+        for wrap in [Wrap::Repeat, Wrap::Mirror] {
+            let o = FilterOptions {
+                weighting: Weighting::Projective,
+                wrap: [wrap; 2],
+                ..FilterOptions::default()
+            };
+            for tile in [0.0, 1.0] {
+                // texel (19, 40) of tile `tile` (reflected when odd and mirrored)
+                let (x, y) = (19.5 / 64.0 + tile, 40.5 / 64.0 + tile);
+                let f = filter_footprint(&quad([x, y], 0.3 / 64.0, 0.6), &t, 0.05, &o).unwrap();
+                let (ix, iy) = if wrap == Wrap::Mirror && tile == 1.0 {
+                    (63 - 19, 63 - 40)
+                } else {
+                    (19, 40)
+                };
+                assert_eq!(f.weighting, Weighting::Projective);
+                assert_eq!((f.weight_cells, f.weight_error), (1, 0.0), "{f:?}");
+                assert!((f.colour[0] - noise[iy * 64 + ix]).abs() < 1e-6, "{f:?}");
+                let f = filter_footprint(&quad([x, y], 4.0 / 64.0, 0.98), &t, 0.05, &o).unwrap();
+                assert_eq!(f.weight_cells, 2, "{wrap:?} {tile}: {f:?}");
+                assert!(f.weight_error > 0.0);
+            }
+        }
     }
 
     fn local(q: &Quad) -> [Pt; 4] {
