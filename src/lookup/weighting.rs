@@ -121,9 +121,11 @@
 //! `ω = √(ω_min ω_max)` where one outline pass takes both
 //! (`two_band_edges`: the square's four sides, the two the line crosses
 //! integrated in one pass each with one evaluation at the crossing, and
-//! the line once), and is looked up at `δ` minus the two bands' bound;
-//! elsewhere (no prefix tables, other wraps, modes and magnifications, a
-//! line through a corner) it stays one band. On the horizon scene at
+//! the line once; a line through a corner takes the general cut), and is
+//! looked up at `δ` minus the two bands' bound; elsewhere (no prefix
+//! tables, other wraps, modes and magnifications, bands too thin for the
+//! outline) it stays one band. A quad inside one texel sees a constant
+//! texture and takes no bands at all. On the horizon scene at
 //! δ = 0.05 (`fragtex study --quick`): zoneplate RMSE below the horizon
 //! 0.00053 → 0.00020 (0.00060 → 0.00021 in its middle rows), photo 0.00031
 //! → 0.00023; the lookups' time against the uniform weighting's, 1.15x →
