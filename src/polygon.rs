@@ -225,8 +225,7 @@ impl Poly {
                 out.push(a);
             }
             if (fa < 0.0) != (fb < 0.0) {
-                let t = fa / (fa - fb);
-                out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+                out.push(crossing(a, b, fa, fb));
             }
         }
         out
@@ -249,8 +248,7 @@ impl Poly {
                 above.push(a);
             }
             if (fa < 0.0 && fb > 0.0) || (fa > 0.0 && fb < 0.0) {
-                let t = fa / (fa - fb);
-                let x = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+                let x = crossing(a, b, fa, fb);
                 below.push(x);
                 above.push(x);
             }
@@ -302,6 +300,16 @@ fn cross_axis(a: Pt, b: Pt, axis: usize, v: f64) -> Pt {
 /// the origin.
 pub fn signed_area(pts: &[Pt]) -> f64 {
     fan_area(pts, |p| p)
+}
+
+/// Where the segment `a -> b` crosses the zero line of an affine function
+/// whose values at its ends, `fa` and `fb`, have opposite signs: the
+/// Sutherland–Hodgman cut [`Poly::clip_side`] and [`Poly::split_side`]
+/// make, for callers that must find the same point.
+#[inline]
+pub fn crossing(a: Pt, b: Pt, fa: f64, fb: f64) -> Pt {
+    let t = fa / (fa - fb);
+    [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
 }
 
 /// Shoelace sum over the fan from the first vertex (about it, so it keeps

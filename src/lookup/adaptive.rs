@@ -15,7 +15,7 @@ use crate::lookup::outline::{MAX_TILES, MIN_EXTENT};
 use crate::lookup::quad::Footprint;
 use crate::lookup::wrap;
 use crate::texture::Texture;
-use crate::texture::prefix_tables::PrefixTables;
+use crate::texture::prefix_tables::{Level, PrefixTables};
 
 /// Which family of exact strips to integrate this footprint with at level
 /// `g`, or `None` when the descent suits it better.
@@ -63,13 +63,22 @@ pub(crate) fn cheaper_family(
             dt += (b[1] - a[1]).abs();
         }
     }
+    let (fam, steps) = cheaper_of(lv, ds, dt);
+    Some((fam, steps, lv.uniform))
+}
+
+/// The family of strips with fewer steps at level `lv` for an outline
+/// whose edges sum to `ds` and `dt` (tile units, `Σ|Δs|` and `Σ|Δt|`), and
+/// its step estimate: rows (GZ) take about `dt n_g` steps, columns (GX)
+/// `ds n_g`, plus a few at the corners.
+pub(crate) fn cheaper_of(lv: &Level, ds: f64, dt: f64) -> (Family, f64) {
     let rows = dt * lv.rows.across.cells() as f64 + 8.0;
     let cols = ds * lv.cols.across.cells() as f64 + 8.0;
-    Some(if rows <= cols {
-        (Family::Gz, rows, lv.uniform)
+    if rows <= cols {
+        (Family::Gz, rows)
     } else {
-        (Family::Gx, cols, lv.uniform)
-    })
+        (Family::Gx, cols)
+    }
 }
 
 /// Adaptive and descent modes (`use_outline`: integrate along the outline

@@ -439,18 +439,15 @@ pub struct WeightedEdge {
 impl WeightedEdge {
     /// The same edge traversed from `b` to `a`.
     pub fn reversed(self) -> WeightedEdge {
-        match self.split {
-            None => WeightedEdge {
-                a: self.b,
-                b: self.a,
-                ..self
-            },
-            Some((x, w_after)) => WeightedEdge {
-                a: self.b,
-                b: self.a,
-                w: w_after,
-                split: Some((x, self.w)),
-            },
+        let (w, split) = match self.split {
+            None => (self.w, None),
+            Some((x, w_after)) => (w_after, Some((x, self.w))),
+        };
+        WeightedEdge {
+            a: self.b,
+            b: self.a,
+            w,
+            split,
         }
     }
 }

@@ -146,12 +146,11 @@
 use crate::lookup::adaptive;
 use crate::lookup::band::Bands;
 use crate::lookup::filter::{FilterOptions, Filtered, Magnification, Mode, filter_normalised};
-use crate::lookup::fragment::Family;
 use crate::lookup::level::{estimated_error, level_within_budget, split_level};
 use crate::lookup::outline::{self, Outline, WeightedEdge};
 use crate::lookup::quad::{DEGENERATE_AREA, Footprint, Kind, Quad};
 use crate::lookup::wrap::Wrap;
-use crate::polygon::{MAX_CLIPPED, Poly, Pt, Rect, signed_area};
+use crate::polygon::{MAX_CLIPPED, Poly, Pt, Rect, crossing, signed_area};
 use crate::texture::Texture;
 use crate::texture::tree::Tree;
 use arrayvec::ArrayVec;
@@ -598,7 +597,10 @@ fn band_edges(hm: &Homography, bounds: &[f64], edges: &mut BandEdges) -> Option<
         let a = b.signed_area().abs();
         let image: ArrayVec<Pt, MAX_CLIPPED> = b.points().iter().map(|&p| hm.map(p)).collect();
         let area = signed_area(&image).abs();
-        if b.len < 3 || !(a > 0.0 && area > 0.0 && area.is_finite()) || too_thin(area, &image) {
+        if b.len < 3
+            || !(a > 0.0 && area > 0.0 && area.is_finite())
+            || too_thin(area, l1_perimeter(&image))
+        {
             return None;
         }
         bands.try_push((b, a / area)).ok()?;
@@ -642,8 +644,6 @@ fn band_edges(hm: &Homography, bounds: &[f64], edges: &mut BandEdges) -> Option<
 /// cross two sides strictly (through a corner: the general cut takes it)
 /// or a band is degenerate or too thin.
 fn two_band_edges(hm: &Homography, c: f64, edges: &mut BandEdges) -> Option<()> {
-    let cross = |a: Pt, b: Pt| a[0] * b[1] - b[0] * a[1];
-    let l1 = |a: Pt, b: Pt| (b[0] - a[0]).abs() + (b[1] - a[1]).abs();
     // per band (0: ω < c): twice the screen and texture-plane areas and the
     // texture-plane L1 perimeter, summed side piece by side piece
     let mut screen = [0.0; 2];
@@ -652,7 +652,7 @@ fn two_band_edges(hm: &Homography, c: f64, edges: &mut BandEdges) -> Option<()> 
     let mut add = |band: usize, (p, q): (Pt, Pt), (a, b): (Pt, Pt)| {
         screen[band] += cross(p, q);
         plane[band] += cross(a, b);
-        length[band] += l1(a, b);
+        length[band] += l1_length(a, b);
     };
     // (side's start, end, crossing, band at the start)
     let mut sides = [([0.0; 2], [0.0; 2], None, 0usize); 4];
@@ -668,8 +668,7 @@ fn two_band_edges(hm: &Homography, c: f64, edges: &mut BandEdges) -> Option<()> 
         let mut x = None;
         if bp != bq {
             // the crossing `Poly::split_side` computes for the bands
-            let t = fp / (fp - fq);
-            let xs = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])];
+            let xs = crossing(p, q, fp, fq);
             let xm = hm.map(xs);
             add(bp, (p, xs), (a, xm));
             add(bq, (xs, q), (xm, b));
@@ -690,9 +689,7 @@ fn two_band_edges(hm: &Homography, c: f64, edges: &mut BandEdges) -> Option<()> 
     let mut w = [0.0; 2];
     for i in 0..2 {
         let (a, area) = (0.5 * screen[i].abs(), 0.5 * plane[i].abs());
-        if !(a > 0.0 && area > 0.0 && area.is_finite())
-            || 2.0 * area < outline::MIN_EXTENT * length[i]
-        {
+        if !(a > 0.0 && area > 0.0 && area.is_finite()) || too_thin(area, length[i]) {
             return None;
         }
         w[i] = a / area;
@@ -700,19 +697,11 @@ fn two_band_edges(hm: &Homography, c: f64, edges: &mut BandEdges) -> Option<()> 
     // the integrator wants counter-clockwise outlines in the texture plane
     let flip = plane[0] + plane[1] < 0.0;
     for (a, b, x, bp) in sides {
-        let e = match x {
-            None => WeightedEdge {
-                a,
-                b,
-                w: w[bp],
-                split: None,
-            },
-            Some(x) => WeightedEdge {
-                a,
-                b,
-                w: w[bp],
-                split: Some((x, w[1 - bp])),
-            },
+        let e = WeightedEdge {
+            a,
+            b,
+            w: w[bp],
+            split: x.map(|x| (x, w[1 - bp])),
         };
         edges.push(if flip { e.reversed() } else { e });
     }
@@ -726,7 +715,8 @@ fn two_band_edges(hm: &Homography, c: f64, edges: &mut BandEdges) -> Option<()> 
     Some(())
 }
 
-/// Whether a band's image (texture plane, area `area`) is narrower than
+/// Whether a band's image (texture plane, area `area`, L1 perimeter
+/// `length`) is narrower than
 /// the outline's precision floor (the uniform outline's `MIN_EXTENT`): its
 /// edges would integrate prefix sums whose rounding is that of the table
 /// values, not of the band, and divided by its tiny area left the texels'
@@ -734,20 +724,28 @@ fn two_band_edges(hm: &Homography, c: f64, edges: &mut BandEdges) -> Option<()> 
 /// fuzz/regressions/filter_extreme/collapsed-edge-band). Such a band goes
 /// to the descent. The L1 perimeter (at least the true one) keeps the
 /// test conservative without a square root an edge.
-fn too_thin(area: f64, image: &[Pt]) -> bool {
-    2.0 * area < outline::MIN_EXTENT * l1_perimeter(image)
+fn too_thin(area: f64, length: f64) -> bool {
+    2.0 * area < outline::MIN_EXTENT * length
 }
 
 /// Sum of `|dx| + |dy|` over a closed polygon's edges: at least its
 /// perimeter, at most `√2` times it.
 fn l1_perimeter(pts: &[Pt]) -> f64 {
     let n = pts.len();
-    (0..n)
-        .map(|i| {
-            let (a, b) = (pts[i], pts[(i + 1) % n]);
-            (b[0] - a[0]).abs() + (b[1] - a[1]).abs()
-        })
-        .sum()
+    (0..n).map(|i| l1_length(pts[i], pts[(i + 1) % n])).sum()
+}
+
+/// `|dx| + |dy|` of the segment `a -> b`.
+#[inline]
+fn l1_length(a: Pt, b: Pt) -> f64 {
+    (b[0] - a[0]).abs() + (b[1] - a[1]).abs()
+}
+
+/// `a × b`, twice the signed area of the triangle `(0, a, b)`: a shoelace
+/// term.
+#[inline]
+fn cross(a: Pt, b: Pt) -> f64 {
+    a[0] * b[1] - b[0] * a[1]
 }
 
 /// The bands' sum `Σ_i W_i ∫∫_(B_i) f_g` in one outline integration, `W_i`
@@ -794,7 +792,6 @@ fn banded_outline(
         edges.clear();
         band_edges(hm, bounds, &mut edges)?;
     }
-    let cross = |a: Pt, c: Pt| a[0] * c[1] - c[0] * a[1];
     let shoelace: f64 = edges
         .iter()
         .map(|e| match e.split {
@@ -811,13 +808,10 @@ fn banded_outline(
     // ([`adaptive::cheaper_family`]'s model): the lines run along `ω`'s
     // level lines, across the columns where the quad's long side is along
     // `t`, and can tip the choice.
-    let lv = &tables.levels[g as usize];
     let (ds, dt) = edges.iter().fold((0.0, 0.0), |(ds, dt), e| {
         (ds + (e.b[0] - e.a[0]).abs(), dt + (e.b[1] - e.a[1]).abs())
     });
-    let rows = dt * lv.rows.across.cells() as f64;
-    let cols = ds * lv.cols.across.cells() as f64;
-    let family = if rows <= cols { Family::Gz } else { Family::Gx };
+    let (family, _) = adaptive::cheaper_of(&tables.levels[g as usize], ds, dt);
     let mut line = Outline::default();
     outline::integrate_edges(
         tables,
@@ -983,6 +977,7 @@ fn merge(mut a: Filtered, b: &Filtered) -> Filtered {
 mod tests {
     use super::*;
     use crate::lookup::filter::filter_footprint;
+    use crate::lookup::fragment::Family;
     use crate::lookup::wrap::Wrap;
     use crate::texture::raster::{Texels, build_texture};
 
