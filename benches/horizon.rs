@@ -78,6 +78,48 @@ fn texture(kind: &str, n: u32, channels: u32) -> Vec<u8> {
     v
 }
 
+/// A quad's anisotropy: its longest edge squared over its area (`L / w`
+/// for an `L x w` rectangle; 1 for a square).
+fn anisotropy(q: &fragtex::Quad) -> f64 {
+    let mut area2 = 0.0;
+    let mut longest: f64 = 0.0;
+    for i in 0..4 {
+        let (a, b) = (q[i], q[(i + 1) % 4]);
+        area2 += a[0] * b[1] - b[0] * a[1];
+        longest = longest.max((b[0] - a[0]).hypot(b[1] - a[1]));
+    }
+    longest * longest / (0.5 * area2.abs()).max(f64::MIN_POSITIVE)
+}
+
+/// Per anisotropy class of the footprints (what OpenImageIO's
+/// anisotropic filter caps at 16 probes), the lookups, their share of the
+/// frame's time, and their mean outline steps and time: where a frame's
+/// time goes.
+fn where_the_time_goes(quads: &[fragtex::Quad], ns: &[f64], steps: &[u32]) {
+    let total: f64 = ns.iter().sum();
+    let classes = [(0.0, 4.0), (4.0, 16.0), (16.0, 64.0), (64.0, f64::INFINITY)];
+    for (lo, hi) in classes {
+        let (mut n, mut t, mut st) = (0usize, 0.0, 0u64);
+        for ((q, ns), s) in quads.iter().zip(ns).zip(steps) {
+            let a = anisotropy(q);
+            if a >= lo && a < hi {
+                n += 1;
+                t += ns;
+                st += u64::from(*s);
+            }
+        }
+        let d = n.max(1) as f64;
+        println!(
+            "anisotropy {lo}..{hi}: {n} lookups, {:.1}% of the time, {:.1} outline steps \
+             and {:.2} us a lookup, {:.0} ns a step",
+            100.0 * t / total,
+            st as f64 / d,
+            t / d / 1e3,
+            t / st.max(1) as f64
+        );
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     // `cargo bench` passes --bench; nothing else to do for the test harness
@@ -174,6 +216,7 @@ fn main() {
     let mut best = f64::INFINITY;
     let mut ns = Vec::with_capacity(quads.len());
     let mut frags = 0u64;
+    let mut steps = Vec::with_capacity(quads.len());
     for rep in 0..reps.max(1) {
         let last = rep + 1 == reps.max(1);
         let t = Instant::now();
@@ -183,11 +226,13 @@ fn main() {
             if let Some(t1) = t1 {
                 ns.push(t1.elapsed().as_nanos() as f64);
                 frags += u64::from(f.fragments);
+                steps.push(f.outline_steps);
             }
             black_box(f);
         }
         best = best.min(t.elapsed().as_secs_f64());
     }
+    where_the_time_goes(&quads, &ns, &steps);
     ns.sort_by(f64::total_cmp);
     let pct = |p: f64| ns[((ns.len() - 1) as f64 * p).round() as usize] / 1e3;
     println!(

@@ -49,7 +49,7 @@ use crate::lookup::fragment::Family;
 use crate::lookup::quad::{Footprint, Origin};
 use crate::lookup::wrap::Wrap;
 use crate::polygon::Pt;
-use crate::texture::prefix_tables::{Cells, PrefixTables, Strips};
+use crate::texture::prefix_tables::{Cells, PrefixTables, StripBytes, Strips};
 use crate::texture::tree::Tree;
 
 /// Footprints narrower than this (tile units, on either axis) are left to
@@ -88,18 +88,21 @@ fn floor(x: f64) -> f64 {
 /// One level's evaluation context for a footprint.
 ///
 /// Axes are the strips' own: `[along, across]` (`[s, t]` for rows, `[t, s]`
-/// for columns), and so are the points passed in.
-struct Eval<'a> {
+/// for columns), and so are the points passed in. `CH` is the tables'
+/// channel count: a constant, so every per-channel loop unrolls and the
+/// values live in registers (`integrate` and `integrate_edges` pick it).
+struct Eval<'a, const CH: usize> {
     st: &'a Strips,
+    /// `st`'s stored values.
+    stored: StripBytes<'a>,
     /// The level's means, which the strips' checkpoints are completed from.
     cells: Cells<'a>,
-    ch: usize,
     /// Mirror, and the origin tile's parity, per axis `[along, across]`.
     mirror: [bool; 2],
     odd: [bool; 2],
 }
 
-impl Eval<'_> {
+impl<const CH: usize> Eval<'_, CH> {
     /// Whether plane tile `m` (relative to the origin tile) on `axis` is
     /// reflected.
     #[inline]
@@ -121,14 +124,14 @@ impl Eval<'_> {
 
     /// `[F, G]` inside the unit tile at texture coordinate `u` in `[0, 1]`,
     /// row `r`, for every channel.
-    #[inline]
-    fn unit(&self, r: usize, u: f64) -> ([f64; 4], [f64; 4]) {
+    #[inline(always)]
+    fn unit(&self, r: usize, u: f64) -> ([f64; CH], [f64; CH]) {
         let x = &self.st.along;
         let j = x.cell(u);
         let d = u - x.edges[j];
-        let (f0, g0, v) = self.st.at_edge(self.cells, r, j);
-        let (mut f, mut g) = ([0.0; 4], [0.0; 4]);
-        for c in 0..self.ch {
+        let (f0, g0, v) = self.st.at_edge::<CH>(self.cells, self.stored, r, j);
+        let (mut f, mut g) = ([0.0; CH], [0.0; CH]);
+        for c in 0..CH {
             f[c] = f0[c] + v[c] * d;
             g[c] = g0[c] + d * (f0[c] + 0.5 * v[c] * d);
         }
@@ -137,7 +140,8 @@ impl Eval<'_> {
 
     /// `[F, G]` at plane coordinate `sigma` (tile units from the origin
     /// tile's left edge), row `r`.
-    fn plane(&self, r: usize, sigma: f64) -> ([f64; 4], [f64; 4]) {
+    #[inline(always)]
+    fn plane(&self, r: usize, sigma: f64) -> ([f64; CH], [f64; CH]) {
         let mf = floor(sigma);
         let m = mf as i64;
         let u = sigma - mf;
@@ -148,9 +152,10 @@ impl Eval<'_> {
             self.unit(r, u)
         };
         let nref = self.reflected_before(m);
-        let (mut f, mut g) = ([0.0; 4], [0.0; 4]);
-        for c in 0..self.ch {
-            let [t, g1] = self.st.total(r, c);
+        let (mut f, mut g) = ([0.0; CH], [0.0; CH]);
+        let (ts, g1s) = self.stored.totals::<CH>(r);
+        for c in 0..CH {
+            let (t, g1) = (ts[c], g1s[c]);
             let gm = t * mf * (mf - 1.0) * 0.5 + mf * g1 + nref * (t - 2.0 * g1);
             if refl {
                 f[c] = mf * t + t - fu[c];
@@ -178,13 +183,13 @@ impl Eval<'_> {
 
     /// Mean of `F` over `[sa, sb]` along row `r`, per channel.
     #[inline(always)]
-    fn mean_f(&self, r: usize, sa: f64, sb: f64) -> [f64; 4] {
+    fn mean_f(&self, r: usize, sa: f64, sb: f64) -> [f64; CH] {
         let d = sb - sa;
-        let mut out = [0.0; 4];
+        let mut out = [0.0; CH];
         if d.abs() >= self.st.along.min_width {
             let (_, ga) = self.plane(r, sa);
             let (_, gb) = self.plane(r, sb);
-            for c in 0..self.ch {
+            for c in 0..CH {
                 out[c] = (gb[c] - ga[c]) / d;
             }
             return out;
@@ -196,7 +201,7 @@ impl Eval<'_> {
             let (f1, _) = self.plane(r, 0.5 * (lo + b));
             let (f2, _) = self.plane(r, 0.5 * (b + hi));
             let (w1, w2) = (b - lo, hi - b);
-            for c in 0..self.ch {
+            for c in 0..CH {
                 out[c] = (w1 * f1[c] + w2 * f2[c]) / (w1 + w2);
             }
         } else {
@@ -235,14 +240,14 @@ impl Eval<'_> {
     }
 
     /// `∫ F dt` along the edge `p -> q` (plane coordinates).
-    fn edge(&self, p: Pt, q: Pt, acc: &mut Outline) -> [f64; 4] {
+    fn edge(&self, p: Pt, q: Pt, acc: &mut Outline) -> [f64; CH] {
         self.edge_split(p, q, None, acc).0
     }
 
     /// Mean of `F` over `[sa, sx]` and over `[sx, sb]` along row `r`: the
     /// two halves of an edge piece cut at `sx`, sharing `G(sx)` where both
     /// are long enough for the `G` difference.
-    fn mean_f_split(&self, r: usize, sa: f64, sx: f64, sb: f64) -> ([f64; 4], [f64; 4]) {
+    fn mean_f_split(&self, r: usize, sa: f64, sx: f64, sb: f64) -> ([f64; CH], [f64; CH]) {
         let w = self.st.along.min_width;
         if (sx - sa).abs() < w || (sb - sx).abs() < w {
             return (self.mean_f(r, sa, sx), self.mean_f(r, sx, sb));
@@ -250,8 +255,8 @@ impl Eval<'_> {
         let (_, ga) = self.plane(r, sa);
         let (_, gx) = self.plane(r, sx);
         let (_, gb) = self.plane(r, sb);
-        let (mut m1, mut m2) = ([0.0; 4], [0.0; 4]);
-        for c in 0..self.ch {
+        let (mut m1, mut m2) = ([0.0; CH], [0.0; CH]);
+        for c in 0..CH {
             m1[c] = (gx[c] - ga[c]) / (sx - sa);
             m2[c] = (gb[c] - gx[c]) / (sb - sx);
         }
@@ -269,8 +274,8 @@ impl Eval<'_> {
         q: Pt,
         split: Option<Pt>,
         acc: &mut Outline,
-    ) -> ([f64; 4], [f64; 4]) {
-        let (mut low, mut high) = ([0.0; 4], [0.0; 4]);
+    ) -> ([f64; CH], [f64; CH]) {
+        let (mut low, mut high) = ([0.0; CH], [0.0; CH]);
         let dt = q[1] - p[1];
         if dt == 0.0 {
             return (low, high);
@@ -304,7 +309,7 @@ impl Eval<'_> {
                     Some(x) if ta < x[1] && x[1] < tb => {
                         acc.steps = acc.steps.saturating_add(2);
                         let (m1, m2) = self.mean_f_split(r, at(ta), x[0], at(tb));
-                        for c in 0..self.ch {
+                        for c in 0..CH {
                             low[c] += sign * (x[1] - ta) * m1[c];
                             high[c] += sign * (tb - x[1]) * m2[c];
                         }
@@ -316,7 +321,7 @@ impl Eval<'_> {
                             Some(x) if ta >= x[1] => &mut high,
                             _ => &mut low,
                         };
-                        for c in 0..self.ch {
+                        for c in 0..CH {
                             side[c] += sign * (tb - ta) * m[c];
                         }
                     }
@@ -339,14 +344,14 @@ impl Eval<'_> {
 /// local frame sits at `origin`: with the axes `[along, across]` the strips
 /// run on, and the sign of the swap (columns reverse the outline's
 /// orientation).
-fn evaluator<'a>(
+fn evaluator<'a, const CH: usize>(
     tables: &'a PrefixTables,
     tree: &'a Tree,
     g: usize,
     family: Family,
     origin: &Origin,
     wrap: [Wrap; 2],
-) -> (Eval<'a>, [usize; 2], f64) {
+) -> (Eval<'a, CH>, [usize; 2], f64) {
     let lv = &tables.levels[g];
     // strips' own axes: rows run along s, columns along t; swapping the
     // axes reverses the outline's orientation, hence the sign
@@ -356,15 +361,15 @@ fn evaluator<'a>(
     };
     let ev = Eval {
         st,
+        stored: st.resolved(),
         cells: tables.cells(tree, g),
-        ch: tables.channels,
         mirror: ax.map(|a| wrap[a] == Wrap::Mirror),
         odd: ax.map(|a| origin.tile[a].rem_euclid(2) == 1),
     };
     (ev, ax, sign)
 }
 
-impl Eval<'_> {
+impl<const CH: usize> Eval<'_, CH> {
     /// Count the strips (and their pieces in distinct tiles) of a
     /// footprint spanning `[tmin, tmax]` across and `[smin, smax]` along
     /// the strips (own coordinates).
@@ -398,9 +403,29 @@ pub fn integrate(
     weight: f64,
     acc: &mut Outline,
 ) {
-    let (ev, ax, sign) = evaluator(tables, tree, g, family, &fp.origin, wrap);
+    match tables.channels {
+        1 => integrate_n::<1>(tables, tree, g, family, fp, wrap, weight, acc),
+        2 => integrate_n::<2>(tables, tree, g, family, fp, wrap, weight, acc),
+        3 => integrate_n::<3>(tables, tree, g, family, fp, wrap, weight, acc),
+        _ => integrate_n::<4>(tables, tree, g, family, fp, wrap, weight, acc),
+    }
+}
+
+/// [`integrate`] for `CH` channels (the evaluation's loops unrolled).
+#[allow(clippy::too_many_arguments)]
+fn integrate_n<const CH: usize>(
+    tables: &PrefixTables,
+    tree: &Tree,
+    g: usize,
+    family: Family,
+    fp: &Footprint,
+    wrap: [Wrap; 2],
+    weight: f64,
+    acc: &mut Outline,
+) {
+    let (ev, ax, sign) = evaluator::<CH>(tables, tree, g, family, &fp.origin, wrap);
     let frac = ax.map(|a| fp.origin.frac[a]);
-    let mut sum = [0.0; 4];
+    let mut sum = [0.0; CH];
     for poly in fp.polys() {
         let pts = poly.points();
         let (mut tmin, mut tmax) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -412,7 +437,7 @@ pub fn integrate(
             (tmin, tmax) = (tmin.min(a[1]), tmax.max(a[1]));
             (smin, smax) = (smin.min(a[0]), smax.max(a[0]));
             let e = ev.edge(a, b, acc);
-            for c in 0..ev.ch {
+            for c in 0..CH {
                 sum[c] += e[c];
             }
         }
@@ -471,16 +496,38 @@ pub fn integrate_edges(
     wrap: [Wrap; 2],
     acc: &mut Outline,
 ) {
-    let (ev, ax, sign) = evaluator(tables, tree, g, family, origin, wrap);
+    let f = match tables.channels {
+        1 => integrate_edges_n::<1>,
+        2 => integrate_edges_n::<2>,
+        3 => integrate_edges_n::<3>,
+        _ => integrate_edges_n::<4>,
+    };
+    f(tables, tree, g, family, origin, edges, bbox, wrap, acc);
+}
+
+/// [`integrate_edges`] for `CH` channels.
+#[allow(clippy::too_many_arguments)]
+fn integrate_edges_n<const CH: usize>(
+    tables: &PrefixTables,
+    tree: &Tree,
+    g: usize,
+    family: Family,
+    origin: &Origin,
+    edges: &[WeightedEdge],
+    bbox: &crate::polygon::Rect,
+    wrap: [Wrap; 2],
+    acc: &mut Outline,
+) {
+    let (ev, ax, sign) = evaluator::<CH>(tables, tree, g, family, origin, wrap);
     let frac = ax.map(|a| origin.frac[a]);
     let own = |p: &Pt| [p[ax[0]] + frac[0], p[ax[1]] + frac[1]];
-    let mut sum = [0.0; 4];
+    let mut sum = [0.0; CH];
     for e in edges {
         let (a, b) = (own(&e.a), own(&e.b));
         match e.split {
             None => {
                 let v = ev.edge(a, b, acc);
-                for c in 0..ev.ch {
+                for c in 0..CH {
                     sum[c] += e.w * v[c];
                 }
             }
@@ -492,7 +539,7 @@ pub fn integrate_edges(
                 } else {
                     (w_after, e.w)
                 };
-                for c in 0..ev.ch {
+                for c in 0..CH {
                     sum[c] += wl * low[c] + wh * high[c];
                 }
             }
@@ -548,10 +595,10 @@ mod tests {
         let t = tree(2, 2);
         let lv = PrefixTables::build(&t, usize::MAX).unwrap();
         for odd in [false, true] {
-            let ev = Eval {
+            let ev = Eval::<3> {
                 st: &lv.levels[0].rows,
+                stored: lv.levels[0].rows.resolved(),
                 cells: lv.cells(&t, 0),
-                ch: 3,
                 mirror: [true, true],
                 odd: [odd, odd],
             };

@@ -630,6 +630,17 @@ pub(crate) fn mean_at(bytes: &[u8], channels: u8, k: u32) -> [f32; 4] {
     m
 }
 
+/// [`mean_at`] for exactly `CH` channels: one bounds check, the loop
+/// unrolled.
+#[inline(always)]
+pub(crate) fn means<const CH: usize>(bytes: &[u8], k: u32) -> [f32; CH] {
+    let at = k as usize * 4 * CH;
+    let b = &bytes[at..at + 4 * CH];
+    std::array::from_fn(|c| {
+        f32::from_le_bytes([b[4 * c], b[4 * c + 1], b[4 * c + 2], b[4 * c + 3]])
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

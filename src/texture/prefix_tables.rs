@@ -47,7 +47,7 @@
 //! The tables are built from a [`Tree`] and know its grid; the tree knows
 //! nothing of them: a [`crate::Texture`] holds the two together.
 
-use crate::texture::dense::{self, BLOCK, Dense, mean_at};
+use crate::texture::dense::{self, BLOCK, Dense, mean_at, means};
 use crate::texture::storage::{Storage, f64_at, f64_bytes};
 use crate::texture::tree::Tree;
 
@@ -141,9 +141,37 @@ pub(crate) struct Strips {
 }
 
 /// Pair `i` of little-endian `[f64; 2]` values.
-#[inline]
+#[cfg(test)]
 fn pair(bytes: &[u8], i: usize) -> [f64; 2] {
     [f64_at(bytes, 2 * i), f64_at(bytes, 2 * i + 1)]
+}
+
+/// Pairs `i .. i + CH` of little-endian `[f64; 2]` values (one channel's
+/// `[F, G]` each), as `(F, G)` per channel: one bounds check for all.
+#[inline(always)]
+fn pairs<const CH: usize>(bytes: &[u8], i: usize) -> ([f64; CH], [f64; CH]) {
+    let b = &bytes[16 * i..16 * (i + CH)];
+    let at = |o: usize| f64::from_le_bytes(std::array::from_fn(|x| b[o + x]));
+    (
+        std::array::from_fn(|k| at(16 * k)),
+        std::array::from_fn(|k| at(16 * k + 8)),
+    )
+}
+
+/// A strip family's stored `[F, G]` values as byte slices, resolved once a
+/// lookup (a mapped file's range is then not re-derived per read).
+#[derive(Clone, Copy)]
+pub(crate) struct StripBytes<'a> {
+    checkpoints: &'a [u8],
+    totals: &'a [u8],
+}
+
+impl StripBytes<'_> {
+    /// `([F], [G])` per channel at the far end of strip `r` (`CH` channels).
+    #[inline(always)]
+    pub(crate) fn totals<const CH: usize>(&self, r: usize) -> ([f64; CH], [f64; CH]) {
+        pairs::<CH>(self.totals, r * CH)
+    }
 }
 
 /// Where the level-`g` means are read: flat dense indices of the level.
@@ -247,8 +275,17 @@ impl Strips {
         })
     }
 
-    /// `[F, G]` of channel `k` at the far end of strip `r`.
+    /// The stored values' bytes, for [`Strips::at_edge`].
     #[inline]
+    pub(crate) fn resolved(&self) -> StripBytes<'_> {
+        StripBytes {
+            checkpoints: self.checkpoints.bytes(),
+            totals: self.totals.bytes(),
+        }
+    }
+
+    /// `[F, G]` of channel `k` at the far end of strip `r`.
+    #[cfg(test)]
     pub(crate) fn total(&self, r: usize, k: usize) -> [f64; 2] {
         pair(self.totals.bytes(), r * self.ch + k)
     }
@@ -271,64 +308,61 @@ impl Strips {
     }
 
     /// `F`, `G` at edge `j` of strip `r` (`j` below the strip's length) and
-    /// the mean of cell `j`, per channel: from the nearer of the
-    /// checkpoints around `j` (or the strip's far end), over the cells
-    /// between. Forward with the builder's recurrence (bit-identical to a
-    /// full table), backward with its inverse (`F -= v w`, `G -= F w +
-    /// w² v / 2`: equal to f64 rounding, a few ulps of the strip's `G`).
-    #[inline]
-    pub(crate) fn at_edge(
+    /// the mean of cell `j`, per channel (`CH` is the tables' channel
+    /// count): from the nearer of the checkpoints around `j` (or the
+    /// strip's far end), over the cells between. Forward with the builder's
+    /// recurrence (bit-identical to a full table), backward with its
+    /// inverse (`F -= v w`, `G -= F w + w² v / 2`: equal to f64 rounding, a
+    /// few ulps of the strip's `G`).
+    #[inline(always)]
+    pub(crate) fn at_edge<const CH: usize>(
         &self,
         cells: Cells<'_>,
+        stored: StripBytes<'_>,
         r: usize,
         j: usize,
-    ) -> ([f64; 4], [f64; 4], [f64; 4]) {
+    ) -> ([f64; CH], [f64; CH], [f64; CH]) {
+        debug_assert_eq!(CH, self.ch);
         let na = self.along.cells();
         let c = j / CHECKPOINT;
         let start = c * CHECKPOINT;
         let end = (start + CHECKPOINT).min(na);
-        let e = &self.along.edges;
-        let (mut f, mut g) = ([0.0f64; 4], [0.0f64; 4]);
+        // the run's edges, checked once
+        let e = &self.along.edges[start..=end];
         let (k0, stride) = self.index(cells, r, start);
-        let value = |m: usize| mean_at(cells.bytes, cells.channels, k0 + m as u32 * stride);
-        if 2 * (j - start) <= end - start {
-            let cp = self.checkpoints.bytes();
-            let at = (r * self.per_strip + c) * self.ch;
-            for k in 0..self.ch {
-                [f[k], g[k]] = pair(cp, at + k);
-            }
-            for m in 0..j - start {
+        let value = |m: usize| means::<CH>(cells.bytes, k0 + m as u32 * stride);
+        let n = j - start;
+        if 2 * n <= end - start {
+            let (mut f, mut g) = pairs::<CH>(stored.checkpoints, (r * self.per_strip + c) * CH);
+            for m in 0..n {
                 let v = value(m);
-                let w = e[start + m + 1] - e[start + m];
-                for k in 0..self.ch {
+                let w = e[m + 1] - e[m];
+                for k in 0..CH {
                     let vk = f64::from(v[k]);
                     g[k] += f[k] * w + 0.5 * vk * w * w;
                     f[k] += vk * w;
                 }
             }
+            (f, g, value(n).map(f64::from))
         } else {
-            if end == na {
-                for k in 0..self.ch {
-                    [f[k], g[k]] = self.total(r, k);
-                }
+            let (mut f, mut g) = if end == na {
+                stored.totals::<CH>(r)
             } else {
-                let cp = self.checkpoints.bytes();
-                let at = (r * self.per_strip + c + 1) * self.ch;
-                for k in 0..self.ch {
-                    [f[k], g[k]] = pair(cp, at + k);
-                }
-            }
-            for m in (j - start..end - start).rev() {
-                let v = value(m);
-                let w = e[start + m + 1] - e[start + m];
-                for k in 0..self.ch {
+                pairs::<CH>(stored.checkpoints, (r * self.per_strip + c + 1) * CH)
+            };
+            let mut v = [0.0f32; CH];
+            for m in (n..end - start).rev() {
+                v = value(m);
+                let w = e[m + 1] - e[m];
+                for k in 0..CH {
                     let vk = f64::from(v[k]);
                     f[k] -= vk * w;
                     g[k] -= f[k] * w + 0.5 * vk * w * w;
                 }
             }
+            // the loop's last mean is cell `j`'s own (it runs at least once)
+            (f, g, v.map(f64::from))
         }
-        (f, g, value(j - start).map(f64::from))
     }
 
     fn bytes(&self) -> usize {
@@ -821,9 +855,9 @@ mod tests {
                     let cells = p.cells(&tree, g);
                     for st in [&p.levels[g].rows, &p.levels[g].cols] {
                         for r in 0..st.across.cells() {
-                            let (mut f, mut gg) = ([0.0f64; 4], [0.0f64; 4]);
+                            let (mut f, mut gg) = ([0.0f64; 3], [0.0f64; 3]);
                             for j in 0..st.along.cells() {
-                                let (fj, gj, v) = st.at_edge(cells, r, j);
+                                let (fj, gj, v) = st.at_edge::<3>(cells, st.resolved(), r, j);
                                 let end = (j / CHECKPOINT * CHECKPOINT + CHECKPOINT)
                                     .min(st.along.cells());
                                 if 2 * (j % CHECKPOINT) <= end - j / CHECKPOINT * CHECKPOINT {
