@@ -543,10 +543,11 @@ pub fn render(
                         (row, c)
                     })
                     .collect();
+                // kept row by row: one grid would copy every corner's hit again
                 let mut counts = Counts::default();
-                let mut grid = Vec::with_capacity(((w + 1) * (h + 1)) as usize);
+                let mut grid = Vec::with_capacity(rows.len());
                 for (r, c) in rows {
-                    grid.extend(r);
+                    grid.push(r);
                     counts = counts.add(c);
                 }
                 (grid, counts, u64::from(w + 1) * u64::from(h + 1))
@@ -565,7 +566,7 @@ pub fn render(
                         let v = match opts.filter {
                             Filter::Fragment | Filter::Mip | Filter::Ewa => {
                                 let k = |di: u32, dj: u32| {
-                                    &corners[((j + dj) * (w + 1) + i + di) as usize]
+                                    &corners[(j + dj) as usize][(i + di) as usize]
                                 };
                                 let s = [k(0, 0), k(1, 0), k(1, 1), k(0, 1)];
                                 let id = |di: u32, dj: u32| ((j + dj) * (w + 1) + i + di) as usize;
