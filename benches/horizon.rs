@@ -93,29 +93,30 @@ fn anisotropy(q: &fragtex::Quad) -> f64 {
 
 /// Per anisotropy class of the footprints (what OpenImageIO's
 /// anisotropic filter caps at 16 probes), the lookups, their share of the
-/// frame's time, and their mean outline steps and time: where a frame's
-/// time goes.
-fn where_the_time_goes(quads: &[fragtex::Quad], ns: &[f64], steps: &[u32]) {
+/// frame's time, their mean outline steps and descent nodes (the work of
+/// the two constructions) and time: where a frame's time goes.
+fn where_the_time_goes(quads: &[fragtex::Quad], ns: &[f64], work: &[(u32, u32)]) {
     let total: f64 = ns.iter().sum();
     let classes = [(0.0, 4.0), (4.0, 16.0), (16.0, 64.0), (64.0, f64::INFINITY)];
     for (lo, hi) in classes {
-        let (mut n, mut t, mut st) = (0usize, 0.0, 0u64);
-        for ((q, ns), s) in quads.iter().zip(ns).zip(steps) {
+        let (mut n, mut t, mut st, mut nodes) = (0usize, 0.0, 0u64, 0u64);
+        for ((q, ns), (s, v)) in quads.iter().zip(ns).zip(work) {
             let a = anisotropy(q);
             if a >= lo && a < hi {
                 n += 1;
                 t += ns;
                 st += u64::from(*s);
+                nodes += u64::from(*v);
             }
         }
         let d = n.max(1) as f64;
         println!(
-            "anisotropy {lo}..{hi}: {n} lookups, {:.1}% of the time, {:.1} outline steps \
-             and {:.2} us a lookup, {:.0} ns a step",
+            "anisotropy {lo}..{hi}: {n} lookups, {:.1}% of the time, {:.2} us a lookup, \
+             {:.1} outline steps and {:.1} descent nodes a lookup",
             100.0 * t / total,
-            st as f64 / d,
             t / d / 1e3,
-            t / st.max(1) as f64
+            st as f64 / d,
+            nodes as f64 / d,
         );
     }
 }
@@ -226,7 +227,7 @@ fn main() {
             if let Some(t1) = t1 {
                 ns.push(t1.elapsed().as_nanos() as f64);
                 frags += u64::from(f.fragments);
-                steps.push(f.outline_steps);
+                steps.push((f.outline_steps, f.nodes_visited));
             }
             black_box(f);
         }
