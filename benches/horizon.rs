@@ -95,28 +95,30 @@ fn anisotropy(q: &fragtex::Quad) -> f64 {
 /// anisotropic filter caps at 16 probes), the lookups, their share of the
 /// frame's time, their mean outline steps and descent nodes (the work of
 /// the two constructions) and time: where a frame's time goes.
-fn where_the_time_goes(quads: &[fragtex::Quad], ns: &[f64], work: &[(u32, u32)]) {
+fn where_the_time_goes(quads: &[fragtex::Quad], ns: &[f64], work: &[(u32, u32, bool)]) {
     let total: f64 = ns.iter().sum();
     let classes = [(0.0, 4.0), (4.0, 16.0), (16.0, 64.0), (64.0, f64::INFINITY)];
     for (lo, hi) in classes {
-        let (mut n, mut t, mut st, mut nodes) = (0usize, 0.0, 0u64, 0u64);
-        for ((q, ns), (s, v)) in quads.iter().zip(ns).zip(work) {
+        let (mut n, mut t, mut st, mut nodes, mut finest) = (0usize, 0.0, 0u64, 0u64, 0usize);
+        for ((q, ns), (s, v, at_texels)) in quads.iter().zip(ns).zip(work) {
             let a = anisotropy(q);
             if a >= lo && a < hi {
                 n += 1;
                 t += ns;
                 st += u64::from(*s);
                 nodes += u64::from(*v);
+                finest += usize::from(*at_texels);
             }
         }
         let d = n.max(1) as f64;
         println!(
             "anisotropy {lo}..{hi}: {n} lookups, {:.1}% of the time, {:.2} us a lookup, \
-             {:.1} outline steps and {:.1} descent nodes a lookup",
+             {:.1} outline steps and {:.1} descent nodes a lookup, {:.0}% at the texels' level",
             100.0 * t / total,
             t / d / 1e3,
             st as f64 / d,
             nodes as f64 / d,
+            100.0 * finest as f64 / d,
         );
     }
 }
@@ -171,6 +173,7 @@ fn main() {
     };
     let build_s = t0.elapsed().as_secs_f64();
     let (n, channels) = (tex.tree().width(), u32::from(tex.tree().channels()));
+    let depth = i32::from(tex.tree().depth());
     let file_mb = std::fs::metadata(&path).map_or(0.0, |m| m.len() as f64 / 1e6);
 
     let (quads, _) = horizon_quads(step);
@@ -227,7 +230,7 @@ fn main() {
             if let Some(t1) = t1 {
                 ns.push(t1.elapsed().as_nanos() as f64);
                 frags += u64::from(f.fragments);
-                steps.push((f.outline_steps, f.nodes_visited));
+                steps.push((f.outline_steps, f.nodes_visited, f.traversal_level >= depth));
             }
             black_box(f);
         }
