@@ -707,6 +707,9 @@ typedef struct {
  * or zero it and set `struct_size = sizeof(FragtexRenderOptions)` (all-zero
  * fields are the defaults). NULL means all defaults: the scene's image
  * size, delta 0.05, the fragment filter, the whole image, all cores.
+ * Version 2 appended `no_curvature_split`; a caller compiled against
+ * version 1 (`struct_size` = `offsetof(FragtexRenderOptions,
+ * no_curvature_split)`) gets its default.
  */
 typedef struct {
   /**
@@ -766,6 +769,15 @@ typedef struct {
    * callers keep the default.
    */
   uint32_t weighting;
+  /**
+   * 0 = the curvature split (the renderer's default): on a curved
+   * surface, one probe ray through the centre of each part tells how
+   * far its corner quad misplaces it, and a part that misplaces more
+   * than `delta` of its area is split 2 x 2. 1 = one quad a pixel
+   * (`fragtex render --no-curvature-split`): faster, the quad's error
+   * left in. Anything else is refused.
+   */
+  uint32_t no_curvature_split;
 } FragtexRenderOptions;
 #endif
 
@@ -774,10 +786,12 @@ typedef struct {
  * What a render did. The caller sets `struct_size =
  * sizeof(FragtexRenderStats)` before the call; the library fills the rest
  * (and leaves `struct_size`). Times are wall-clock seconds. Version 2
- * appended the fields from `rays_continuation` on (the effects that ran); a
- * caller compiled against version 1 (`struct_size` =
- * `offsetof(FragtexRenderStats, rays_continuation)`) gets the version-1
- * fields and nothing is written past its struct.
+ * appended the fields from `rays_continuation` on (the effects that ran),
+ * version 3 those from `rays_probe` on (the curvature split's work); a
+ * caller compiled against an older version (`struct_size` =
+ * `offsetof(FragtexRenderStats, rays_continuation)` for version 1,
+ * `offsetof(FragtexRenderStats, rays_probe)` for version 2) gets its
+ * version's fields and nothing is written past its struct.
  */
 typedef struct {
   /**
@@ -937,6 +951,17 @@ typedef struct {
    * Reserved, written as 0.
    */
   uint32_t reserved;
+  /**
+   * Probe rays through the centres of parts on curved surfaces (the
+   * curvature split's test; 0 with `no_curvature_split` or on planes).
+   */
+  uint64_t rays_probe;
+  /**
+   * Pixels split because their quad misplaced more than `delta` of
+   * their area on a curved surface (counted in `pixels_subdivided`
+   * too).
+   */
+  uint64_t pixels_split_for_curvature;
 } FragtexRenderStats;
 #endif
 

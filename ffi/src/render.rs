@@ -17,7 +17,7 @@ use fragtex_render::scene::Scene;
 use crate::error::{Fail, FragtexStatus};
 use crate::panic::guard;
 use crate::ptr::{
-    check_aligned, null, out_struct_size_from, path_arg, read_versioned, write_out_prefix,
+    check_aligned, null, out_struct_size_from, path_arg, read_versioned_from, write_out_prefix,
     write_size,
 };
 use crate::scene::{FragtexScene, scene_ref};
@@ -44,6 +44,9 @@ pub enum FragtexRenderFilter {
 /// or zero it and set `struct_size = sizeof(FragtexRenderOptions)` (all-zero
 /// fields are the defaults). NULL means all defaults: the scene's image
 /// size, delta 0.05, the fragment filter, the whole image, all cores.
+/// Version 2 appended `no_curvature_split`; a caller compiled against
+/// version 1 (`struct_size` = `offsetof(FragtexRenderOptions,
+/// no_curvature_split)`) gets its default.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FragtexRenderOptions {
@@ -82,15 +85,31 @@ pub struct FragtexRenderOptions {
     /// default). It was a reserved field that had to be 0, so version-1
     /// callers keep the default.
     pub weighting: u32,
+    // ---- version 2 (appended; a version-1 caller's struct ends above and
+    // gets the defaults of the fields below) ----
+    /// 0 = the curvature split (the renderer's default): on a curved
+    /// surface, one probe ray through the centre of each part tells how
+    /// far its corner quad misplaces it, and a part that misplaces more
+    /// than `delta` of its area is split 2 x 2. 1 = one quad a pixel
+    /// (`fragtex render --no-curvature-split`): faster, the quad's error
+    /// left in. Anything else is refused.
+    pub no_curvature_split: u32,
 }
+
+/// `sizeof(FragtexRenderOptions)` of version 1 (up to `weighting`): the
+/// smallest `struct_size` accepted.
+pub const RENDER_OPTIONS_V1_SIZE: usize =
+    std::mem::offset_of!(FragtexRenderOptions, no_curvature_split);
 
 /// What a render did. The caller sets `struct_size =
 /// sizeof(FragtexRenderStats)` before the call; the library fills the rest
 /// (and leaves `struct_size`). Times are wall-clock seconds. Version 2
-/// appended the fields from `rays_continuation` on (the effects that ran); a
-/// caller compiled against version 1 (`struct_size` =
-/// `offsetof(FragtexRenderStats, rays_continuation)`) gets the version-1
-/// fields and nothing is written past its struct.
+/// appended the fields from `rays_continuation` on (the effects that ran),
+/// version 3 those from `rays_probe` on (the curvature split's work); a
+/// caller compiled against an older version (`struct_size` =
+/// `offsetof(FragtexRenderStats, rays_continuation)` for version 1,
+/// `offsetof(FragtexRenderStats, rays_probe)` for version 2) gets its
+/// version's fields and nothing is written past its struct.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FragtexRenderStats {
@@ -177,6 +196,14 @@ pub struct FragtexRenderStats {
     pub prototypes: u32,
     /// Reserved, written as 0.
     pub reserved: u32,
+    // ---- version 3 ----
+    /// Probe rays through the centres of parts on curved surfaces (the
+    /// curvature split's test; 0 with `no_curvature_split` or on planes).
+    pub rays_probe: u64,
+    /// Pixels split because their quad misplaced more than `delta` of
+    /// their area on a curved surface (counted in `pixels_subdivided`
+    /// too).
+    pub pixels_split_for_curvature: u64,
 }
 
 /// `sizeof(FragtexRenderStats)` of version 1 (up to `triangles`): the
@@ -202,6 +229,7 @@ fn default_render_options() -> FragtexRenderOptions {
         budget: 0,
         delta: 0.0,
         weighting: 0,
+        no_curvature_split: 0,
     }
 }
 
@@ -214,7 +242,14 @@ unsafe fn render_options(
     options: *const FragtexRenderOptions,
 ) -> Result<RenderOptions, Fail> {
     // SAFETY: forwarded contract.
-    let o = unsafe { read_versioned(options, default_render_options(), "options")? };
+    let o = unsafe {
+        read_versioned_from(
+            options,
+            default_render_options(),
+            "options",
+            RENDER_OPTIONS_V1_SIZE,
+        )?
+    };
     let weighting = crate::convert::weighting(o.weighting, RenderOptions::default().weighting)
         .map_err(|e| Fail::invalid(format!("options.{}", e.message)))?;
     for (v, n) in [(o.width, "width"), (o.height, "height")] {
@@ -283,6 +318,12 @@ unsafe fn render_options(
         }
         Some(r)
     };
+    if o.no_curvature_split > 1 {
+        return Err(Fail::invalid(format!(
+            "options.no_curvature_split {}: 0 (the curvature split) or 1 (one quad a pixel)",
+            o.no_curvature_split
+        )));
+    }
     if o.max_depth > 8 {
         return Err(Fail::invalid(format!(
             "options.max_depth {}: 1..=8 (0 = 3)",
@@ -310,7 +351,7 @@ unsafe fn render_options(
         light_samples: d.light_samples,
         dome_samples: d.dome_samples,
         weighting,
-        split_curved: d.split_curved,
+        split_curved: d.split_curved && o.no_curvature_split == 0,
         budget: if o.budget == 0 {
             DEFAULT_RENDER_BUDGET
         } else {
@@ -379,6 +420,8 @@ fn stats_of(s: &Stats, struct_size: u32, width: u32, height: u32) -> FragtexRend
         default_camera: u32::from(s.effects.default_camera),
         prototypes: sat(s.effects.prototypes),
         reserved: 0,
+        rays_probe: s.rays.probe,
+        pixels_split_for_curvature: s.pixels_curved,
     }
 }
 
@@ -614,9 +657,19 @@ pub unsafe extern "C" fn fragtex_image_write(
 const _: () = {
     const fn sync<T: Sync + Send>() {}
     sync::<FragtexScene>();
-    assert!(size_of::<FragtexRenderOptions>() == 56);
-    // version 1; version 2 appends 3 u64 and 12 u32, no padding anywhere
-    // (write_out_prefix copies the struct's bytes)
+    // options: 14 u32 in version 1, one more in version 2, no padding
+    // (read_versioned_from copies the caller's bytes over the defaults)
+    assert!(RENDER_OPTIONS_V1_SIZE == 56);
+    assert!(size_of::<FragtexRenderOptions>() == 60);
+    // stats version 1; version 2 appends 3 u64 and 12 u32, version 3 two
+    // u64, no padding anywhere (write_out_prefix copies the struct's bytes)
     assert!(RENDER_STATS_V1_SIZE == 32 + 5 * 8 + 11 * 8);
-    assert!(size_of::<FragtexRenderStats>() == RENDER_STATS_V1_SIZE + 3 * 8 + 12 * 4);
+    assert!(
+        std::mem::offset_of!(FragtexRenderStats, rays_probe)
+            == RENDER_STATS_V1_SIZE + 3 * 8 + 12 * 4
+    );
+    assert!(
+        size_of::<FragtexRenderStats>()
+            == std::mem::offset_of!(FragtexRenderStats, rays_probe) + 2 * 8
+    );
 };

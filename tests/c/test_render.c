@@ -99,6 +99,18 @@ static void test_options(void) {
     CHECK_STATUS(fragtex_render_output_size(s, &o, &w, &h), FRAGTEX_ERR_INVALID_ARGUMENT);
     CHECK(strstr(fragtex_last_error(), "weighting") != NULL);
     o.weighting = 0;
+    o.no_curvature_split = 2;
+    CHECK_STATUS(fragtex_render_output_size(s, &o, &w, &h), FRAGTEX_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(fragtex_last_error(), "no_curvature_split") != NULL);
+    o.no_curvature_split = 0;
+    /* a caller compiled against version 1 (no no_curvature_split) is read
+     * that far; whatever lies past its struct is not looked at */
+    o.no_curvature_split = 7;
+    o.struct_size = (uint32_t)offsetof(FragtexRenderOptions, no_curvature_split);
+    CHECK_STATUS(fragtex_render_output_size(s, &o, &w, &h), FRAGTEX_OK);
+    o.no_curvature_split = 0;
+    o.struct_size = (uint32_t)offsetof(FragtexRenderOptions, no_curvature_split) - 4;
+    CHECK_STATUS(fragtex_render_output_size(s, &o, &w, &h), FRAGTEX_ERR_STRUCT_SIZE);
     o.struct_size = 8;
     CHECK_STATUS(fragtex_render_output_size(s, &o, &w, &h), FRAGTEX_ERR_STRUCT_SIZE);
     CHECK_STATUS(fragtex_scene_warning_count(s, &n), FRAGTEX_OK);
@@ -195,6 +207,21 @@ static void test_horizon(void) {
     CHECK(st.dome == 0 && st.cutouts == 0 && st.transparency == 0 && st.emission == 0);
     CHECK(st.normal_maps == 0 && st.area_lights == 0 && st.light_samples == 0);
     CHECK(st.default_camera == 0 && st.prototypes == 0 && st.reserved == 0);
+    /* version 3: a plane needs no curvature probes */
+    CHECK(st.rays_probe == 0 && st.pixels_split_for_curvature == 0);
+    /* a caller compiled against version 2 (up to `reserved`) */
+    {
+        const size_t v2 = offsetof(FragtexRenderStats, rays_probe);
+        unsigned char *tail = (unsigned char *)&st + v2;
+        size_t k, untouched = 1;
+        memset(&st, 0xAB, sizeof st);
+        st.struct_size = (uint32_t)v2;
+        CHECK_STATUS(fragtex_render(s, &o, crop, 4 * 16 * 8, &st), FRAGTEX_OK);
+        CHECK(st.struct_size == v2 && st.rays_corner == 17 * 9 && st.reserved == 0);
+        for (k = 0; k < sizeof st - v2; k++)
+            if (tail[k] != 0xAB) untouched = 0;
+        CHECK(untouched);
+    }
     /* a caller compiled against version 1 (struct up to `triangles`): the
      * library fills that much and leaves the rest of its memory alone */
     {
@@ -272,6 +299,36 @@ static int file_size(const char *path) {
     return (int)n;
 }
 
+/* The curved objects scene: the curvature split (the default) probes the
+ * parts on curved surfaces and splits those whose quad misplaces them;
+ * `no_curvature_split` renders one quad a pixel with no probes. */
+static void test_curvature_split(void) {
+    enum { W = 48, H = 32 };
+    FragtexScene *s = load("objects.usda");
+    FragtexRenderOptions o;
+    FragtexRenderStats st;
+    float *split = malloc(sizeof(float) * 4 * W * H);
+    float *one = malloc(sizeof(float) * 4 * W * H);
+    fragtex_render_options_default(&o);
+    o.width = W;
+    o.height = H;
+    o.threads = 1;
+    stats_init(&st);
+    CHECK_STATUS(fragtex_render(s, &o, split, 4 * W * H, &st), FRAGTEX_OK);
+    CHECK(st.rays_probe > 0);
+    CHECK(st.pixels_split_for_curvature > 0);
+    CHECK(st.pixels_split_for_curvature <= st.pixels_subdivided);
+    o.no_curvature_split = 1;
+    stats_init(&st);
+    CHECK_STATUS(fragtex_render(s, &o, one, 4 * W * H, &st), FRAGTEX_OK);
+    CHECK(st.rays_probe == 0 && st.pixels_split_for_curvature == 0);
+    CHECK(memcmp(split, one, sizeof(float) * 4 * W * H) != 0);
+    CHECK(all_in_unit(one, 4 * W * H));
+    free(split);
+    free(one);
+    fragtex_scene_free(s);
+}
+
 static void test_files(void) {
     FragtexScene *s = load("horizon.usda");
     FragtexRenderOptions o;
@@ -310,6 +367,7 @@ int main(int argc, char **argv) {
     test_options();
     test_horizon();
     test_lit();
+    test_curvature_split();
     test_files();
     return check_report();
 }
