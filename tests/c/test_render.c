@@ -34,6 +34,22 @@ static void stats_init(FragtexRenderStats *st) {
     st->struct_size = sizeof *st;
 }
 
+/* A render of `o` (a 16 x 9 corner grid) into stats of an older version,
+ * `size` bytes long: that prefix is filled, the memory past it untouched. */
+static void older_stats(FragtexScene *s, const FragtexRenderOptions *o, float *px, size_t n,
+                        size_t size) {
+    FragtexRenderStats st;
+    const unsigned char *tail = (const unsigned char *)&st + size;
+    size_t k, untouched = 1;
+    memset(&st, 0xAB, sizeof st);
+    st.struct_size = (uint32_t)size;
+    CHECK_STATUS(fragtex_render(s, o, px, n, &st), FRAGTEX_OK);
+    CHECK(st.struct_size == size && st.rays_corner == 17 * 9 && st.triangles == 0);
+    for (k = 0; k < sizeof st - size; k++)
+        if (tail[k] != 0xAB) untouched = 0;
+    CHECK(untouched);
+}
+
 /* Every float finite and in [0, 1] (unlit scenes: filtered texture values). */
 static int all_in_unit(const float *px, size_t n) {
     size_t i;
@@ -209,35 +225,13 @@ static void test_horizon(void) {
     CHECK(st.default_camera == 0 && st.prototypes == 0 && st.reserved == 0);
     /* version 3: a plane needs no curvature probes */
     CHECK(st.rays_probe == 0 && st.pixels_split_for_curvature == 0);
-    /* a caller compiled against version 2 (up to `reserved`) */
-    {
-        const size_t v2 = offsetof(FragtexRenderStats, rays_probe);
-        unsigned char *tail = (unsigned char *)&st + v2;
-        size_t k, untouched = 1;
-        memset(&st, 0xAB, sizeof st);
-        st.struct_size = (uint32_t)v2;
-        CHECK_STATUS(fragtex_render(s, &o, crop, 4 * 16 * 8, &st), FRAGTEX_OK);
-        CHECK(st.struct_size == v2 && st.rays_corner == 17 * 9 && st.reserved == 0);
-        for (k = 0; k < sizeof st - v2; k++)
-            if (tail[k] != 0xAB) untouched = 0;
-        CHECK(untouched);
-    }
-    /* a caller compiled against version 1 (struct up to `triangles`): the
-     * library fills that much and leaves the rest of its memory alone */
-    {
-        const size_t v1 = offsetof(FragtexRenderStats, rays_continuation);
-        unsigned char *tail = (unsigned char *)&st + v1;
-        size_t k, untouched = 1;
-        memset(&st, 0xAB, sizeof st);
-        st.struct_size = (uint32_t)v1;
-        CHECK_STATUS(fragtex_render(s, &o, crop, 4 * 16 * 8, &st), FRAGTEX_OK);
-        CHECK(st.struct_size == v1 && st.rays_corner == 17 * 9 && st.triangles == 0);
-        for (k = 0; k < sizeof st - v1; k++)
-            if (tail[k] != 0xAB) untouched = 0;
-        CHECK(untouched);
-        st.struct_size = (uint32_t)v1 - 8;
-        CHECK_STATUS(fragtex_render(s, &o, crop, 4 * 16 * 8, &st), FRAGTEX_ERR_STRUCT_SIZE);
-    }
+    /* callers compiled against versions 1 (up to `triangles`) and 2 (up to
+     * `reserved`): the library fills that much and leaves the rest of their
+     * memory alone */
+    older_stats(s, &o, crop, 4 * 16 * 8, offsetof(FragtexRenderStats, rays_continuation));
+    older_stats(s, &o, crop, 4 * 16 * 8, offsetof(FragtexRenderStats, rays_probe));
+    st.struct_size = (uint32_t)offsetof(FragtexRenderStats, rays_continuation) - 8;
+    CHECK_STATUS(fragtex_render(s, &o, crop, 4 * 16 * 8, &st), FRAGTEX_ERR_STRUCT_SIZE);
 
     /* supersampling: N x N sample rays per pixel, no corner grid */
     fragtex_render_options_default(&o);
