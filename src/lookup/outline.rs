@@ -85,6 +85,19 @@ fn floor(x: f64) -> f64 {
     if t > x { t - 1.0 } else { t }
 }
 
+/// `$f::<CH>(args)` with `CH` the tables' channel count `$ch` (1 to 4), so
+/// the evaluation's per-channel loops are unrolled for it.
+macro_rules! per_channel_count {
+    ($ch:expr, $f:ident($($arg:expr),* $(,)?)) => {
+        match $ch {
+            1 => $f::<1>($($arg),*),
+            2 => $f::<2>($($arg),*),
+            3 => $f::<3>($($arg),*),
+            _ => $f::<4>($($arg),*),
+        }
+    };
+}
+
 /// One level's evaluation context for a footprint.
 ///
 /// Axes are the strips' own: `[along, across]` (`[s, t]` for rows, `[t, s]`
@@ -403,12 +416,10 @@ pub fn integrate(
     weight: f64,
     acc: &mut Outline,
 ) {
-    match tables.channels {
-        1 => integrate_n::<1>(tables, tree, g, family, fp, wrap, weight, acc),
-        2 => integrate_n::<2>(tables, tree, g, family, fp, wrap, weight, acc),
-        3 => integrate_n::<3>(tables, tree, g, family, fp, wrap, weight, acc),
-        _ => integrate_n::<4>(tables, tree, g, family, fp, wrap, weight, acc),
-    }
+    per_channel_count!(
+        tables.channels,
+        integrate_n(tables, tree, g, family, fp, wrap, weight, acc)
+    )
 }
 
 /// [`integrate`] for `CH` channels (the evaluation's loops unrolled).
@@ -496,13 +507,10 @@ pub fn integrate_edges(
     wrap: [Wrap; 2],
     acc: &mut Outline,
 ) {
-    let f = match tables.channels {
-        1 => integrate_edges_n::<1>,
-        2 => integrate_edges_n::<2>,
-        3 => integrate_edges_n::<3>,
-        _ => integrate_edges_n::<4>,
-    };
-    f(tables, tree, g, family, origin, edges, bbox, wrap, acc);
+    per_channel_count!(
+        tables.channels,
+        integrate_edges_n(tables, tree, g, family, origin, edges, bbox, wrap, acc)
+    )
 }
 
 /// [`integrate_edges`] for `CH` channels.

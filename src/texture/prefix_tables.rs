@@ -140,12 +140,6 @@ pub(crate) struct Strips {
     ch: usize,
 }
 
-/// Pair `i` of little-endian `[f64; 2]` values.
-#[cfg(test)]
-fn pair(bytes: &[u8], i: usize) -> [f64; 2] {
-    [f64_at(bytes, 2 * i), f64_at(bytes, 2 * i + 1)]
-}
-
 /// Pairs `i .. i + CH` of little-endian `[f64; 2]` values (one channel's
 /// `[F, G]` each), as `(F, G)` per channel: one bounds check for all.
 #[inline(always)]
@@ -282,12 +276,6 @@ impl Strips {
             checkpoints: self.checkpoints.bytes(),
             totals: self.totals.bytes(),
         }
-    }
-
-    /// `[F, G]` of channel `k` at the far end of strip `r`.
-    #[cfg(test)]
-    pub(crate) fn total(&self, r: usize, k: usize) -> [f64; 2] {
-        pair(self.totals.bytes(), r * self.ch + k)
     }
 
     /// Flat index of cell `j` of strip `r`, and the stride to cell `j + 1`
@@ -838,7 +826,7 @@ mod tests {
             for x in 0..5 {
                 want += f64::from(t.cell(x, r)[0]) / 5.0;
             }
-            let got = lv.total(r as usize, 0)[0];
+            let got = lv.resolved().totals::<3>(r as usize).0[0];
             assert!((got - want).abs() < 1e-12, "row {r}: {got} vs {want}");
         }
     }
@@ -865,7 +853,7 @@ mod tests {
                                     assert_eq!((fj, gj), (f, gg), "level {g} strip {r} edge {j}");
                                 } else {
                                     // backward from the next one: to f64 rounding
-                                    let scale = st.total(r, 0)[0].abs().max(1e-300);
+                                    let scale = st.resolved().totals::<3>(r).0[0].abs().max(1e-300);
                                     for k in 0..3 {
                                         assert!(
                                             (fj[k] - f[k]).abs() <= 1e-14 * scale
@@ -881,7 +869,7 @@ mod tests {
                                     f[k] += v[k] * w;
                                 }
                             }
-                            assert_eq!(st.total(r, 0), [f[0], gg[0]]);
+                            assert_eq!(st.resolved().totals::<3>(r), (f, gg));
                         }
                     }
                 }
