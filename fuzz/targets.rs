@@ -18,17 +18,29 @@ use fragtex::{
     filter_footprint,
 };
 
+/// The quads [`probe`] looks up.
+const PROBES: [[[f64; 2]; 4]; 3] = [
+    [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+    [[0.3, 0.2], [0.31, 0.21], [0.29, 0.26], [0.27, 0.22]],
+    [[-3.7, 0.5], [9.1, 0.6], [9.2, 0.61], [-3.6, 0.51]],
+];
+
+/// The colours of the [`PROBES`] lookups, as bits.
+fn probe_bits(tree: &Texture) -> Vec<[u32; 4]> {
+    PROBES
+        .iter()
+        .map(|q| {
+            let f = filter_footprint(q, tree, 0.05, &FilterOptions::default()).expect("lookup");
+            f.colour.map(f32::to_bits)
+        })
+        .collect()
+}
+
 /// Whole-tile and small lookups on a tree that was accepted: they must
 /// succeed and give finite colours.
 fn probe(tree: &Texture) {
-    let quads = [
-        [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
-        [[0.3, 0.2], [0.31, 0.21], [0.29, 0.26], [0.27, 0.22]],
-        [[-3.7, 0.5], [9.1, 0.6], [9.2, 0.61], [-3.6, 0.51]],
-    ];
-    for q in &quads {
-        let f = filter_footprint(q, tree, 0.05, &FilterOptions::default()).expect("lookup");
-        assert!(f.colour.iter().all(|c| c.is_finite()), "{f:?}");
+    for c in probe_bits(tree) {
+        assert!(c.iter().all(|c| f32::from_bits(*c).is_finite()), "{c:?}");
     }
     let t = tree.tree();
     let _ = t.cell(t.width() - 1, t.height() / 2);
@@ -36,7 +48,9 @@ fn probe(tree: &Texture) {
 
 /// Packed-file loader: accepted files are valid trees and write back to the
 /// same bytes (but for the minor version, which readers ignore and the
-/// writer sets to its own, and so the header checksum).
+/// writer sets to its own, and so the header checksum). A version-2 file
+/// is written back as version 3 (its checkpoints in blocks of strips),
+/// which must open to the same lookups and write back to itself.
 pub fn packed(data: &[u8]) {
     let Ok((texture, header)) = packed::from_bytes(data, Path::new("fuzz.ftree")) else {
         return;
@@ -48,6 +62,13 @@ pub fn packed(data: &[u8]) {
         packed::write(&texture, header.encoding, &mut again)
     }
     .expect("write to memory");
+    if header.version_major == packed::VERSION_MAJOR_STRIP_ORDER {
+        let (v3, h3) =
+            packed::from_bytes(&again, Path::new("fuzz-v3.ftree")).expect("rewrite accepted");
+        assert_eq!(h3.version_major, packed::VERSION_MAJOR);
+        assert_eq!(probe_bits(&v3), probe_bits(&texture), "version 3 differs");
+        return packed(&again);
+    }
     let mut want = data.to_vec();
     // the version-1 writer writes minor version 0
     let minor = if header.version_major == 1 {

@@ -256,7 +256,7 @@ fn crafted_files_are_rejected_with_reasons() {
     };
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![
         ("magic", craft(&|b| b[0] = b'X'), "magic"),
-        ("version", craft(&|b| b[8] = 3), "version"),
+        ("version", craft(&|b| b[8] = 4), "version"),
         ("node offset", craft(&|b| put_u32(b, 12, 128)), "node array"),
         ("channels 0", craft(&|b| b[16] = 0), "channels"),
         ("channels 5", craft(&|b| b[16] = 5), "channels"),
@@ -420,7 +420,8 @@ fn random_resealed_damage_never_panics() {
 }
 
 // ---------------------------------------------------------------------------
-// version 2: sections
+// versions 2 and 3: sections (the writer writes 3; the `v2_` tests below
+// are of this layout)
 
 /// A small dense texture with tables (32 x 32 photo), and a record-layout
 /// one with tables over its copied means.
@@ -509,7 +510,14 @@ fn v2_crafted_files_are_rejected_with_reasons() {
     let put_f32 = |b: &mut [u8], at: usize, v: f32| b[at..at + 4].copy_from_slice(&v.to_le_bytes());
     let entry = |i: usize| HEADER_SIZE + 32 * i;
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![
-        ("version 3", craft(&|b| b[8] = 3), "version"),
+        ("version 4", craft(&|b| b[8] = 4), "version"),
+        // version 2 stored the checkpoints strip by strip: read that way,
+        // this file's blocks are wrong values
+        (
+            "labelled version 2",
+            craft(&|b| b[8] = 2),
+            "tables disagree",
+        ),
         ("unknown flag", craft(&|b| put_u32(b, 28, 0x10)), "flags"),
         ("dense vector", craft(&|b| b[18] = 1), "vector"),
         ("file length", craft(&|b| put_u64(b, 40, 12)), "header says"),
@@ -627,5 +635,37 @@ fn v2_random_resealed_damage_never_panics() {
                 }
             }
         }
+    }
+}
+
+/// Version-2 files (the tables' checkpoints strip by strip) from the fuzz
+/// corpus still open, and look up exactly what the same tree with tables
+/// built in memory (blocks of strips) and the version-3 rewrite do.
+#[test]
+fn version_2_files_open_and_match_tables_built_now() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/packed");
+    for name in ["v2-dense32.ftree", "v2-rgb9x7.ftree"] {
+        let bytes = std::fs::read(dir.join(name)).unwrap();
+        assert_eq!(u16::from_le_bytes([bytes[8], bytes[9]]), 2, "{name}");
+        let (old, h) = packed::from_bytes(&bytes, Path::new(name)).unwrap();
+        assert_eq!(h.version_major, packed::VERSION_MAJOR_STRIP_ORDER);
+        assert!(old.prefix_tables().is_some(), "{name}");
+        let levels = old.prefix_tables().unwrap().finest();
+        let built = Texture::new(old.tree().clone()).with_prefix_tables(usize::MAX);
+        assert_eq!(built.prefix_tables().unwrap().finest(), levels, "{name}");
+        same_lookups(&old, &built, name);
+        let again = bytes_v2(&old);
+        assert_eq!(
+            u16::from_le_bytes([again[8], again[9]]),
+            packed::VERSION_MAJOR
+        );
+        assert_eq!(again.len(), bytes.len(), "{name}: same sections, reordered");
+        assert_eq!(
+            again,
+            bytes_v2(&built),
+            "{name}: the rewrite is what a build writes"
+        );
+        let (new, _) = packed::from_bytes(&again, Path::new(name)).unwrap();
+        same_lookups(&old, &new, name);
     }
 }

@@ -41,7 +41,7 @@ pub unsafe extern "C" fn fragtex_tree_open_packed(
 }
 
 /// Write a tree (and its prefix tables, if it has them) to `path` in the
-/// packed format, version 2 (created or replaced), for
+/// packed format, version 3 (created or replaced), for
 /// `fragtex_tree_open_packed` to open later. A file that cannot be written
 /// gives `FRAGTEX_ERR_IO`.
 ///

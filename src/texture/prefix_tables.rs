@@ -55,6 +55,13 @@ use crate::texture::tree::Tree;
 /// layout's block side, so a run between checkpoints lies in one block.
 pub const CHECKPOINT: usize = BLOCK as usize / 2;
 
+/// Strips per block of the checkpoints' layout: a block stores its strips'
+/// checkpoint `c` side by side (strip-minor), so an outline walking from
+/// one strip to the next near the same place reads adjacent bytes, not one
+/// page a strip (a 16384-cell row's checkpoints are 32 KiB a channel).
+/// Files of format version 2 have blocks of one strip (strip-major).
+pub const BLOCK_STRIPS: usize = 64;
+
 /// Default limit on the bytes of prefix tables built with a texture: none
 /// (every level that is not mostly uniform).
 pub const DEFAULT_PREFIX_BYTES: usize = usize::MAX;
@@ -132,8 +139,11 @@ pub(crate) struct Strips {
     /// Checkpoints per strip: edges `0, CHECKPOINT, 2 CHECKPOINT, ...` below
     /// the strip's length.
     per_strip: usize,
+    /// Strips per block of the checkpoints' layout: [`BLOCK_STRIPS`], or 1
+    /// (a version-2 file). A power of two.
+    block: usize,
     /// `[F, G]` (little-endian f64 pairs) at checkpoint `c` of strip `r`,
-    /// channel `k`: pair `(r * per_strip + c) * ch + k`.
+    /// channel `k`: pair [`Strips::checkpoint`]`(r, c) + k`.
     checkpoints: Storage,
     /// `[F, G]` at the strip's far end (one tile along): pair `r * ch + k`.
     totals: Storage,
@@ -177,6 +187,17 @@ pub(crate) struct Cells<'a> {
 }
 
 impl Strips {
+    /// Pair index of channel 0's `[F, G]` at checkpoint `c` of strip `r`:
+    /// strip `r` lies in the block of strips `b0 .. b0 + h` (`h` is
+    /// `block`, less in the last block), which stores checkpoint 0 of its
+    /// `h` strips, then checkpoint 1, and so on.
+    #[inline(always)]
+    fn checkpoint(&self, r: usize, c: usize) -> usize {
+        let b0 = r & !(self.block - 1);
+        let h = self.block.min(self.across.cells() - b0);
+        (b0 * self.per_strip + c * h + (r - b0)) * self.ch
+    }
+
     fn new(x: Edges, y: Edges, cells: Cells<'_>, rows: bool) -> Strips {
         let ch = usize::from(cells.channels);
         let (along, across) = if rows { (x, y) } else { (y, x) };
@@ -187,6 +208,7 @@ impl Strips {
             across,
             rows,
             per_strip,
+            block: BLOCK_STRIPS,
             checkpoints: Storage::Owned(Vec::new()),
             totals: Storage::Owned(Vec::new()),
             ch,
@@ -205,13 +227,18 @@ impl Strips {
         let (per_cp, per_tot) = (2 * self.per_strip * ch, 2 * ch);
         let mut cp = vec![0.0; nc * per_cp];
         let mut tot = vec![0.0; nc * per_tot];
+        let mut strip = vec![0.0; per_cp];
         for r in 0..nc {
             self.compute_strip(
                 cells,
                 r,
-                &mut cp[r * per_cp..(r + 1) * per_cp],
+                &mut strip,
                 &mut tot[r * per_tot..(r + 1) * per_tot],
             );
+            for c in 0..self.per_strip {
+                let at = 2 * self.checkpoint(r, c);
+                cp[at..at + 2 * ch].copy_from_slice(&strip[2 * c * ch..2 * (c + 1) * ch]);
+            }
         }
         (cp, tot)
     }
@@ -265,8 +292,35 @@ impl Strips {
                 pace();
                 self.checkpoints.release();
             }
-            same(&cp, scp, r * per_cp) && same(&tot, stot, r * per_tot)
+            (0..self.per_strip).all(|c| {
+                let want = &cp[2 * c * ch..2 * (c + 1) * ch];
+                same(want, scp, 2 * self.checkpoint(r, c))
+            }) && same(&tot, stot, r * per_tot)
         })
+    }
+
+    /// The checkpoints in [`BLOCK_STRIPS`] blocks (the packed format's
+    /// order since version 3), appended to `out`: as stored, or reordered
+    /// from a version-2 file's strip order.
+    fn write_blocked(&self, out: &mut Vec<u8>) {
+        let bytes = self.checkpoints.bytes();
+        if self.block == BLOCK_STRIPS {
+            out.extend_from_slice(bytes);
+            return;
+        }
+        let blocked = Strips {
+            block: BLOCK_STRIPS,
+            ..self.clone()
+        };
+        let start = out.len();
+        out.resize(start + bytes.len(), 0);
+        let pair = 16 * self.ch;
+        for r in 0..self.across.cells() {
+            for c in 0..self.per_strip {
+                let (from, to) = (16 * self.checkpoint(r, c), 16 * blocked.checkpoint(r, c));
+                out[start + to..start + to + pair].copy_from_slice(&bytes[from..from + pair]);
+            }
+        }
     }
 
     /// The stored values' bytes, for [`Strips::at_edge`].
@@ -321,7 +375,7 @@ impl Strips {
         let value = |m: usize| means::<CH>(cells.bytes, k0 + m as u32 * stride);
         let n = j - start;
         if 2 * n <= end - start {
-            let (mut f, mut g) = pairs::<CH>(stored.checkpoints, (r * self.per_strip + c) * CH);
+            let (mut f, mut g) = pairs::<CH>(stored.checkpoints, self.checkpoint(r, c));
             for m in 0..n {
                 let v = value(m);
                 let w = e[m + 1] - e[m];
@@ -336,7 +390,7 @@ impl Strips {
             let (mut f, mut g) = if end == na {
                 stored.totals::<CH>(r)
             } else {
-                pairs::<CH>(stored.checkpoints, (r * self.per_strip + c + 1) * CH)
+                pairs::<CH>(stored.checkpoints, self.checkpoint(r, c + 1))
             };
             let mut v = [0.0f32; CH];
             for m in (n..end - start).rev() {
@@ -589,7 +643,7 @@ impl PrefixTables {
         }
         for l in &self.levels {
             for st in [&l.rows, &l.cols] {
-                out.extend_from_slice(st.checkpoints.bytes());
+                st.write_blocked(&mut out);
                 out.extend_from_slice(st.totals.bytes());
             }
         }
@@ -605,11 +659,15 @@ impl PrefixTables {
     /// Tables over `tree` from a packed file's tables section (and, for a
     /// record-layout tree, its table means section), every length checked
     /// against the grid; [`PrefixTables::validate`] checks the values.
+    /// `block` is the file's strips per checkpoint block: [`BLOCK_STRIPS`]
+    /// from version 3 on, 1 in version 2.
     pub(crate) fn from_section(
         tree: &Tree,
         section: Storage,
         own: Option<Storage>,
+        block: usize,
     ) -> std::result::Result<PrefixTables, String> {
+        debug_assert!(block.is_power_of_two());
         let b = section.bytes();
         if b.len() < 8 {
             return Err(format!("tables section of {} bytes", b.len()));
@@ -656,6 +714,7 @@ impl PrefixTables {
                     across,
                     rows,
                     per_strip,
+                    block,
                     checkpoints: section.slice(at, cp_len),
                     totals: section.slice(at + cp_len, tot_len),
                     ch,
@@ -836,7 +895,8 @@ mod tests {
     /// families, irregular grids, dense and record trees.
     #[test]
     fn checkpoints_complete_to_every_edge_exactly() {
-        for t in [tree(40, 37), tree(64, 16), tree(3, 70)] {
+        // 137 rows: two whole blocks of strips and a part one
+        for t in [tree(40, 37), tree(64, 16), tree(3, 70), tree(40, 137)] {
             for tree in [t.clone(), t.to_records().unwrap()] {
                 let p = PrefixTables::build_with(&tree, usize::MAX, 2.0).unwrap();
                 for g in 0..=p.finest() {
@@ -874,6 +934,36 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// Every checkpoint of every strip has its own place, in blocks of
+    /// [`BLOCK_STRIPS`] strips and in version 2's strip order alike, and
+    /// strip-neighbours at one checkpoint are adjacent inside a block.
+    #[test]
+    fn checkpoint_places_are_a_permutation() {
+        let t = tree(40, 137);
+        let p = PrefixTables::build_with(&t, usize::MAX, 2.0).unwrap();
+        let st = &p.levels[p.finest()].rows;
+        assert!(st.across.cells() > 2 * BLOCK_STRIPS && st.per_strip > 1);
+        for block in [1, BLOCK_STRIPS] {
+            let st = Strips {
+                block,
+                ..st.clone()
+            };
+            let n = st.across.cells() * st.per_strip;
+            let mut seen = vec![false; n];
+            for r in 0..st.across.cells() {
+                for c in 0..st.per_strip {
+                    let i = st.checkpoint(r, c) / st.ch;
+                    assert!(!seen[i], "block {block}: strip {r} checkpoint {c}");
+                    seen[i] = true;
+                    if block > 1 && r % block != 0 {
+                        assert_eq!(st.checkpoint(r, c), st.checkpoint(r - 1, c) + st.ch);
+                    }
+                }
+            }
+            assert!(seen.iter().all(|s| *s));
         }
     }
 

@@ -8,8 +8,13 @@ use super::v1;
 /// The first 8 bytes of every packed tree file. The `\r\n` and `\x1a` catch
 /// text-mode transfers that rewrite line ends, like PNG's signature.
 pub const MAGIC: [u8; 8] = *b"FTREE\r\n\x1a";
-/// Major version written. Readers accept this one and version 1.
-pub const VERSION_MAJOR: u16 = 2;
+/// Major version written. Readers accept this one, version 2 (the same
+/// sections, the tables' checkpoints strip by strip instead of in blocks
+/// of strips) and version 1.
+pub const VERSION_MAJOR: u16 = 3;
+/// The previous major version, still read: its layout is this one's but
+/// for the tables' checkpoint order.
+pub const VERSION_MAJOR_STRIP_ORDER: u16 = 2;
 /// Minor version written; readers of the same major version ignore it.
 pub const VERSION_MINOR: u16 = 0;
 /// Bytes of the header.
@@ -19,7 +24,7 @@ pub const SECTION_ENTRY: usize = 32;
 /// Sections start at multiples of this (so mapped arrays are aligned and
 /// pages of one section are not shared with the next).
 pub const ALIGN: u64 = 64;
-/// At most this many sections (version 2 writes at most four).
+/// At most this many sections (versions 2 and 3 write at most four).
 pub const MAX_SECTIONS: u32 = 16;
 
 /// Flag bit 0: the last channel is premultiplied alpha (set exactly when
@@ -118,7 +123,7 @@ pub struct Section {
     pub crc: u32,
 }
 
-/// A decoded, checked header: version 2, or version 1 (which holds one
+/// A decoded, checked header: version 3 or 2, or version 1 (which holds one
 /// records section right after the header).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Header {
@@ -163,7 +168,7 @@ impl Header {
             .map_or(0, |s| s.len / record_size(self.channels) as u64)
     }
 
-    /// The header and section table bytes (version 2), checksums computed.
+    /// The header and section table bytes (version 3), checksums computed.
     pub(crate) fn to_bytes(&self) -> Vec<u8> {
         let mut b = vec![0u8; HEADER_SIZE + self.sections.len() * SECTION_ENTRY];
         for (i, s) in self.sections.iter().enumerate() {
@@ -213,9 +218,10 @@ impl Header {
         if version_major == 1 {
             return v1::parse(bytes, file_len);
         }
-        if version_major != VERSION_MAJOR {
+        if version_major != VERSION_MAJOR && version_major != VERSION_MAJOR_STRIP_ORDER {
             return Err(format!(
-                "format version {version_major} (this reader knows 1 and {VERSION_MAJOR})"
+                "format version {version_major} (this reader knows 1, \
+                 {VERSION_MAJOR_STRIP_ORDER} and {VERSION_MAJOR})"
             ));
         }
         let header_crc = u32_at(b, 60);
@@ -227,7 +233,7 @@ impl Header {
         }
         if u32_at(b, 12) != HEADER_SIZE as u32 {
             return Err(format!(
-                "section table at byte {}, version 2 puts it at {HEADER_SIZE}",
+                "section table at byte {}, version {version_major} puts it at {HEADER_SIZE}",
                 u32_at(b, 12)
             ));
         }

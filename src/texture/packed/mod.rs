@@ -2,7 +2,7 @@
 //! prefix tables) to disk and open it again without unpacking, reading
 //! everything in place from a memory map.
 //!
-//! The format is specified in `docs/format.md`. Version 2: a 64-byte
+//! The format is specified in `docs/format.md`. Version 3: a 64-byte
 //! little-endian header (magic, version, channels, depth, source kind,
 //! colour encoding, grid size, flags, section count, file length, CRC-32 of
 //! the section table, CRC-32 of the header), a table of sections (kind,
@@ -10,7 +10,8 @@
 //! exactly the layout a [`Tree`] and its [`PrefixTables`] hold in memory:
 //! the record layout's node array, or the dense layout's means and leaf
 //! bits; then the prefix tables. Version 1 files (a header and a node
-//! array) still open, as record-layout trees without tables.
+//! array) still open, as record-layout trees without tables, and version 2
+//! files (checkpoints stored strip by strip) open as they are.
 //!
 //! # Hostile input
 //! Everything is checked before a texture is handed out: header checksum
@@ -37,7 +38,7 @@ mod v1;
 
 pub use header::{
     ALIGN, Encoding, FLAG_ALPHA, FLAG_DENSE, FLAG_TABLES, HEADER_SIZE, Header, MAGIC, MAX_SECTIONS,
-    SECTION_ENTRY, Section, SectionKind, VERSION_MAJOR, VERSION_MINOR,
+    SECTION_ENTRY, Section, SectionKind, VERSION_MAJOR, VERSION_MAJOR_STRIP_ORDER, VERSION_MINOR,
 };
 pub use v1::write as write_v1;
 
@@ -48,7 +49,7 @@ use std::sync::Arc;
 use crate::error::{Error, Result};
 use crate::texture::Texture;
 use crate::texture::dense::Dense;
-use crate::texture::prefix_tables::PrefixTables;
+use crate::texture::prefix_tables::{BLOCK_STRIPS, PrefixTables};
 use crate::texture::storage::{Mapped, Storage};
 use crate::texture::tree::{Source, Tree};
 
@@ -224,7 +225,13 @@ fn assemble(h: &Header, whole: &Storage) -> std::result::Result<Texture, String>
     };
     let tables = match tables {
         Some(t) => {
-            let p = PrefixTables::from_section(&tree, t, table_means)?;
+            // version 2 stored the checkpoints strip by strip
+            let block = if h.version_major == header::VERSION_MAJOR_STRIP_ORDER {
+                1
+            } else {
+                BLOCK_STRIPS
+            };
+            let p = PrefixTables::from_section(&tree, t, table_means, block)?;
             p.validate(&tree)?;
             p.release();
             Some(p)
