@@ -22,8 +22,9 @@
 //! on through each texture's file, until they are 1/8 below the cap.
 //! Lookups record use with one relaxed atomic load (and a store at most
 //! once per trim and texture), never a lock, and every thread also trims
-//! after each [`TRIM_EVERY`] lookups of its own ([`TRIM_EVERY_PRESSED`]
-//! once resident bytes pass half the cap).
+//! after each [`TRIM_EVERY`] lookups of its own; once resident bytes pass
+//! half the cap, after fewer: one lookup per [`PRESSED_BYTES`] of room left
+//! under the cap, down to every lookup next to it.
 //!
 //! Between two trims lookups may fault in more than the cap allows: the
 //! overshoot is what the lookups since the last trim touch (measured in
@@ -63,12 +64,25 @@ const CHUNK: usize = 2 << 20;
 static EPOCH: AtomicU64 = AtomicU64::new(1);
 
 /// Each thread checks the cap every this many lookups of cached textures
-/// while resident texture bytes are well under the cap ...
+/// while resident texture bytes are under half the cap ...
 pub const TRIM_EVERY: u32 = 256;
-/// ... and every this many once a trim found them past half of it.
-pub const TRIM_EVERY_PRESSED: u32 = 1;
-/// The period in force (one of the two above).
+/// ... and past half of it, once a lookup for each this many bytes of room
+/// left under the cap: what a few threads' lookups may fault in between
+/// two checks, with room to spare (a horizon lookup touches well under
+/// 1 MiB, fault-around included). A check every lookup at a 1 GiB cap
+/// cost 40% of a 16384^2 frame in `/proc` reads.
+pub const PRESSED_BYTES: u64 = 4 << 20;
+/// The period in force (see [`period`]).
 static EVERY: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(TRIM_EVERY);
+
+/// Lookups a thread makes between two checks of the cap, with `now`
+/// resident texture bytes under a cap of `cap`.
+fn period(now: u64, cap: u64) -> u32 {
+    if now <= cap / 2 {
+        return TRIM_EVERY;
+    }
+    (cap.saturating_sub(now) / PRESSED_BYTES).clamp(1, u64::from(TRIM_EVERY)) as u32
+}
 
 /// When a texture was last looked up, in trims ([`EPOCH`]), and the cache
 /// to trim.
@@ -81,10 +95,9 @@ pub(crate) struct Usage {
 impl Usage {
     /// Record a use now (called by every lookup once it has read what it
     /// needs, so a use is never older than the pages it brought back);
-    /// every [`TRIM_EVERY`]-th
-    /// lookup of a thread ([`TRIM_EVERY_PRESSED`]-th near the cap) trims, so
-    /// lookups between two trims are bounded whatever the background
-    /// thread's schedule.
+    /// every [`TRIM_EVERY`]-th lookup of a thread (more often near the cap,
+    /// see [`period`]) trims, so lookups between two trims are bounded
+    /// whatever the background thread's schedule.
     #[inline]
     pub(crate) fn touch(&self) {
         let now = EPOCH.load(Relaxed);
@@ -458,14 +471,7 @@ fn trim(inner: &Inner) -> u64 {
     c.resident.store(now, Relaxed);
     c.peak.fetch_max(now, Relaxed);
     let cap = inner.max_bytes.load(Relaxed);
-    EVERY.store(
-        if now > cap / 2 {
-            TRIM_EVERY_PRESSED
-        } else {
-            TRIM_EVERY
-        },
-        Relaxed,
-    );
+    EVERY.store(period(now, cap), Relaxed);
     if now <= cap {
         return now;
     }
@@ -543,10 +549,29 @@ impl Drop for Timed<'_> {
 
 /// File-backed resident bytes of this process (`/proc/self/statm`, field
 /// 3, in pages), where the kernel reports them.
+///
+/// Read through one descriptor kept open: a read is one `pread`, not an
+/// open, `statx`, read and close (trims near the cap run every few
+/// lookups). A process forked after it was opened reads its own file the
+/// slow way (`/proc/self` named the parent).
 fn file_resident_bytes() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/self/statm").ok()?;
-    let pages: u64 = s.split_whitespace().nth(2)?.parse().ok()?;
-    Some(pages * page_size())
+    use std::os::unix::fs::FileExt;
+    static STATM: OnceLock<Option<(u32, std::fs::File)>> = OnceLock::new();
+    let bytes = |text: &str| -> Option<u64> {
+        let pages: u64 = text.split_whitespace().nth(2)?.parse().ok()?;
+        Some(pages * page_size())
+    };
+    match STATM.get_or_init(|| {
+        let f = std::fs::File::open("/proc/self/statm").ok()?;
+        Some((std::process::id(), f))
+    }) {
+        Some((pid, f)) if *pid == std::process::id() => {
+            let mut buf = [0u8; 256];
+            let n = f.read_at(&mut buf, 0).ok()?;
+            bytes(std::str::from_utf8(&buf[..n]).ok()?)
+        }
+        _ => bytes(&std::fs::read_to_string("/proc/self/statm").ok()?),
+    }
 }
 
 fn page_size() -> u64 {
@@ -556,4 +581,58 @@ fn page_size() -> u64 {
         let p = unsafe { libc::sysconf(libc::_SC_PAGESIZE) };
         u64::try_from(p).ok().filter(|&p| p > 0).unwrap_or(4096)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checks_come_closer_as_the_cap_nears() {
+        let cap = 1 << 30;
+        assert_eq!(period(0, cap), TRIM_EVERY);
+        assert_eq!(period(cap / 2, cap), TRIM_EVERY);
+        // 1/8 below the cap, where a trim leaves it: 128 MiB of room
+        assert_eq!(period(cap - cap / 8, cap), 32);
+        assert_eq!(period(cap - 5 * PRESSED_BYTES, cap), 5);
+        assert_eq!(period(cap - 1, cap), 1);
+        assert_eq!(period(2 * cap, cap), 1);
+        // a small cap is checked every lookup once half full
+        assert_eq!(period(5 << 20, 8 << 20), 1);
+    }
+
+    /// The kept-open read agrees with a fresh read of the file, and follows
+    /// pages faulted in between two reads.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn resident_bytes_read_through_the_open_descriptor_are_current() {
+        let fresh = || {
+            let s = std::fs::read_to_string("/proc/self/statm").unwrap();
+            s.split_whitespace().nth(2).unwrap().parse::<u64>().unwrap() * page_size()
+        };
+        let a = file_resident_bytes().unwrap();
+        let b = fresh();
+        let c = file_resident_bytes().unwrap();
+        // other test threads may map files meanwhile
+        assert!(
+            a.min(c) <= b + (64 << 20) && b <= a.max(c) + (64 << 20),
+            "{a} {b} {c}"
+        );
+        // 8 MiB of a file mapped and read: the count grows by about that
+        // (a few tries: other tests' threads may drop pages meanwhile)
+        let path = std::env::temp_dir().join(format!("fragtex-statm-{}", std::process::id()));
+        std::fs::write(&path, vec![1u8; 8 << 20]).unwrap();
+        let file = std::fs::File::open(&path).unwrap();
+        let grew = (0..5).any(|_| {
+            // SAFETY: the file is ours and is not changed while mapped.
+            let map = unsafe { memmap2::Mmap::map(&file) }.unwrap();
+            let before = file_resident_bytes().unwrap();
+            let sum: u64 = map.iter().step_by(4096).map(|&b| u64::from(b)).sum();
+            assert_eq!(sum, 2048);
+            let after = file_resident_bytes().unwrap();
+            after >= before + (6 << 20)
+        });
+        std::fs::remove_file(&path).unwrap();
+        assert!(grew, "8 MiB read through a map never showed in the count");
+    }
 }
