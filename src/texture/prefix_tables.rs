@@ -193,8 +193,15 @@ impl Strips {
     /// `h` strips, then checkpoint 1, and so on.
     #[inline(always)]
     fn checkpoint(&self, r: usize, c: usize) -> usize {
-        let b0 = r & !(self.block - 1);
-        let h = self.block.min(self.across.cells() - b0);
+        self.checkpoint_in(self.block, r, c)
+    }
+
+    /// [`Strips::checkpoint`] in a layout of `block` strips a block (a
+    /// power of two), whatever these strips' own.
+    #[inline(always)]
+    fn checkpoint_in(&self, block: usize, r: usize, c: usize) -> usize {
+        let b0 = r & !(block - 1);
+        let h = block.min(self.across.cells() - b0);
         (b0 * self.per_strip + c * h + (r - b0)) * self.ch
     }
 
@@ -308,16 +315,13 @@ impl Strips {
             out.extend_from_slice(bytes);
             return;
         }
-        let blocked = Strips {
-            block: BLOCK_STRIPS,
-            ..self.clone()
-        };
         let start = out.len();
         out.resize(start + bytes.len(), 0);
         let pair = 16 * self.ch;
         for r in 0..self.across.cells() {
             for c in 0..self.per_strip {
-                let (from, to) = (16 * self.checkpoint(r, c), 16 * blocked.checkpoint(r, c));
+                let from = 16 * self.checkpoint(r, c);
+                let to = 16 * self.checkpoint_in(BLOCK_STRIPS, r, c);
                 out[start + to..start + to + pair].copy_from_slice(&bytes[from..from + pair]);
             }
         }
@@ -947,19 +951,18 @@ mod tests {
         let st = &p.levels[p.finest()].rows;
         assert!(st.across.cells() > 2 * BLOCK_STRIPS && st.per_strip > 1);
         for block in [1, BLOCK_STRIPS] {
-            let st = Strips {
-                block,
-                ..st.clone()
-            };
             let n = st.across.cells() * st.per_strip;
             let mut seen = vec![false; n];
             for r in 0..st.across.cells() {
                 for c in 0..st.per_strip {
-                    let i = st.checkpoint(r, c) / st.ch;
+                    let i = st.checkpoint_in(block, r, c) / st.ch;
                     assert!(!seen[i], "block {block}: strip {r} checkpoint {c}");
                     seen[i] = true;
                     if block > 1 && r % block != 0 {
-                        assert_eq!(st.checkpoint(r, c), st.checkpoint(r - 1, c) + st.ch);
+                        assert_eq!(
+                            st.checkpoint_in(block, r, c),
+                            st.checkpoint_in(block, r - 1, c) + st.ch
+                        );
                     }
                 }
             }
