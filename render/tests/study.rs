@@ -8,23 +8,30 @@ use std::path::Path;
 
 use fragtex_render::study::{StudyOptions, metrics, run, textures::StudyTexture};
 
+/// The quick study at 64 x 48, quiet, without POV-Ray, the objects scene
+/// or the memory table, each method rendered once.
+fn small(out: &Path) -> StudyOptions {
+    let mut o = StudyOptions::quick(out.to_path_buf());
+    o.scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/scenes");
+    o.width = 64;
+    o.height = 48;
+    o.pov.clear();
+    o.objects = false;
+    o.memory = false;
+    o.min_time = 0.0;
+    o.verbose = false;
+    o
+}
+
 #[test]
 fn reduced_study_is_sane() {
     let out = std::env::temp_dir().join(format!("fragtex-study-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let mut o = StudyOptions::quick(out.clone());
-    o.scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/scenes");
-    o.width = 64;
-    o.height = 48;
+    let mut o = small(&out);
     o.textures = vec![StudyTexture::Checker, StudyTexture::Zoneplate];
     o.deltas = vec![1.0, 0.2, 0.05];
     o.ss = vec![1, 2, 4];
-    o.pov.clear();
-    o.objects = false;
-    o.memory = false;
     o.scaling = false;
-    o.min_time = 0.0;
-    o.verbose = false;
     let s = run(&o).expect("study runs");
 
     // structure: one row per method setting, the files it promises
@@ -116,5 +123,57 @@ fn reduced_study_is_sane() {
         p < 0.5 * u,
         "near-horizon RMSE: projective {p}, uniform {u}"
     );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The scaling section's packed axis (issue 11's "no cliff"): the photo
+/// packed to `.ftree` at each size and rendered from the file, one row a
+/// size with the file's size and the frame against the first size's, and
+/// the files gone afterwards.
+#[test]
+fn packed_scaling_axis_renders_from_the_file() {
+    let out = std::env::temp_dir().join(format!("fragtex-study-packed-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut o = small(&out);
+    o.textures = vec![StudyTexture::Checker];
+    o.deltas = vec![0.05];
+    o.ss = vec![1];
+    o.scale_widths = vec![64];
+    o.scale_textures = vec![64];
+    o.scale_packed = vec![64, 256];
+    o.scale_depths = vec![8];
+    let s = run(&o).expect("study runs");
+    let packed: Vec<_> = s
+        .scaling
+        .iter()
+        .filter(|r| r.axis == "packed texture size")
+        .collect();
+    assert_eq!(
+        packed.iter().map(|r| r.x).collect::<Vec<_>>(),
+        [64.0, 256.0]
+    );
+    for r in &packed {
+        assert!(r.frame_s > 0.0 && r.frame_s.is_finite(), "{r:?}");
+        assert!(r.note.contains(" MB file, pack "), "{r:?}");
+        assert!(r.note.contains("cache cap "), "{r:?}");
+    }
+    assert!(
+        packed[0].note.ends_with("1.00x the 64^2 frame"),
+        "{:?}",
+        packed[0]
+    );
+    assert!(out.join("scaling_packed.svg").exists());
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(md.contains("| packed texture size | 256 |"), "{md}");
+    // the packed files are removed once rendered
+    let left: Vec<_> = std::fs::read_dir(out.join("work/scaling"))
+        .map(|d| {
+            d.flatten()
+                .filter(|e| e.path().extension().is_some_and(|x| x == "ftree"))
+                .map(|e| e.path())
+                .collect()
+        })
+        .unwrap_or_default();
+    assert!(left.is_empty(), "left behind: {left:?}");
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -74,6 +74,10 @@ pub struct StudyOptions {
     pub scaling: bool,
     pub scale_widths: Vec<u32>,
     pub scale_textures: Vec<u32>,
+    /// Sizes of the photo packed to `.ftree` (tree and prefix tables) and
+    /// rendered from the file under the texture cache's cap: issue 11's
+    /// "no cliff" axis.
+    pub scale_packed: Vec<u32>,
     pub scale_depths: Vec<u8>,
     /// Repeat a method until its frame times add up to this (at most 5 runs).
     pub min_time: f64,
@@ -106,6 +110,7 @@ impl StudyOptions {
             scaling: true,
             scale_widths: vec![256, 512, 1024, 2048],
             scale_textures: vec![256, 1024, 4096, 8192],
+            scale_packed: vec![1024, 4096, 16384],
             scale_depths: vec![12, 14, 16, 18, 20],
             min_time: 1.0,
             command: String::new(),
@@ -126,6 +131,7 @@ impl StudyOptions {
             pov: vec![(1, 2), (2, 2)],
             scale_widths: vec![128, 256],
             scale_textures: vec![256, 1024],
+            scale_packed: vec![256, 1024],
             scale_depths: vec![12, 16],
             min_time: 0.2,
             ..StudyOptions::full(out)
@@ -204,7 +210,7 @@ pub struct Placement {
 /// Frame time against a size.
 #[derive(Clone, Debug)]
 pub struct ScaleRow {
-    /// `image width`, `texture size` or `vector depth`.
+    /// `image width`, `texture size`, `packed texture size` or `vector depth`.
     pub axis: String,
     pub x: f64,
     pub method: String,
@@ -1200,8 +1206,13 @@ fn scaling(o: &StudyOptions, horizon: &Scene, work: &Path) -> Result<Vec<ScaleRo
                 }
             }
         }
+        // its built tree would otherwise stay in the cache, under the cap
+        // the packed sizes below are rendered with (before the file goes:
+        // the cache knows it by its canonical path)
+        fragtex::texture::cache::TextureCache::global().invalidate(&p);
         let _ = std::fs::remove_file(&p);
     }
+    out.extend(packed_scaling(o, horizon, &dir)?);
     let cam = Camera::from_usd(&horizon.camera, o.width, o.height)?;
     let vt = textures::vector_texture();
     for &d in &o.scale_depths {
@@ -1224,6 +1235,82 @@ fn scaling(o: &StudyOptions, horizon: &Scene, work: &Path) -> Result<Vec<ScaleRo
             method: "fragtex delta=0.05 (lookups only)".into(),
             frame_s: frame,
             note: format!("{} tree bytes, build {build:.2} s", tree.bytes()),
+        });
+    }
+    Ok(out)
+}
+
+/// Issue 11's "no cliff" axis: the photo at each of `o.scale_packed`,
+/// built from its texel function (never held as texels), packed to
+/// `.ftree` with its prefix tables, then rendered from the file by fragtex
+/// (δ = 0.05, the renderer's default weighting) through the process's
+/// texture cache under its cap (1 GiB by default): the file is mapped, the
+/// pages a frame touches are what it holds, and past the cap the least
+/// recently used are dropped. The note gives the file's size, the open
+/// (validation) time, what the cache holds after the frame and what it
+/// evicted during it, and the frame
+/// against the first size's.
+fn packed_scaling(o: &StudyOptions, horizon: &Scene, dir: &Path) -> Result<Vec<ScaleRow>, String> {
+    use fragtex::packed::{Encoding, save};
+    use fragtex::texture::cache::TextureCache;
+    use fragtex::texture::prefix_tables::DEFAULT_PREFIX_BYTES;
+    let cache = TextureCache::global();
+    let mut out = Vec::new();
+    let mut first: Option<(u32, f64)> = None;
+    for &ts in &o.scale_packed {
+        let p = dir.join(format!("photo_{ts}.ftree"));
+        let t0 = Instant::now();
+        {
+            let code = |x, y| StudyTexture::Photo.code(x, y, ts);
+            let tree = fragtex::texture::raster::build_tree_from_fn(
+                ts,
+                ts,
+                1,
+                |x, y| [f32::from(code(x, y)) / 255.0, 0.0, 0.0, 0.0],
+                None,
+            )
+            .map_err(|e| format!("photo {ts}^2: {e}"))?;
+            let texture = fragtex::Texture::new(tree).with_prefix_tables(DEFAULT_PREFIX_BYTES);
+            save(&texture, Encoding::Linear, &p).map_err(|e| format!("{}: {e}", p.display()))?;
+        }
+        let pack_s = t0.elapsed().as_secs_f64();
+        let file_mb = std::fs::metadata(&p).map_err(|e| e.to_string())?.len() as f64 / 1e6;
+        let before = cache.stats();
+        let scene = horizon_with(horizon, &p);
+        let ro = RenderOptions {
+            width: o.width,
+            height: o.height,
+            filter: Filter::Fragment,
+            threads: Some(o.threads),
+            ..RenderOptions::default()
+        };
+        let rendered = timed(&scene, &ro, o.min_time);
+        cache.trim();
+        let after = cache.stats();
+        // the file's pages go with its entry; the cache would keep the
+        // deleted file mapped until evicted
+        cache.invalidate(&p);
+        let _ = std::fs::remove_file(&p);
+        let (_, _, frame, _) = rendered?;
+        let (x0, f0) = *first.get_or_insert((ts, frame));
+        let note = format!(
+            "{file_mb:.1} MB file, pack {pack_s:.1} s, open {:.1} s; cache cap {} MiB, {:.0} MB resident after the frame, {:.0} MB evicted; {:.2}x the {x0}^2 frame",
+            after.load_seconds - before.load_seconds,
+            after.max_bytes >> 20,
+            after.resident_bytes as f64 / 1e6,
+            (after.evicted_bytes - before.evicted_bytes) as f64 / 1e6,
+            frame / f0,
+        );
+        say(
+            o,
+            &format!("scaling: packed photo {ts}^2: {frame:.4} s ({note})"),
+        );
+        out.push(ScaleRow {
+            axis: "packed texture size".into(),
+            x: f64::from(ts),
+            method: "fragtex delta=0.05 (.ftree)".into(),
+            frame_s: frame,
+            note,
         });
     }
     Ok(out)
@@ -1403,7 +1490,7 @@ pub fn markdown(o: &StudyOptions, study: &Study) -> String {
         }
     }
     if !study.scaling.is_empty() {
-        m.push_str("\n### Scaling\n\n![frame time against image width](study/scaling_width.svg) ![frame time against texture size](study/scaling_texture.svg)\n\n| axis | x | method | frame s | note |\n|---|---|---|---|---|\n");
+        m.push_str("\n### Scaling\n\n![frame time against image width](study/scaling_width.svg) ![frame time against texture size](study/scaling_texture.svg) ![frame time against packed texture size](study/scaling_packed.svg)\n\n| axis | x | method | frame s | note |\n|---|---|---|---|---|\n");
         for s in &study.scaling {
             let _ = writeln!(
                 m,
@@ -1537,6 +1624,7 @@ fn write_outputs(o: &StudyOptions, study: &Study) -> Result<(), String> {
     for (axis, file) in [
         ("image width", "scaling_width.svg"),
         ("texture size", "scaling_texture.svg"),
+        ("packed texture size", "scaling_packed.svg"),
         ("vector depth", "scaling_vector.svg"),
     ] {
         let mut fams: Vec<String> = Vec::new();
