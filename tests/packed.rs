@@ -29,8 +29,8 @@ fn bytes_of(tree: &Tree) -> Vec<u8> {
     v
 }
 
-/// A version-2 file of `texture`.
-fn bytes_v2(texture: &Texture) -> Vec<u8> {
+/// The packed file the writer writes of `texture` (version 3).
+fn packed_bytes(texture: &Texture) -> Vec<u8> {
     let mut v = Vec::new();
     packed::write(texture, Encoding::Linear, &mut v).unwrap();
     v
@@ -437,7 +437,7 @@ fn v2_textures() -> Vec<(&'static str, Texture)> {
 #[test]
 fn v2_truncation_and_flipped_bits_are_errors() {
     for (name, t) in v2_textures() {
-        let b = bytes_v2(&t);
+        let b = packed_bytes(&t);
         assert!(packed::from_bytes(&b, Path::new("g")).is_ok(), "{name}");
         for len in 0..b.len() {
             expect_bad(&b[..len], &format!("{name}: truncated to {len}"));
@@ -495,7 +495,7 @@ fn section(b: &[u8], i: usize) -> (usize, usize) {
 
 #[test]
 fn v2_crafted_files_are_rejected_with_reasons() {
-    let good = bytes_v2(&photo(32, 32));
+    let good = packed_bytes(&photo(32, 32));
     // sections: means, leaves, tables
     let (m, ml) = section(&good, 0);
     let (l, ll) = section(&good, 1);
@@ -605,7 +605,7 @@ fn v2_crafted_files_are_rejected_with_reasons() {
     // square is padding
     let odd = grey(60, 60, |x, y| ((x * 7 + y * 13) % 11) as f32 / 10.0);
     assert!(odd.tree().is_dense());
-    let mut b = bytes_v2(&odd);
+    let mut b = packed_bytes(&odd);
     let (m, ml) = section(&b, 0);
     put_f32(&mut b, m + ml - 4, 0.5);
     reseal_v2(&mut b);
@@ -619,7 +619,7 @@ fn v2_crafted_files_are_rejected_with_reasons() {
 fn v2_random_resealed_damage_never_panics() {
     let mut rng = SplitMix(7);
     for (name, t) in v2_textures() {
-        let good = bytes_v2(&t);
+        let good = packed_bytes(&t);
         for _ in 0..1500 {
             let mut b = good.clone();
             for _ in 0..1 + rng.next_u64() % 4 {
@@ -654,7 +654,7 @@ fn version_2_files_open_and_match_tables_built_now() {
         let built = Texture::new(old.tree().clone()).with_prefix_tables(usize::MAX);
         assert_eq!(built.prefix_tables().unwrap().finest(), levels, "{name}");
         same_lookups(&old, &built, name);
-        let again = bytes_v2(&old);
+        let again = packed_bytes(&old);
         assert_eq!(
             u16::from_le_bytes([again[8], again[9]]),
             packed::VERSION_MAJOR
@@ -662,7 +662,7 @@ fn version_2_files_open_and_match_tables_built_now() {
         assert_eq!(again.len(), bytes.len(), "{name}: same sections, reordered");
         assert_eq!(
             again,
-            bytes_v2(&built),
+            packed_bytes(&built),
             "{name}: the rewrite is what a build writes"
         );
         let (new, _) = packed::from_bytes(&again, Path::new(name)).unwrap();

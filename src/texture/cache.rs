@@ -550,17 +550,13 @@ impl Drop for Timed<'_> {
 /// File-backed resident bytes of this process (`/proc/self/statm`, field
 /// 3, in pages), where the kernel reports them.
 ///
-/// Read through one descriptor kept open: a read is one `pread`, not an
-/// open, `statx`, read and close (trims near the cap run every few
-/// lookups). A process forked after it was opened reads its own file the
-/// slow way (`/proc/self` named the parent).
+/// Read through one descriptor kept open: a read is a `getpid` and one
+/// `pread`, not an open, `statx`, read and close (trims near the cap run
+/// every few lookups). A process forked after it was opened reads its own
+/// file the slow way (`/proc/self` named the parent).
 fn file_resident_bytes() -> Option<u64> {
     use std::os::unix::fs::FileExt;
     static STATM: OnceLock<Option<(u32, std::fs::File)>> = OnceLock::new();
-    let bytes = |text: &str| -> Option<u64> {
-        let pages: u64 = text.split_whitespace().nth(2)?.parse().ok()?;
-        Some(pages * page_size())
-    };
     match STATM.get_or_init(|| {
         let f = std::fs::File::open("/proc/self/statm").ok()?;
         Some((std::process::id(), f))
@@ -568,10 +564,17 @@ fn file_resident_bytes() -> Option<u64> {
         Some((pid, f)) if *pid == std::process::id() => {
             let mut buf = [0u8; 256];
             let n = f.read_at(&mut buf, 0).ok()?;
-            bytes(std::str::from_utf8(&buf[..n]).ok()?)
+            statm_file_bytes(std::str::from_utf8(&buf[..n]).ok()?)
         }
-        _ => bytes(&std::fs::read_to_string("/proc/self/statm").ok()?),
+        _ => statm_file_bytes(&std::fs::read_to_string("/proc/self/statm").ok()?),
     }
+}
+
+/// The file-backed resident bytes in a `/proc/<pid>/statm` text: field 3,
+/// in pages.
+fn statm_file_bytes(text: &str) -> Option<u64> {
+    let pages: u64 = text.split_whitespace().nth(2)?.parse().ok()?;
+    Some(pages * page_size())
 }
 
 fn page_size() -> u64 {
@@ -606,10 +609,8 @@ mod tests {
     #[cfg(target_os = "linux")]
     #[test]
     fn resident_bytes_read_through_the_open_descriptor_are_current() {
-        let fresh = || {
-            let s = std::fs::read_to_string("/proc/self/statm").unwrap();
-            s.split_whitespace().nth(2).unwrap().parse::<u64>().unwrap() * page_size()
-        };
+        let fresh =
+            || statm_file_bytes(&std::fs::read_to_string("/proc/self/statm").unwrap()).unwrap();
         let a = file_resident_bytes().unwrap();
         let b = fresh();
         let c = file_resident_bytes().unwrap();
