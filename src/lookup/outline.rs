@@ -115,6 +115,22 @@ struct Eval<'a, const CH: usize> {
     odd: [bool; 2],
 }
 
+/// A plane coordinate along the strips, resolved ([`Eval::along`]).
+#[derive(Clone, Copy)]
+struct Along {
+    /// Its tile (relative to the origin tile), and the offset in it.
+    mf: f64,
+    u: f64,
+    /// Whether that tile is reflected.
+    refl: bool,
+    /// The cell holding it inside the unit tile, and the distance from the
+    /// cell's low edge.
+    j: usize,
+    d: f64,
+    /// [`Eval::reflected_before`] of its tile.
+    nref: f64,
+}
+
 impl<const CH: usize> Eval<'_, CH> {
     /// Whether plane tile `m` (relative to the origin tile) on `axis` is
     /// reflected.
@@ -135,36 +151,48 @@ impl<const CH: usize> Eval<'_, CH> {
         if self.odd[0] { m as f64 - odd } else { odd }
     }
 
-    /// `[F, G]` inside the unit tile at texture coordinate `u` in `[0, 1]`,
-    /// row `r`, for every channel.
+    /// Where plane coordinate `sigma` (tile units from the origin tile's
+    /// left edge) falls along the strips: all [`Eval::plane`] needs of it
+    /// whatever the strip. An edge leaves one strip where it enters the
+    /// next, so consecutive steps share it.
     #[inline(always)]
-    fn unit(&self, r: usize, u: f64) -> ([f64; CH], [f64; CH]) {
-        let x = &self.st.along;
-        let j = x.cell(u);
-        let d = u - x.edges[j];
-        let (f0, g0, v) = self.st.at_edge::<CH>(self.cells, self.stored, r, j);
-        let (mut f, mut g) = ([0.0; CH], [0.0; CH]);
-        for c in 0..CH {
-            f[c] = f0[c] + v[c] * d;
-            g[c] = g0[c] + d * (f0[c] + 0.5 * v[c] * d);
-        }
-        (f, g)
-    }
-
-    /// `[F, G]` at plane coordinate `sigma` (tile units from the origin
-    /// tile's left edge), row `r`.
-    #[inline(always)]
-    fn plane(&self, r: usize, sigma: f64) -> ([f64; CH], [f64; CH]) {
+    fn along(&self, sigma: f64) -> Along {
         let mf = floor(sigma);
         let m = mf as i64;
         let u = sigma - mf;
         let refl = self.reflected(0, m);
-        let (fu, gu) = if refl {
-            self.unit(r, 1.0 - u)
-        } else {
-            self.unit(r, u)
-        };
-        let nref = self.reflected_before(m);
+        // inside the unit tile: `u`, or `1 - u` in a reflected tile
+        let w = if refl { 1.0 - u } else { u };
+        let x = &self.st.along;
+        let j = x.cell(w);
+        Along {
+            mf,
+            u,
+            refl,
+            j,
+            d: w - x.edges[j],
+            nref: self.reflected_before(m),
+        }
+    }
+
+    /// `[F, G]` at `a` along strip `r`, for every channel.
+    #[inline(always)]
+    fn plane_at(&self, r: usize, a: &Along) -> ([f64; CH], [f64; CH]) {
+        let Along {
+            mf,
+            u,
+            refl,
+            j,
+            d,
+            nref,
+        } = *a;
+        // [F, G] inside the unit tile, from the edge below the point
+        let (f0, g0, v) = self.st.at_edge::<CH>(self.cells, self.stored, r, j);
+        let (mut fu, mut gu) = ([0.0; CH], [0.0; CH]);
+        for c in 0..CH {
+            fu[c] = f0[c] + v[c] * d;
+            gu[c] = g0[c] + d * (f0[c] + 0.5 * v[c] * d);
+        }
         let (mut f, mut g) = ([0.0; CH], [0.0; CH]);
         let (ts, g1s) = self.stored.totals::<CH>(r);
         for c in 0..CH {
@@ -181,6 +209,13 @@ impl<const CH: usize> Eval<'_, CH> {
         (f, g)
     }
 
+    /// `[F, G]` at plane coordinate `sigma` (tile units from the origin
+    /// tile's left edge), row `r`.
+    #[inline(always)]
+    fn plane(&self, r: usize, sigma: f64) -> ([f64; CH], [f64; CH]) {
+        self.plane_at(r, &self.along(sigma))
+    }
+
     /// Left edge (plane coordinate) of the cell holding `sigma`.
     fn cell_left(&self, sigma: f64) -> f64 {
         let mf = floor(sigma);
@@ -194,14 +229,22 @@ impl<const CH: usize> Eval<'_, CH> {
         }
     }
 
-    /// Mean of `F` over `[sa, sb]` along row `r`, per channel.
+    /// Mean of `F` over `[sa, sb]` along row `r`, per channel. `aa` and
+    /// `ab` cache [`Eval::along`] of `sa` and `sb` (filled where needed).
     #[inline(always)]
-    fn mean_f(&self, r: usize, sa: f64, sb: f64) -> [f64; CH] {
+    fn mean_f(
+        &self,
+        r: usize,
+        sa: f64,
+        aa: &mut Option<Along>,
+        sb: f64,
+        ab: &mut Option<Along>,
+    ) -> [f64; CH] {
         let d = sb - sa;
         let mut out = [0.0; CH];
         if d.abs() >= self.st.along.min_width {
-            let (_, ga) = self.plane(r, sa);
-            let (_, gb) = self.plane(r, sb);
+            let (_, ga) = self.plane_at(r, aa.get_or_insert_with(|| self.along(sa)));
+            let (_, gb) = self.plane_at(r, ab.get_or_insert_with(|| self.along(sb)));
             for c in 0..CH {
                 out[c] = (gb[c] - ga[c]) / d;
             }
@@ -259,15 +302,26 @@ impl<const CH: usize> Eval<'_, CH> {
 
     /// Mean of `F` over `[sa, sx]` and over `[sx, sb]` along row `r`: the
     /// two halves of an edge piece cut at `sx`, sharing `G(sx)` where both
-    /// are long enough for the `G` difference.
-    fn mean_f_split(&self, r: usize, sa: f64, sx: f64, sb: f64) -> ([f64; CH], [f64; CH]) {
+    /// are long enough for the `G` difference. `aa`, `ab` as in
+    /// [`Eval::mean_f`].
+    fn mean_f_split(
+        &self,
+        r: usize,
+        sa: f64,
+        aa: &mut Option<Along>,
+        sx: f64,
+        sb: f64,
+        ab: &mut Option<Along>,
+    ) -> ([f64; CH], [f64; CH]) {
         let w = self.st.along.min_width;
         if (sx - sa).abs() < w || (sb - sx).abs() < w {
-            return (self.mean_f(r, sa, sx), self.mean_f(r, sx, sb));
+            let mut ax = None;
+            let m1 = self.mean_f(r, sa, aa, sx, &mut ax);
+            return (m1, self.mean_f(r, sx, &mut ax, sb, ab));
         }
-        let (_, ga) = self.plane(r, sa);
+        let (_, ga) = self.plane_at(r, aa.get_or_insert_with(|| self.along(sa)));
         let (_, gx) = self.plane(r, sx);
-        let (_, gb) = self.plane(r, sb);
+        let (_, gb) = self.plane_at(r, ab.get_or_insert_with(|| self.along(sb)));
         let (mut m1, mut m2) = ([0.0; CH], [0.0; CH]);
         for c in 0..CH {
             m1[c] = (gx[c] - ga[c]) / (sx - sa);
@@ -314,14 +368,22 @@ impl<const CH: usize> Eval<'_, CH> {
         };
         let ny = self.st.across.cells();
         let (mut mt, mut i) = self.band_of(lo);
+        // the previous piece's far end `(t, s)` and its `along`: where the
+        // edge leaves a strip it enters the next, at the same `s`
+        let mut carry: Option<(f64, f64, Option<Along>)> = None;
         loop {
             let (b0, b1, r) = self.band(mt, i);
             let (ta, tb) = (b0.max(lo), b1.min(hi));
             if tb > ta {
+                let (sa, mut aa) = match carry {
+                    Some((t, s, a)) if t == ta => (s, a),
+                    _ => (at(ta), None),
+                };
+                let (sb, mut ab) = (at(tb), None);
                 match split {
                     Some(x) if ta < x[1] && x[1] < tb => {
                         acc.steps = acc.steps.saturating_add(2);
-                        let (m1, m2) = self.mean_f_split(r, at(ta), x[0], at(tb));
+                        let (m1, m2) = self.mean_f_split(r, sa, &mut aa, x[0], sb, &mut ab);
                         for c in 0..CH {
                             low[c] += sign * (x[1] - ta) * m1[c];
                             high[c] += sign * (tb - x[1]) * m2[c];
@@ -329,7 +391,7 @@ impl<const CH: usize> Eval<'_, CH> {
                     }
                     _ => {
                         acc.steps = acc.steps.saturating_add(1);
-                        let m = self.mean_f(r, at(ta), at(tb));
+                        let m = self.mean_f(r, sa, &mut aa, sb, &mut ab);
                         let side = match split {
                             Some(x) if ta >= x[1] => &mut high,
                             _ => &mut low,
@@ -339,6 +401,7 @@ impl<const CH: usize> Eval<'_, CH> {
                         }
                     }
                 }
+                carry = Some((tb, sb, ab));
             }
             if b1 >= hi {
                 break;

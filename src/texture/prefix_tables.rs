@@ -75,6 +75,11 @@ pub(crate) struct Edges {
     pub(crate) uniform: bool,
     /// Narrowest cell.
     pub(crate) min_width: f64,
+    /// The cell count, as f64, and whether it is a power of two (with
+    /// `uniform`: `u n` is then exact, so its floor is the cell, and every
+    /// cell's width `e[j + 1] - e[j]` is exactly `1 / n`).
+    n_f: f64,
+    pow2: bool,
 }
 
 impl Edges {
@@ -96,6 +101,8 @@ impl Edges {
             edges,
             uniform,
             min_width,
+            n_f: f64::from(n),
+            pow2: uniform && n.is_power_of_two(),
         }
     }
 
@@ -110,7 +117,13 @@ impl Edges {
     pub(crate) fn cell(&self, u: f64) -> usize {
         let n = self.cells();
         if self.uniform {
-            let mut j = ((u * n as f64) as usize).min(n - 1);
+            // a signed cast: cheaper than to usize, and the clamp gives
+            // the same cell for every `u`, NaN included (cell 0)
+            let mut j = ((u * self.n_f) as i64).clamp(0, n as i64 - 1) as usize;
+            if self.pow2 {
+                // `u n` and the edges `j / n` are exact: no rounding to guard
+                return j;
+            }
             // guard the product's rounding at an edge
             if j > 0 && self.edges[j] > u {
                 j -= 1;
@@ -377,12 +390,21 @@ impl Strips {
         let e = &self.along.edges[start..=end];
         let (k0, stride) = self.index(cells, r, start);
         let value = |m: usize| means::<CH>(cells.bytes, k0 + m as u32 * stride);
+        // the same widths either way (see `Edges::pow2`), without the loads
+        let unit = 1.0 / self.along.n_f;
+        let width = |m: usize| {
+            if self.along.pow2 {
+                unit
+            } else {
+                e[m + 1] - e[m]
+            }
+        };
         let n = j - start;
         if 2 * n <= end - start {
             let (mut f, mut g) = pairs::<CH>(stored.checkpoints, self.checkpoint(r, c));
             for m in 0..n {
                 let v = value(m);
-                let w = e[m + 1] - e[m];
+                let w = width(m);
                 for k in 0..CH {
                     let vk = f64::from(v[k]);
                     g[k] += f[k] * w + 0.5 * vk * w * w;
@@ -399,7 +421,7 @@ impl Strips {
             let mut v = [0.0f32; CH];
             for m in (n..end - start).rev() {
                 v = value(m);
-                let w = e[m + 1] - e[m];
+                let w = width(m);
                 for k in 0..CH {
                     let vk = f64::from(v[k]);
                     f[k] -= vk * w;
@@ -876,6 +898,51 @@ mod tests {
         assert!(u.uniform);
         assert_eq!(u.cell(0.25), 1);
         assert_eq!(u.cell(0.2499999), 0);
+    }
+
+    /// The multiplication's cell (power-of-two grids unguarded) is the
+    /// half-open search's for every `u`: at and next to every edge, out of
+    /// `[0, 1]`, subnormal, infinite and NaN.
+    #[test]
+    fn uniform_cell_is_the_searched_cell() {
+        use crate::yardstick::reference::SplitMix;
+        let search = |e: &Edges, u: f64| {
+            e.edges
+                .partition_point(|x| *x <= u)
+                .saturating_sub(1)
+                .min(e.cells() - 1)
+        };
+        let mut rng = SplitMix(11);
+        for n in [1u32, 2, 3, 5, 8, 12, 64, 1000, 1024, 16384] {
+            let axis = &Dense::axes_for(n, 1)[0];
+            for g in 0..=crate::texture::tree::depth_for(n, 1) {
+                let e = Edges::new(axis, g, 1.0 / f64::from(n));
+                let mut us = vec![
+                    -1.0,
+                    -0.0,
+                    0.0,
+                    5e-324,
+                    1.0,
+                    1.5,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::NAN,
+                ];
+                for x in &e.edges {
+                    us.extend([*x, x.next_up(), x.next_down()]);
+                }
+                us.extend((0..1000).map(|_| rng.next_f64()));
+                for u in us {
+                    let want = if u.is_nan() { 0 } else { search(&e, u) };
+                    assert_eq!(
+                        e.cell(u),
+                        want,
+                        "n {n} level {g} uniform {} u {u:e}",
+                        e.uniform
+                    );
+                }
+            }
+        }
     }
 
     #[test]
