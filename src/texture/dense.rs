@@ -197,6 +197,19 @@ impl Level {
         self.base + (tile << (2 * tl)) + (block << (2 * bl)) + ((j & bmask) << bl) + (i & bmask)
     }
 
+    /// The square `(i, j)` stored `r` places after the level's first
+    /// ([`Level::index`] inverted; padding squares come out past `nx` or
+    /// `ny`).
+    pub(crate) fn square_of(&self, r: u32) -> (u32, u32) {
+        let (tl, bl) = (self.tile_log, self.block_log);
+        let (tile, in_tile) = (r >> (2 * tl), r & ((1 << (2 * tl)) - 1));
+        let (block, in_block) = (in_tile >> (2 * bl), in_tile & ((1 << (2 * bl)) - 1));
+        let (tx, ty) = (tile % self.tiles_x, tile / self.tiles_x);
+        let (bx, by) = (block & ((1 << (tl - bl)) - 1), block >> (tl - bl));
+        let (ix, iy) = (in_block & ((1 << bl) - 1), in_block >> bl);
+        ((tx << tl) + (bx << bl) + ix, (ty << tl) + (by << bl) + iy)
+    }
+
     /// Side of the blocks (the stride of a column run).
     #[inline]
     pub(crate) fn block(&self) -> u32 {
@@ -446,6 +459,57 @@ impl Dense {
         }
     }
 
+    /// Per level `0..depth` (the texels' level, all leaves, left out), the
+    /// texels the level's leaf squares cover. A square is a leaf only if
+    /// every child is a leaf of one mean ([`square`], which validation
+    /// holds a file to), so a leaf's squares at every finer level are
+    /// leaves too: this is also the area of the leaves at that level or
+    /// coarser, what [`crate::texture::prefix_tables::uniform_shares`]
+    /// gathers. Reads the leaf bits only, a byte at a time (a detailed
+    /// texture's are nearly all zero above the texels).
+    pub(crate) fn leaf_cells_above_texels(&self) -> Vec<u64> {
+        let bits = self.leaves.bytes();
+        let mut since = 0u64;
+        let depth = usize::from(self.depth);
+        let mut out = Vec::with_capacity(depth);
+        for (g, l) in self.levels.iter().enumerate().take(depth) {
+            let (lo, hi) = (u64::from(l.base), l.base_after());
+            let mut cells = 0u64;
+            let mut byte = lo / 8;
+            while byte * 8 < hi {
+                let mut b = u32::from(bits[byte as usize]);
+                // the byte's bits inside [lo, hi)
+                let start = byte * 8;
+                if start < lo {
+                    b &= !((1 << (lo - start)) - 1);
+                }
+                if hi - start < 8 {
+                    b &= (1 << (hi - start)) - 1;
+                }
+                while b != 0 {
+                    let k = start + u64::from(b.trailing_zeros());
+                    b &= b - 1;
+                    let (i, j) = l.square_of((k - lo) as u32);
+                    // padding is never a leaf in a valid layout; skip it
+                    if i < l.nx && j < l.ny {
+                        let (x0, x1) = self.axes[0].range(g as u8, i);
+                        let (y0, y1) = self.axes[1].range(g as u8, j);
+                        cells += u64::from(x1 - x0) * u64::from(y1 - y0);
+                    }
+                }
+                byte += 1;
+                // a mapped file's leaf pages dropped as the scan goes
+                since += 1;
+                if since >= PACE_BYTES {
+                    since = 0;
+                    self.leaves.release();
+                }
+            }
+            out.push(cells);
+        }
+        out
+    }
+
     /// Drop all mapped pages from the resident set.
     pub(crate) fn release_all(&self) {
         self.means.release();
@@ -644,6 +708,35 @@ pub(crate) fn means<const CH: usize>(bytes: &[u8], k: u32) -> [f32; CH] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `square_of` inverts `index` on every stored square, padding
+    /// included, for grids smaller than, equal to and larger than a tile.
+    #[test]
+    fn square_of_inverts_index() {
+        for (w, h) in [
+            (1, 1),
+            (3, 5),
+            (16, 16),
+            (17, 9),
+            (100, 37),
+            (TILE + 3, 2 * TILE + 1),
+        ] {
+            let (_, levels, _) = Dense::geometry(w, h).unwrap();
+            for l in &levels {
+                let side = 1u32 << l.tile_log;
+                for j in 0..l.tiles_y * side {
+                    for i in 0..l.tiles_x * side {
+                        let r = l.index(i, j) - l.base;
+                        assert_eq!(l.square_of(r), (i, j), "{w}x{h} level {}x{}", l.nx, l.ny);
+                    }
+                }
+                assert_eq!(
+                    u64::from(l.index(l.tiles_x * side - 1, l.tiles_y * side - 1)) + 1,
+                    l.base_after()
+                );
+            }
+        }
+    }
 
     #[test]
     fn irregular_axes_follow_the_split_rule() {

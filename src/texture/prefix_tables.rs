@@ -473,15 +473,27 @@ pub const MAX_UNIFORM_SHARE: f64 = 0.5;
 /// of a coarser level (uniform squares, exact over all their finer squares).
 /// Non-decreasing with the level.
 pub fn uniform_shares(tree: &Tree) -> Vec<f64> {
+    let Some(d) = tree.dense() else {
+        return walked_shares(tree);
+    };
+    // level g's share is the area of level g - 1's leaves: the walk's
+    // integers, from the leaf bits alone
+    let total = (u64::from(tree.width()) * u64::from(tree.height())) as f64;
+    std::iter::once(0.0)
+        .chain(
+            d.leaf_cells_above_texels()
+                .into_iter()
+                .map(|a| a as f64 / total),
+        )
+        .collect()
+}
+
+/// [`uniform_shares`] by a walk of the tree down to its leaves (any layout).
+fn walked_shares(tree: &Tree) -> Vec<f64> {
     let depth = usize::from(tree.depth());
     let mut area = vec![0u64; depth + 2];
     let mut stack = vec![tree.root()];
-    let mut since = 0u64;
     while let Some(n) = stack.pop() {
-        if let Some(d) = tree.dense() {
-            // a mapped tree's pages are dropped as the walk goes
-            d.pace(&mut since, 4);
-        }
         match tree.children(&n) {
             Some(c) => stack.extend(c.into_iter().filter(|c| !c.rect.is_empty())),
             // counts for every level finer than the leaf's
@@ -880,6 +892,65 @@ mod tests {
             None,
         )
         .unwrap()
+    }
+
+    /// The dense layout's shares from its leaf bits are the tree walk's, to
+    /// the bit: textures with uniform blocks of several sizes beside
+    /// detail, power-of-two and irregular grids, one and three channels.
+    #[test]
+    fn leaf_bit_shares_are_the_walks() {
+        let mut dense = 0;
+        for (w, h) in [
+            (1, 1),
+            (3, 70),
+            (40, 37),
+            (64, 16),
+            (128, 128),
+            (100, 1),
+            (67, 129),
+        ] {
+            for ch in [1usize, 3] {
+                let mut v = Vec::new();
+                for y in 0..h {
+                    for x in 0..w {
+                        // 8x8 uniform blocks on the left, 2x2 in the middle,
+                        // per-texel detail on the right
+                        let a = if x < w / 3 {
+                            ((x / 8 + y / 8) % 3) as f32 / 2.0
+                        } else if x < 2 * w / 3 {
+                            ((x / 2 * 5 + y / 2 * 3) % 7) as f32 / 6.0
+                        } else {
+                            ((x * 7 + y * 13) % 11) as f32 / 10.0
+                        };
+                        v.extend(std::iter::repeat_n(a, ch));
+                    }
+                }
+                let texels = Texels::from_linear_premultiplied(v, w, h, ch as u32).unwrap();
+                let texel = |x, y| texels.get(x, y);
+                // the dense layout whatever its size (build_tree would pick
+                // records for most of these)
+                let d = Dense::build(w, h, ch as u8, texel, None).unwrap();
+                let t = Tree::from_dense(ch as u8, w, h, d, crate::texture::tree::Source::Raster)
+                    .unwrap();
+                dense += usize::from(t.dense().is_some());
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                let fast = uniform_shares(&t);
+                let walked = walked_shares(&t);
+                assert_eq!(
+                    bits(&fast),
+                    bits(&walked),
+                    "{w}x{h}x{ch}: {fast:?} vs {walked:?}"
+                );
+                // and the record layout's walk
+                let records = walked_shares(&t.to_records().unwrap());
+                assert_eq!(bits(&fast), bits(&records), "{w}x{h}x{ch} records");
+                assert!(
+                    fast.iter().any(|&u| u > 0.0) || w * h < 64,
+                    "{w}x{h}: {fast:?}"
+                );
+            }
+        }
+        assert_eq!(dense, 14, "dense trees tested");
     }
 
     #[test]
