@@ -899,7 +899,6 @@ mod tests {
     /// detail, power-of-two and irregular grids, one and three channels.
     #[test]
     fn leaf_bit_shares_are_the_walks() {
-        let mut dense = 0;
         for (w, h) in [
             (1, 1),
             (3, 70),
@@ -932,7 +931,7 @@ mod tests {
                 let d = Dense::build(w, h, ch as u8, texel, None).unwrap();
                 let t = Tree::from_dense(ch as u8, w, h, d, crate::texture::tree::Source::Raster)
                     .unwrap();
-                dense += usize::from(t.dense().is_some());
+                assert!(t.dense().is_some(), "{w}x{h}: the leaf-bit path");
                 let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 let fast = uniform_shares(&t);
                 let walked = walked_shares(&t);
@@ -950,7 +949,6 @@ mod tests {
                 );
             }
         }
-        assert_eq!(dense, 14, "dense trees tested");
     }
 
     #[test]
