@@ -12,7 +12,9 @@
 # gives libFuzzer's final coverage: cov (edges) and ft (features).
 # FRAGTEX_FUZZ_RUNS=N stops each target after N executions instead (still
 # within SECONDS): how the long campaign's 10^7 was shown in less than six
-# CPU-hours (docs/fuzzing.md).
+# CPU-hours (docs/fuzzing.md). FRAGTEX_FUZZ_NO_TRACE lists the targets built
+# without compare tracing (default `filter`; empty: none, one instrumented
+# build for all, as scripts/test.sh's short campaign does).
 # Usage: scripts/fuzz.sh [SECONDS] [TARGET...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,10 +31,12 @@ export CARGO_TARGET_DIR=${FUZZ_TARGET_DIR:-${CARGO_TARGET_DIR:-$PWD/target}/fuzz
 # matching the constants an input is compared with), in a target dir of
 # its own since the flags differ: its input is numbers, not magic bytes,
 # and on a grown corpus the tracing took 2/3 of its time for the same
-# coverage (2.8x the executions without; docs/fuzzing.md).
-no_trace=(filter)
+# coverage (2.8x the executions without; docs/fuzzing.md). That second
+# build rebuilds every dependency (~4.5 min on 2 cores), which a 20 s
+# campaign does not repay.
+read -r -a no_trace <<<"${FRAGTEX_FUZZ_NO_TRACE-filter}"
 no_trace_dir=$CARGO_TARGET_DIR/no-trace-compares
-untraced() { [[ " ${no_trace[*]} " == *" $1 "* ]]; }
+untraced() { [[ ${#no_trace[@]} -gt 0 && " ${no_trace[*]} " == *" $1 "* ]]; }
 for t in "${targets[@]}"; do
   if untraced "$t"; then
     (cd fuzz && CARGO_TARGET_DIR=$no_trace_dir cargo fuzz build -s none --no-trace-compares "$t")

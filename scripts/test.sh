@@ -21,6 +21,9 @@ cargo clippy --workspace --all-targets -- -D warnings
 step "cargo test (Rust; C, C++ and the OpenImageIO host via the ffi drivers)"
 # the OpenImageIO side-by-side test must run here, not skip
 FRAGTEX_REQUIRE_OIIO=1 cargo test --workspace
+# the harnesses below render with the binary that build made (building it
+# alone resolves other features and recompiles)
+export FRAGTEX_BIN="${CARGO_TARGET_DIR:-$PWD/target}/debug/fragtex"
 
 if [ -x ffi/check-header.sh ]; then
   step "include/fragtex.h matches cbindgen"
@@ -39,12 +42,16 @@ python/tests/run.sh
 # (default 20; 0 skips it), on FRAGTEX_FUZZ_TARGETS (default all of them,
 # `usd` on .usda, .usdc and .usdz inputs). The corpora and regressions are
 # also replayed by tests/fuzz_corpus.rs and render/tests/fuzz_corpus_usd.rs.
-# The instrumented build costs ~10 min cold on 2 cores.
+# The instrumented build costs ~4.5 min cold on 2 cores. It is one build:
+# `filter` keeps compare tracing here (FRAGTEX_FUZZ_NO_TRACE empty), since
+# its untraced build for the longer campaigns' rate (docs/fuzzing.md) would
+# cost a second 4.5 min for a 20 s run.
 fuzz_secs=${FRAGTEX_FUZZ_SECONDS:-20}
 if [ "$fuzz_secs" != 0 ]; then
   step "fuzzing campaign (${fuzz_secs} s per target)"
   # shellcheck disable=SC2086
-  scripts/fuzz.sh "$fuzz_secs" ${FRAGTEX_FUZZ_TARGETS:-packed filter filter_extreme svg image usd}
+  FRAGTEX_FUZZ_NO_TRACE=${FRAGTEX_FUZZ_NO_TRACE-} \
+    scripts/fuzz.sh "$fuzz_secs" ${FRAGTEX_FUZZ_TARGETS:-packed filter filter_extreme svg image usd}
 fi
 
 step "all tests passed"

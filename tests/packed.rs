@@ -5,7 +5,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use common::{grey, photo};
 use fragtex::packed::{self, Encoding, HEADER_SIZE};
@@ -16,10 +16,12 @@ use fragtex::{
     filter_footprint,
 };
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("fragtex-packed-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+/// A fresh directory for one test, removed when it ends.
+fn scratch() -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix("fragtex-packed-")
+        .tempdir()
+        .unwrap()
 }
 
 /// A version-1 file of `tree` (its records).
@@ -122,9 +124,10 @@ fn same_lookups(a: &Texture, b: &Texture, what: &str) {
 
 #[test]
 fn packed_lookups_equal_in_memory_lookups_bit_for_bit() {
+    let dir = scratch();
     for (name, texture) in trees() {
         let tree = texture.tree();
-        let path = scratch(&format!("{}.ftree", name.replace(' ', "_")));
+        let path = dir.path().join(format!("{}.ftree", name.replace(' ', "_")));
         packed::save(&texture, Encoding::Srgb, &path).unwrap();
         let (mapped, h) = packed::open_with_header(&path).unwrap();
         assert!(mapped.tree().is_mapped(), "{name}");
@@ -154,7 +157,7 @@ fn packed_lookups_equal_in_memory_lookups_bit_for_bit() {
         same_lookups(&texture, &read, name);
         same_lookups(&texture, &loaded, name);
         // a mapped texture saves back to the same bytes
-        let again = scratch("again.ftree");
+        let again = dir.path().join("again.ftree");
         packed::save(&mapped, Encoding::Srgb, &again).unwrap();
         assert_eq!(
             std::fs::read(&again).unwrap(),
@@ -162,7 +165,7 @@ fn packed_lookups_equal_in_memory_lookups_bit_for_bit() {
         );
         // version 1 files (records, no tables) still open, and look up as
         // the same tree without tables does
-        let v1 = scratch("v1.ftree");
+        let v1 = dir.path().join("v1.ftree");
         std::fs::write(&v1, bytes_of(tree)).unwrap();
         let (old, h1) = packed::open_with_header(&v1).unwrap();
         assert_eq!(h1.version_major, 1);
@@ -197,7 +200,8 @@ fn truncation_at_every_offset_is_an_error() {
         expect_bad(&b[..len], &format!("truncated to {len}"));
     }
     // also through the file loader, at a sample of lengths
-    let path = scratch("trunc.ftree");
+    let dir = scratch();
+    let path = dir.path().join("trunc.ftree");
     for len in [0, 1, 7, 8, 63, 64, 65, b.len() / 2, b.len() - 1] {
         std::fs::write(&path, &b[..len]).unwrap();
         assert!(
@@ -211,7 +215,7 @@ fn truncation_at_every_offset_is_an_error() {
     expect_bad(&long, "trailing bytes");
     std::fs::remove_file(&path).unwrap();
     assert!(matches!(
-        packed::open(&scratch("missing.ftree")),
+        packed::open(&dir.path().join("missing.ftree")),
         Err(Error::Io { .. })
     ));
 }

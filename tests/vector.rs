@@ -876,15 +876,17 @@ fn svg_errors() {
         fragtex::texture::svg::load_svg_tree(missing, 8, None),
         Err(Error::Io { .. })
     ));
-    let dir = std::env::temp_dir().join(format!("fragtex-vector-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let junk = dir.join("junk.svg");
+    let dir = tempfile::Builder::new()
+        .prefix("fragtex-vector-")
+        .tempdir()
+        .unwrap();
+    let junk = dir.path().join("junk.svg");
     std::fs::write(&junk, b"<svg><rect").unwrap();
     match fragtex::texture::svg::load_svg_tree(&junk, 8, None) {
         Err(Error::Decode { path, .. }) => assert_eq!(path, junk),
         other => panic!("{other:?}"),
     }
-    let good = dir.join("good.svg");
+    let good = dir.path().join("good.svg");
     std::fs::write(&good, SVG).unwrap();
     let t = fragtex::texture::svg::load_svg_tree(&good, 9, None).unwrap();
     assert_eq!(t.width(), 512);

@@ -12,15 +12,18 @@ use fragtex_render::frame::{Filter, Image, RenderOptions, render};
 use fragtex_render::scene::Scene;
 
 /// Write `body` (and PNGs made by `files`) in a fresh directory; load it.
-fn load(name: &str, body: &str, files: impl FnOnce(&Path)) -> Scene {
-    let dir = std::env::temp_dir().join(format!("fragtex-effects-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    files(&dir);
-    let p: PathBuf = dir.join(format!("{name}.usda"));
+/// Textures are read at render time, so the directory lives as long as the
+/// returned guard.
+fn load(name: &str, body: &str, files: impl FnOnce(&Path)) -> (Scene, tempfile::TempDir) {
+    let dir = tempfile::Builder::new()
+        .prefix(&format!("fragtex-effects-{name}-"))
+        .tempdir()
+        .unwrap();
+    files(dir.path());
+    let p: PathBuf = dir.path().join(format!("{name}.usda"));
     std::fs::write(&p, format!("#usda 1.0\n{body}")).unwrap();
     let s = fragtex_render::scene::usd::load(&p).unwrap_or_else(|e| panic!("{name}: {e}"));
-    // textures are read at render time: the directory stays (temp)
-    s
+    (s, dir)
 }
 
 fn opts(w: u32, h: u32) -> RenderOptions {
@@ -127,7 +130,7 @@ fn area_lights_match_their_closed_forms() {
         ),
     ];
     for (name, light, want) in cases {
-        let s = load(name, &ground_scene(0.0, 0.0, 0.002, 1.0, &light), |_| {});
+        let (s, _dir) = load(name, &ground_scene(0.0, 0.0, 0.002, 1.0, &light), |_| {});
         assert_eq!(s.lights.len(), 1, "{name}");
         let mut o = opts(3, 3);
         o.light_samples = 1024;
@@ -160,7 +163,7 @@ def DiskLight "L" { float inputs:intensity = 1
     float inputs:radius = 1
     double3 xformOp:translate = (0, 0, 3)
     uniform token[] xformOpOrder = ["xformOp:translate"] }"#;
-    let mut s = load(
+    let (mut s, _dir) = load(
         "penumbra",
         &ground_scene(0.0, 0.0, 1.6, 1.0, blocker),
         |_| {},
@@ -196,7 +199,7 @@ fn a_constant_dome_lights_a_surface_by_its_albedo_exactly() {
     color3f inputs:color = (0.5, 0.6, 0.7)
     float inputs:intensity = 1
 }"#;
-    let s = load("dome", &ground_scene(0.0, 0.0, 1.0, 0.8, dome), |_| {});
+    let (s, _dir) = load("dome", &ground_scene(0.0, 0.0, 1.0, 0.8, dome), |_| {});
     assert!(s.dome.is_some() && s.lights.is_empty());
     let (img, st) = render(&s, &opts(8, 8), None).unwrap();
     assert!(st.effects.dome && !st.effects.dome_texture && st.effects.shading);
@@ -214,7 +217,7 @@ def Mesh "Roof" {
     int[] faceVertexCounts = [4]
     int[] faceVertexIndices = [0, 1, 2, 3]
 }"#;
-    let mut s = load("roof", &ground_scene(0.0, 0.0, 0.1, 1.0, roof), |_| {});
+    let (mut s, _dir) = load("roof", &ground_scene(0.0, 0.0, 0.1, 1.0, roof), |_| {});
     // look from below the roof, at the ground under its centre
     s.camera.to_world = glam::DMat4::from_translation(glam::DVec3::new(0.0, 0.0, 0.2));
     let (img, st) = render(&s, &opts(4, 4), None).unwrap();
@@ -288,7 +291,7 @@ fn shadow_rays_see_cutouts_and_transparency() {
     // -X): the card (z = 1, x in [-0.5, 0.5]) shadows the ground at x in
     // [0.5, 1.5], where the camera looks (and the card is out of view)
     let lit_share = |opacity: &str, name: &str| {
-        let s = load(
+        let (s, _dir) = load(
             name,
             &ground_scene(1.0, 0.0, 0.45, 1.0, &card(opacity)),
             checker_alpha,
@@ -369,7 +372,7 @@ def Camera "Cam" {
     double3 xformOp:translate = (0, 0, 10)
     uniform token[] xformOpOrder = ["xformOp:translate"]
 }"#;
-    let s = load("glass", body, |_| {});
+    let (s, _dir) = load("glass", body, |_| {});
     for filter in [Filter::Fragment, Filter::Point, Filter::Mip] {
         let mut o = opts(8, 6);
         o.filter = filter;

@@ -307,8 +307,11 @@ fn inspect_into_a_closed_pipe_ends_quietly() {
 
 #[test]
 fn bad_scenes_are_clear_errors() {
-    let dir = std::env::temp_dir().join(format!("fragtex-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let tmp = tempfile::Builder::new()
+        .prefix("fragtex-bad-")
+        .tempdir()
+        .unwrap();
+    let dir = tmp.path();
     let p = dir.join("bad.usda");
     std::fs::write(
         &p,

@@ -288,15 +288,19 @@ pub fn load_texture_with_meta(
 mod tests {
     use super::*;
 
-    fn tmp(name: &str) -> std::path::PathBuf {
-        let dir = std::env::temp_dir().join(format!("fragtex-load-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        dir.join(name)
+    /// `name` in a fresh directory, removed when the guard drops.
+    fn tmp(name: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+        let dir = tempfile::Builder::new()
+            .prefix("fragtex-load-")
+            .tempdir()
+            .unwrap();
+        let p = dir.path().join(name);
+        (dir, p)
     }
 
     #[test]
     fn png_grey_and_rgba_read_back_in_linear() {
-        let p = tmp("g.png");
+        let (_dir, p) = tmp("g.png");
         let img = image::GrayImage::from_fn(3, 2, |x, y| image::Luma([(x * 100 + y) as u8]));
         img.save(&p).unwrap();
         let t = load_texels(&p, ColourSpace::Linear).unwrap();
@@ -307,7 +311,7 @@ mod tests {
             (s.get(2, 1)[0] - crate::texture::colour::srgb_to_linear(201.0 / 255.0)).abs() < 1e-6
         );
 
-        let p = tmp("c.png");
+        let (_dir, p) = tmp("c.png");
         let img = image::RgbaImage::from_fn(2, 2, |_, _| image::Rgba([255, 0, 0, 128]));
         img.save(&p).unwrap();
         let t = load_texels(&p, ColourSpace::Srgb).unwrap();
@@ -317,7 +321,7 @@ mod tests {
 
     #[test]
     fn sixteen_bit_png() {
-        let p = tmp("g16.png");
+        let (_dir, p) = tmp("g16.png");
         let img = image::ImageBuffer::<image::Luma<u16>, _>::from_fn(2, 1, |x, _| {
             image::Luma([x as u16 * 65535])
         });
@@ -328,7 +332,7 @@ mod tests {
 
     #[test]
     fn exr_round_trip() {
-        let p = tmp("f.exr");
+        let (_dir, p) = tmp("f.exr");
         exr::prelude::write_rgba_file(&p, 3, 2, |x, y| (x as f32 * 0.5, y as f32, 2.0f32, 1.0f32))
             .unwrap();
         let t = load_texels(&p, ColourSpace::Srgb).unwrap();
@@ -338,7 +342,7 @@ mod tests {
 
     #[test]
     fn svg_files_become_vector_trees() {
-        let p = tmp("half.svg");
+        let (_dir, p) = tmp("half.svg");
         std::fs::write(
             &p,
             r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 2 2"><rect x="0" y="0" width="1" height="2" fill="white"/></svg>"#,
@@ -374,11 +378,11 @@ mod tests {
     fn missing_and_garbage_files_are_clear_errors() {
         let e = load_texels(Path::new("/nonexistent/x.png"), ColourSpace::Srgb).unwrap_err();
         assert!(matches!(e, Error::Io { .. }), "{e}");
-        let p = tmp("junk.png");
+        let (_dir, p) = tmp("junk.png");
         std::fs::write(&p, b"not a png").unwrap();
         let e = load_texels(&p, ColourSpace::Srgb).unwrap_err();
         assert!(matches!(e, Error::Decode { .. }), "{e}");
-        let p = tmp("junk.exr");
+        let (_dir, p) = tmp("junk.exr");
         std::fs::write(&p, [0x76, 0x2f, 0x31, 0x01, 0, 0]).unwrap();
         assert!(matches!(
             load_texels(&p, ColourSpace::Srgb),

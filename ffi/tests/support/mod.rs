@@ -39,13 +39,17 @@ impl Artefacts {
     /// profile this test runs under.
     ///
     /// `cargo test` builds only the Rust test harness of an rlib-less
-    /// crate, not its `cdylib`/`staticlib`; so this runs
-    /// `cargo build -p fragtex-ffi --lib` with the same profile and target
-    /// directory (cargo releases its build lock while tests run). The
-    /// dependencies are already built for this profile, so only the ffi
-    /// crate is compiled and linked. The files land in `<target>/<profile
-    /// dir>/`, the parent of this test binary's `deps/`: the default
-    /// `target/` or any `CARGO_TARGET_DIR`.
+    /// crate, not its `cdylib`/`staticlib`; so this runs `cargo build
+    /// --workspace --lib --tests` with the same profile and target
+    /// directory (cargo releases its build lock while tests run). That is
+    /// the package and target selection of `cargo test --workspace` (the
+    /// test suite's), so features resolve the same way and every
+    /// dependency is already built: only the ffi crate's two libraries are
+    /// compiled and linked (7 s, where `-p fragtex-ffi` resolved other
+    /// features and rebuilt a dozen crates and the renderer for 3 min).
+    /// The files land in `<target>/<profile dir>/`, the parent of this
+    /// test binary's `deps/`: the default `target/` or any
+    /// `CARGO_TARGET_DIR`.
     ///
     /// `FRAGTEX_LIB_DIR` instead names a directory that already holds the
     /// two files (nothing is built).
@@ -85,14 +89,21 @@ fn build_library(profile_dir: &Path) {
     let target_dir = profile_dir.parent().expect("target dir");
     let status = Command::new(&cargo)
         .current_dir(workspace_root())
-        .args(["build", "-p", "fragtex-ffi", "--lib", "--profile", profile])
+        .args([
+            "build",
+            "--workspace",
+            "--lib",
+            "--tests",
+            "--profile",
+            profile,
+        ])
         .arg("--target-dir")
         .arg(target_dir)
         .status()
         .unwrap_or_else(|e| panic!("cannot run {cargo}: {e}"));
     assert!(
         status.success(),
-        "cargo build -p fragtex-ffi --lib --profile {profile} failed"
+        "cargo build --workspace --lib --tests --profile {profile} failed"
     );
 }
 
