@@ -379,16 +379,31 @@ impl Dense {
     /// Check that the arrays hold exactly what [`Dense::build`] makes from
     /// their finest level: finite texels, every coarser square's mean and
     /// leaf bit as computed from its children, padding squares zero. Reads
-    /// every byte once, finest level first, releasing mapped pages level by
-    /// level as they are done with.
+    /// every square about twice (as itself, then as a child), finest level
+    /// first, releasing mapped pages level by level as they are done with.
     pub(crate) fn validate(&self) -> std::result::Result<(), String> {
-        let ch = usize::from(self.channels);
+        match self.channels {
+            1 => self.validate_for::<1>(),
+            2 => self.validate_for::<2>(),
+            3 => self.validate_for::<3>(),
+            4 => self.validate_for::<4>(),
+            c => Err(format!("{c} channels (1 to 4 are stored)")),
+        }
+    }
+
+    /// [`Dense::validate`] for exactly `CH` channels (the reads unrolled).
+    fn validate_for<const CH: usize>(&self) -> std::result::Result<(), String> {
         let depth = self.depth;
-        let read = |k: u32| (self.mean(k), self.is_leaf(k));
+        let (bytes, bits) = (self.means.bytes(), self.leaves.bytes());
+        let read = |k: u32| {
+            let mut m = [0.0f32; 4];
+            m[..CH].copy_from_slice(&means::<CH>(bytes, k));
+            (m, bits[(k / 8) as usize] & (1 << (k % 8)) != 0)
+        };
         let mut read_since = 0u64;
         // the last byte's bits past the last square are zero
         if !self.squares.is_multiple_of(8) {
-            let last = self.leaves.bytes()[(self.squares / 8) as usize];
+            let last = bits[(self.squares / 8) as usize];
             if last >> (self.squares % 8) != 0 {
                 return Err("leaf bits past the last square are not zero".into());
             }
@@ -404,24 +419,44 @@ impl Dense {
                 let from = if j < l.ny { l.nx } else { 0 };
                 for i in from..px {
                     let k = l.index(i, j);
-                    if self.mean(k) != [0.0; 4] || self.is_leaf(k) {
+                    if read(k) != ([0.0; 4], false) {
                         return Err(format!("level {g} padding square ({i}, {j}) is not zero"));
                     }
                 }
             }
         }
+        // The texels, in storage order: with the padding zero, every texel
+        // is finite and a leaf exactly when the level's whole range is
+        // finite and holds `nx ny` leaf bits. Only on failure is the level
+        // walked again, row by row, to name the first bad texel.
         let fine = self.levels[usize::from(depth)];
-        for j in 0..fine.ny {
-            self.pace(&mut read_since, u64::from(fine.nx));
-            for i in 0..fine.nx {
-                let (m, leaf) = read(fine.index(i, j));
-                if !leaf {
-                    return Err(format!("texel ({i}, {j}) is not a leaf"));
-                }
-                if m[..ch].iter().any(|v| !v.is_finite()) {
-                    return Err(format!("texel ({i}, {j}) is not finite"));
+        let (lo, hi) = (u64::from(fine.base), fine.base_after());
+        let mut finite = true;
+        let chunk = (PACE_BYTES / (4 * CH as u64)).max(1);
+        let mut k = lo;
+        while finite && k < hi {
+            let end = (k + chunk).min(hi);
+            finite = bytes[k as usize * 4 * CH..end as usize * 4 * CH]
+                .chunks_exact(4)
+                .all(|w| f32::from_le_bytes([w[0], w[1], w[2], w[3]]).is_finite());
+            self.pace(&mut read_since, end - k);
+            k = end;
+        }
+        if !finite || count_bits(bits, lo, hi) != u64::from(fine.nx) * u64::from(fine.ny) {
+            for j in 0..fine.ny {
+                self.pace(&mut read_since, u64::from(fine.nx));
+                for i in 0..fine.nx {
+                    let (m, leaf) = read(fine.index(i, j));
+                    if !leaf {
+                        return Err(format!("texel ({i}, {j}) is not a leaf"));
+                    }
+                    if m[..CH].iter().any(|v| !v.is_finite()) {
+                        return Err(format!("texel ({i}, {j}) is not finite"));
+                    }
                 }
             }
+            // unreachable with the padding checked, but never accept
+            return Err("the texels' level disagrees with its leaf bits".into());
         }
         for g in (0..depth).rev() {
             let lv = self.levels[usize::from(g)];
@@ -429,7 +464,7 @@ impl Dense {
                 // a square reads up to 4 children
                 self.pace(&mut read_since, 5 * u64::from(lv.nx));
                 for i in 0..lv.nx {
-                    let want = square(&self.axes, &self.levels, g, i, j, ch, read);
+                    let want = square(&self.axes, &self.levels, g, i, j, CH, read);
                     let got = read(lv.index(i, j));
                     if got.0.iter().any(|v| !v.is_finite()) {
                         return Err(format!("level {g} square ({i}, {j}) is not finite"));
@@ -680,6 +715,31 @@ fn square(
     }
 }
 
+/// The set bits of `bits` (bit `k % 8` of byte `k / 8`) at indices
+/// `lo..hi`.
+fn count_bits(bits: &[u8], lo: u64, hi: u64) -> u64 {
+    if lo >= hi {
+        return 0;
+    }
+    let (first, last) = ((lo / 8) as usize, ((hi - 1) / 8) as usize);
+    // the end bytes masked to the range's bits
+    let head = 0xffu8 << (lo % 8);
+    let tail = 0xffu8 >> (7 - (hi - 1) % 8);
+    if first == last {
+        return u64::from((bits[first] & head & tail).count_ones());
+    }
+    let mid = &bits[first + 1..last];
+    let (words, rest) = mid.split_at(mid.len() / 8 * 8);
+    let whole: u64 = words
+        .chunks_exact(8)
+        .map(|w| u64::from(u64::from_le_bytes(std::array::from_fn(|i| w[i])).count_ones()))
+        .sum::<u64>()
+        + rest.iter().map(|b| u64::from(b.count_ones())).sum::<u64>();
+    u64::from((bits[first] & head).count_ones())
+        + whole
+        + u64::from((bits[last] & tail).count_ones())
+}
+
 /// The mean of flat square `k` in little-endian f32 `bytes` of `channels`
 /// values per square.
 #[inline]
@@ -839,6 +899,73 @@ mod tests {
                         }
                     }
                     assert_eq!(dense.mean(), records.mean());
+                }
+            }
+        }
+    }
+
+    /// `count_bits` counts exactly the set bits in `lo..hi`: every range of
+    /// a pseudo-random 40-byte array, byte-aligned or not, and empty ones.
+    #[test]
+    fn count_bits_counts_the_range() {
+        let bits: Vec<u8> = (0..40u32).map(|i| (i * 151 + 7) as u8 ^ 0x5a).collect();
+        let bit = |k: u64| bits[(k / 8) as usize] & (1 << (k % 8)) != 0;
+        let n = 8 * bits.len() as u64;
+        for lo in 0..n {
+            for hi in lo..=n.min(lo + 140) {
+                let want = (lo..hi).filter(|&k| bit(k)).count() as u64;
+                assert_eq!(count_bits(&bits, lo, hi), want, "{lo}..{hi}");
+            }
+        }
+        assert_eq!(count_bits(&bits, 9, 3), 0);
+    }
+
+    /// Validation accepts what `build` makes and, for a texel made NaN or
+    /// a texel's leaf bit cleared anywhere in the finest level (padded or
+    /// not, one to four channels), names that texel.
+    #[test]
+    fn validation_names_the_bad_texel() {
+        for (w, h) in [(1, 1), (5, 3), (60, 60), (64, 64), (130, 70)] {
+            for ch in 1..=4u8 {
+                let texel = |x: u32, y: u32| {
+                    let mut v = [0.0f32; 4];
+                    for (c, t) in v.iter_mut().take(usize::from(ch)).enumerate() {
+                        *t = ((x * 7 + y * 13 + c as u32 * 5) % 11) as f32 / 10.0;
+                    }
+                    v
+                };
+                let d = Dense::build(w, h, ch, texel, None).unwrap();
+                assert_eq!(d.validate(), Ok(()), "{w}x{h}x{ch}");
+                let fine = d.levels[usize::from(d.depth)];
+                let (means, leaves) = (d.mean_bytes().to_vec(), d.leaf_bytes().to_vec());
+                for (x, y) in [(0, 0), (w - 1, h - 1), (w / 2, h / 3)] {
+                    let k = fine.index(x, y) as usize;
+                    let c = (x + y) as usize % usize::from(ch);
+                    let mut bad = means.clone();
+                    let at = (k * usize::from(ch) + c) * 4;
+                    bad[at..at + 4].copy_from_slice(&f32::INFINITY.to_le_bytes());
+                    let e = Dense::from_parts(
+                        w,
+                        h,
+                        ch,
+                        Storage::Owned(bad),
+                        Storage::Owned(leaves.clone()),
+                    )
+                    .unwrap()
+                    .validate();
+                    assert_eq!(e, Err(format!("texel ({x}, {y}) is not finite")), "{w}x{h}");
+                    let mut cleared = leaves.clone();
+                    cleared[k / 8] &= !(1 << (k % 8));
+                    let e = Dense::from_parts(
+                        w,
+                        h,
+                        ch,
+                        Storage::Owned(means.clone()),
+                        Storage::Owned(cleared),
+                    )
+                    .unwrap()
+                    .validate();
+                    assert_eq!(e, Err(format!("texel ({x}, {y}) is not a leaf")), "{w}x{h}");
                 }
             }
         }

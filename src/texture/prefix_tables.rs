@@ -47,7 +47,7 @@
 //! The tables are built from a [`Tree`] and know its grid; the tree knows
 //! nothing of them: a [`crate::Texture`] holds the two together.
 
-use crate::texture::dense::{self, BLOCK, Dense, mean_at, means};
+use crate::texture::dense::{self, BLOCK, Dense, means};
 use crate::texture::storage::{Storage, f64_at, f64_bytes};
 use crate::texture::tree::Tree;
 
@@ -266,26 +266,48 @@ impl Strips {
     /// Strip `r`'s checkpoints and total into `cp` (`2 per_strip ch`
     /// values) and `tot` (`2 ch`).
     fn compute_strip(&self, cells: Cells<'_>, r: usize, cp: &mut [f64], tot: &mut [f64]) {
-        let ch = self.ch;
-        let mut f = [0.0f64; 4];
-        let mut g = [0.0f64; 4];
-        for j in 0..self.along.cells() {
-            if j % CHECKPOINT == 0 {
-                let at = j / CHECKPOINT * ch;
-                for k in 0..ch {
-                    cp[2 * (at + k)] = f[k];
-                    cp[2 * (at + k) + 1] = g[k];
+        match self.ch {
+            1 => self.compute_strip_for::<1>(cells, r, cp, tot),
+            2 => self.compute_strip_for::<2>(cells, r, cp, tot),
+            3 => self.compute_strip_for::<3>(cells, r, cp, tot),
+            _ => self.compute_strip_for::<4>(cells, r, cp, tot),
+        }
+    }
+
+    /// [`Strips::compute_strip`] for exactly `CH` channels, the strip read
+    /// checkpoint run by checkpoint run (each inside one dense block, as
+    /// [`Strips::at_edge`] reads it).
+    fn compute_strip_for<const CH: usize>(
+        &self,
+        cells: Cells<'_>,
+        r: usize,
+        cp: &mut [f64],
+        tot: &mut [f64],
+    ) {
+        debug_assert_eq!(CH, self.ch);
+        let na = self.along.cells();
+        let mut f = [0.0f64; CH];
+        let mut g = [0.0f64; CH];
+        for start in (0..na).step_by(CHECKPOINT) {
+            let at = start / CHECKPOINT * CH;
+            for k in 0..CH {
+                cp[2 * (at + k)] = f[k];
+                cp[2 * (at + k) + 1] = g[k];
+            }
+            let (k0, stride) = self.index(cells, r, start);
+            let end = (start + CHECKPOINT).min(na);
+            let e = &self.along.edges[start..=end];
+            for m in 0..end - start {
+                let w = e[m + 1] - e[m];
+                let v = means::<CH>(cells.bytes, k0 + m as u32 * stride);
+                for k in 0..CH {
+                    let vk = f64::from(v[k]);
+                    g[k] += f[k] * w + 0.5 * vk * w * w;
+                    f[k] += vk * w;
                 }
             }
-            let w = self.along.edges[j + 1] - self.along.edges[j];
-            let v = self.value(cells, r, j);
-            for k in 0..ch {
-                let vk = f64::from(v[k]);
-                g[k] += f[k] * w + 0.5 * vk * w * w;
-                f[k] += vk * w;
-            }
         }
-        for k in 0..ch {
+        for k in 0..CH {
             tot[2 * k] = f[k];
             tot[2 * k + 1] = g[k];
         }
@@ -358,12 +380,6 @@ impl Strips {
         } else {
             (cells.level.index(r as u32, j as u32), cells.level.block())
         }
-    }
-
-    /// The mean of cell `j` of strip `r`.
-    #[inline]
-    fn value(&self, cells: Cells<'_>, r: usize, j: usize) -> [f32; 4] {
-        mean_at(cells.bytes, cells.channels, self.index(cells, r, j).0)
     }
 
     /// `F`, `G` at edge `j` of strip `r` (`j` below the strip's length) and
