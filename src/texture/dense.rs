@@ -677,6 +677,20 @@ fn square(
     child: impl Fn(u32) -> ([f32; 4], bool),
 ) -> ([f32; 4], bool) {
     let next = levels[usize::from(g) + 1];
+    if axes[0].regular && axes[1].regular {
+        // A square power-of-two grid: four children of `4^(depth - g - 1)`
+        // cells each, `(2i, 2j)` and its right neighbour at the start of a
+        // block row (blocks at level `g + 1 >= 1` are at least 2 wide and
+        // start at even columns and rows), the other two a block row on.
+        let k = next.index(2 * i, 2 * j);
+        let b = next.block();
+        let w = (1u64 << (2 * u32::from(axes[0].depth - g - 1))) as f64;
+        return combine(
+            [k, k + 1, k + b, k + b + 1].map(|k| (child(k), w)),
+            4.0 * w,
+            ch,
+        );
+    }
     let (x0, x1) = axes[0].range(g, i);
     let (y0, y1) = axes[1].range(g, j);
     let (cx, cy) = (axes[0].first_child(g, i), axes[1].first_child(g, j));
@@ -684,15 +698,33 @@ fn square(
     if rect.cells() == 1 {
         return (child(next.index(cx, cy)).0, true);
     }
+    let quads = rect.split();
+    // empty children (an odd range's second half) weigh 0 and are skipped
+    let kids = std::array::from_fn(|q| {
+        let c = quads[q];
+        if c.is_empty() {
+            (([0.0; 4], true), 0.0)
+        } else {
+            let k = next.index(cx + (q & 1) as u32, cy + (q >> 1) as u32);
+            (child(k), c.cells() as f64)
+        }
+    });
+    combine(kids, rect.cells() as f64, ch)
+}
+
+/// A square from its four children in storage order, `(mean, leaf)` and
+/// cell count each (0: no such child, left out): a uniform leaf if every
+/// child there is a leaf of one colour, else the cell-weighted f64 mean
+/// over `cells`, rounded to f32 once.
+#[inline(always)]
+fn combine(kids: [(([f32; 4], bool), f64); 4], cells: f64, ch: usize) -> ([f32; 4], bool) {
     let mut sum = [0.0f64; 4];
     let mut uniform: Option<[f32; 4]> = None;
     let mut all_uniform = true;
-    for (q, c) in rect.split().into_iter().enumerate() {
-        if c.is_empty() {
+    for ((m, leaf), w) in kids {
+        if w == 0.0 {
             continue;
         }
-        let (m, leaf) = child(next.index(cx + (q & 1) as u32, cy + (q >> 1) as u32));
-        let w = c.cells() as f64;
         for (s, v) in sum.iter_mut().zip(m) {
             *s += w * f64::from(v);
         }
@@ -705,7 +737,6 @@ fn square(
     match uniform {
         Some(u) if all_uniform => (u, true),
         _ => {
-            let cells = rect.cells() as f64;
             let mut m = [0.0f32; 4];
             for (d, s) in m.iter_mut().zip(sum).take(ch) {
                 *d = (s / cells) as f32;
@@ -873,6 +904,8 @@ mod tests {
             (37, 23),
             (64, 1),
             (130, 70),
+            // regular past a block and a tile: the square fast path
+            (128, 128),
         ] {
             for ch in 1..=4u8 {
                 for (name, f) in kinds {
