@@ -303,7 +303,7 @@ impl Dense {
                     let (mean, leaf) = square(&axes, &levels, g, i, j, ch, |k| {
                         let mut m = [0.0f32; 4];
                         m[..ch].copy_from_slice(&means[k as usize * ch..(k as usize + 1) * ch]);
-                        (m, leaves[(k / 8) as usize] & (1 << (k % 8)) != 0)
+                        (m, leaf_bit(&leaves, k))
                     });
                     let k = lv.index(i, j);
                     means[k as usize * ch..(k as usize + 1) * ch].copy_from_slice(&mean[..ch]);
@@ -398,7 +398,7 @@ impl Dense {
         let read = |k: u32| {
             let mut m = [0.0f32; 4];
             m[..CH].copy_from_slice(&means::<CH>(bytes, k));
-            (m, bits[(k / 8) as usize] & (1 << (k % 8)) != 0)
+            (m, leaf_bit(bits, k))
         };
         let mut read_since = 0u64;
         // the last byte's bits past the last square are zero
@@ -600,7 +600,7 @@ impl Dense {
     /// Whether flat square `k` is a leaf (one cell, or uniform).
     #[inline]
     pub(crate) fn is_leaf(&self, k: u32) -> bool {
-        self.leaves.bytes()[(k / 8) as usize] & (1 << (k % 8)) != 0
+        leaf_bit(self.leaves.bytes(), k)
     }
 
     /// The mean of flat square `k` (unused channels 0).
@@ -744,6 +744,12 @@ fn combine(kids: [(([f32; 4], bool), f64); 4], cells: f64, ch: usize) -> ([f32; 
             (m, false)
         }
     }
+}
+
+/// Leaf bit `k` of `bits`: bit `k % 8` of byte `k / 8`.
+#[inline(always)]
+fn leaf_bit(bits: &[u8], k: u32) -> bool {
+    bits[(k / 8) as usize] & (1 << (k % 8)) != 0
 }
 
 /// The set bits of `bits` (bit `k % 8` of byte `k / 8`) at indices
