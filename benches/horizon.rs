@@ -7,8 +7,14 @@
 //! cargo bench --bench horizon -- [--texture zoneplate|photo|checker|noise]
 //!     [--size N] [--channels C] [--packed] [--delta D] [--mode adaptive|descent|strips]
 //!     [--reps R] [--rows STEP] [--save FILE.ftree] [--open FILE.ftree]
-//!     [--weighting uniform|projective|both]
+//!     [--weighting uniform|projective|both] [--shared] [--compare-shared]
 //! ```
+//!
+//! `--shared` looks the quads up row by row with
+//! `filter_footprint_shared` (a pixel's side `d a` taking the integral its
+//! left neighbour computed along `b c`); `--compare-shared` times both ways
+//! on the same quads, interleaved, and prints the largest difference
+//! between their colours.
 //!
 //! `--weighting both` times the two weightings on the same quads, the passes
 //! interleaved (uniform, projective, uniform, ...), and prints both frames
@@ -32,7 +38,10 @@ use std::time::Instant;
 
 use common::{arg, horizon_quads, opt_arg, status_mb};
 use fragtex::texture::colour::ColourSpace;
-use fragtex::{FilterOptions, Mode, Texels, Weighting, build_texture, filter_footprint, packed};
+use fragtex::{
+    FilterOptions, Mode, SharedSides, Texels, Weighting, build_texture, filter_footprint,
+    filter_footprint_shared, packed,
+};
 
 /// 8-bit code of texel `(x, y)` of an `n x n` texture of `kind`, channel `c`.
 fn code(kind: &str, x: u32, y: u32, n: u32, c: u32) -> u8 {
@@ -217,6 +226,12 @@ fn main() {
         },
         ..FilterOptions::default()
     };
+    if args.iter().any(|a| a == "--compare-shared") {
+        compare_shared(&quads, &tex, delta, &o, reps);
+        return;
+    }
+    let shared = args.iter().any(|a| a == "--shared");
+    let mut sides = SharedSides::new();
     let mut best = f64::INFINITY;
     let mut ns = Vec::with_capacity(quads.len());
     let mut frags = 0u64;
@@ -226,7 +241,12 @@ fn main() {
         let t = Instant::now();
         for q in &quads {
             let t1 = if last { Some(Instant::now()) } else { None };
-            let f = filter_footprint(black_box(q), &tex, delta, &o).expect("lookup");
+            let f = if shared {
+                filter_footprint_shared(black_box(q), &tex, delta, &o, &mut sides)
+            } else {
+                filter_footprint(black_box(q), &tex, delta, &o)
+            }
+            .expect("lookup");
             if let Some(t1) = t1 {
                 ns.push(t1.elapsed().as_nanos() as f64);
                 frags += u64::from(f.fragments);
@@ -240,11 +260,16 @@ fn main() {
     ns.sort_by(f64::total_cmp);
     let pct = |p: f64| ns[((ns.len() - 1) as f64 * p).round() as usize] / 1e3;
     println!(
-        "texture {kind} {n}x{n}x{channels} {} mode {mode:?} delta {delta}: {} lookups, \
+        "texture {kind} {n}x{n}x{channels} {}{} mode {mode:?} delta {delta}: {} lookups, \
          frame {best:.4} s (best of {reps}), median {:.2} us, p99 {:.2} us, \
          {:.1} fragments a lookup, texture {:.1} MB{}, build/open {build_s:.2} s, \
          peak RSS {:.0} MB, RSS now {:.0} MB",
         if packed_file { "packed" } else { "in memory" },
+        if shared {
+            format!(", shared sides ({} pieces reused)", sides.reused_pieces())
+        } else {
+            String::new()
+        },
         quads.len(),
         pct(0.5),
         pct(0.99),
@@ -262,4 +287,55 @@ fn main() {
         drop(tex);
         let _ = std::fs::remove_file(&path);
     }
+}
+
+/// The quads looked up one by one and row by row with shared sides,
+/// interleaved `reps` times: both frames, their ratio, the pieces reused
+/// and the largest colour difference (absolute, and relative to the
+/// colour).
+fn compare_shared(
+    quads: &[fragtex::Quad],
+    tex: &fragtex::Texture,
+    delta: f64,
+    o: &FilterOptions,
+    reps: usize,
+) {
+    let mut best = [f64::INFINITY; 2];
+    let (mut diff, mut rel, mut reused) = (0.0f64, 0.0f64, 0);
+    let mut alone = Vec::with_capacity(quads.len());
+    for rep in 0..reps.max(1) {
+        let t = Instant::now();
+        alone.clear();
+        for q in quads {
+            alone.push(filter_footprint(black_box(q), tex, delta, o).expect("lookup"));
+        }
+        best[0] = best[0].min(t.elapsed().as_secs_f64());
+        let mut sides = SharedSides::new();
+        let t = Instant::now();
+        let mut with = Vec::with_capacity(quads.len());
+        for q in quads {
+            with.push(
+                filter_footprint_shared(black_box(q), tex, delta, o, &mut sides).expect("lookup"),
+            );
+        }
+        best[1] = best[1].min(t.elapsed().as_secs_f64());
+        if rep == 0 {
+            reused = sides.reused_pieces();
+            for (a, b) in alone.iter().zip(&with) {
+                for c in 0..4 {
+                    let d = f64::from((a.colour[c] - b.colour[c]).abs());
+                    diff = diff.max(d);
+                    rel = rel.max(d / f64::from(a.colour[c].abs()).max(1e-30));
+                }
+            }
+        }
+    }
+    println!(
+        "{} lookups: alone {:.4} s, shared sides {:.4} s (best of {reps}, interleaved): {:.3}x; \
+         {reused} side pieces reused; largest colour difference {diff:.3e} ({rel:.3e} relative)",
+        quads.len(),
+        best[0],
+        best[1],
+        best[0] / best[1],
+    );
 }

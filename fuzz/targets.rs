@@ -14,8 +14,8 @@ use std::sync::OnceLock;
 
 use fragtex::packed;
 use fragtex::{
-    Error, FilterOptions, Magnification, Mode, Texels, Texture, Weighting, Wrap, build_texture,
-    filter_footprint,
+    Error, FilterOptions, Magnification, Mode, SharedSides, Texels, Texture, Weighting, Wrap,
+    build_texture, filter_footprint, filter_footprint_shared,
 };
 
 /// The quads [`probe`] looks up.
@@ -445,6 +445,64 @@ pub fn filter(data: &[u8]) {
         strips: (p & 31 == 1 && long <= 64.0 && delta >= 0.02).then_some(budget.min(256)),
     };
     compare_modes(&quad, fx, delta, wrap, magnification, budget, plan);
+    // the quad's right neighbour in a row of pixels (its side `d a` is this
+    // quad's `b c`), a little wider or narrower, as perspective makes it
+    let (ga, gb) = (
+        1.0 + f64::from(b.u8() as i8) / 512.0,
+        1.0 + f64::from(b.u8() as i8) / 512.0,
+    );
+    let [qa, qb, qc, qd] = quad;
+    let right = [
+        qb,
+        [qb[0] + ga * (qb[0] - qa[0]), qb[1] + ga * (qb[1] - qa[1])],
+        [qc[0] + gb * (qc[0] - qd[0]), qc[1] + gb * (qc[1] - qd[1])],
+        qc,
+    ];
+    compare_shared(&quad, &right, fx, delta, wrap, magnification, budget);
+}
+
+/// A row of two pixels looked up with [`filter_footprint_shared`] (the
+/// second taking the side it shares with the first) gives each pixel what
+/// [`filter_footprint`] gives, to rounding, and fails exactly when it does.
+fn compare_shared(
+    left: &fragtex::Quad,
+    right: &fragtex::Quad,
+    fx: &Fixture,
+    delta: f64,
+    wrap: [Wrap; 2],
+    magnification: Magnification,
+    budget: u32,
+) {
+    for weighting in [Weighting::Uniform, Weighting::Projective] {
+        let o = FilterOptions {
+            wrap,
+            mode: Mode::Adaptive,
+            magnification,
+            budget,
+            weighting,
+        };
+        let mut sides = SharedSides::new();
+        for q in [left, right] {
+            let alone = filter_footprint(q, &fx.texture, delta, &o);
+            let with = filter_footprint_shared(q, &fx.texture, delta, &o, &mut sides);
+            match (&alone, &with) {
+                (Ok(a), Ok(w)) => {
+                    let tol = 1e-5 + rounding_spread(q);
+                    for k in 0..4 {
+                        assert!(
+                            f64::from((a.colour[k] - w.colour[k]).abs()) <= tol,
+                            "alone {:?} and with shared sides {:?} differ for {q:?} \
+                             (row {left:?}, {right:?}) delta {delta:e} {o:?}",
+                            a.colour,
+                            w.colour
+                        );
+                    }
+                }
+                (Err(_), Err(_)) => {}
+                _ => panic!("alone {alone:?}, shared {with:?} for {q:?} delta {delta:e} {o:?}"),
+            }
+        }
+    }
 }
 
 /// `filter_footprint` with arbitrary quads (raw f64 bits: NaN, huge, tiny,

@@ -21,9 +21,12 @@
 
 // The public API: the one call, what it takes and what it returns.
 pub use error::{Error, Result};
-pub use lookup::filter::{FilterOptions, Filtered, Magnification, Mode, filter_footprint};
+pub use lookup::filter::{
+    FilterOptions, Filtered, Magnification, Mode, filter_footprint, filter_footprint_shared,
+};
 pub use lookup::fragment::Family;
 pub use lookup::quad::{Kind, Quad};
+pub use lookup::shared_sides::SharedSides;
 pub use lookup::weighting::Weighting;
 pub use lookup::wrap::Wrap;
 pub use system::{LookupOptions, PixelFootprint, SystemOptions, TextureSystem};

@@ -13,6 +13,7 @@ use crate::lookup::level::{estimated_error, level_within_budget};
 use crate::lookup::outline::{self, Outline};
 use crate::lookup::outline::{MAX_TILES, MIN_EXTENT};
 use crate::lookup::quad::Footprint;
+use crate::lookup::shared_sides::SharedSides;
 use crate::lookup::wrap;
 use crate::texture::Texture;
 use crate::texture::prefix_tables::{Level, PrefixTables};
@@ -85,7 +86,9 @@ pub(crate) fn cheaper_of(lv: &Level, ds: f64, dt: f64) -> (Family, f64) {
 /// where the texture's prefix tables and [`family`] allow); returns
 /// `(Σ colour x area, footprint area)`. With `bands` (a tiled plane only)
 /// the descent integrates every band of the projective weighting at once
-/// and the second value is the weighted area it covered.
+/// and the second value is the weighted area it covered. `shared`: the
+/// row's [`SharedSides`] (a tiled plane's outline uses them).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn integrate(
     fp: &Footprint,
     texture: &Texture,
@@ -93,6 +96,7 @@ pub(crate) fn integrate(
     o: &FilterOptions,
     use_outline: bool,
     bands: Option<&Bands>,
+    shared: Option<&mut SharedSides>,
     out: &mut Filtered,
 ) -> ([f64; 4], f64) {
     let tree = texture.tree();
@@ -106,11 +110,15 @@ pub(crate) fn integrate(
     let tables = texture
         .prefix_tables()
         .filter(|_| use_outline && bands.is_none());
-    let descend = |fp: &Footprint, weight: f64, acc: &mut Accum, line: &mut Outline| {
+    let descend = |fp: &Footprint,
+                   weight: f64,
+                   shared: Option<&mut SharedSides>,
+                   acc: &mut Accum,
+                   line: &mut Outline| {
         if let Some(t) = tables
             && let Some(fam) = family(fp, t, g)
         {
-            outline::integrate(t, tree, g as usize, fam, fp, o.wrap, weight, line);
+            outline::integrate(t, tree, g as usize, fam, fp, o.wrap, weight, shared, line);
             line.family = Some(fam);
             return;
         }
@@ -126,10 +134,10 @@ pub(crate) fn integrate(
         .run(acc)
     };
     if o.wrap[0].is_tiled() && o.wrap[1].is_tiled() {
-        descend(fp, 1.0, &mut acc, &mut line);
+        descend(fp, 1.0, shared, &mut acc, &mut line);
     } else {
         for piece in wrap::pieces(fp, o.wrap, cells) {
-            descend(&piece.footprint, piece.weight, &mut acc, &mut line);
+            descend(&piece.footprint, piece.weight, None, &mut acc, &mut line);
         }
     }
     for (a, v) in acc.sum.iter_mut().zip(line.sum) {

@@ -30,6 +30,7 @@ use crate::lookup::fragment::Family;
 use crate::lookup::level::{LEVEL_RANGE, estimated_error, split_level};
 use crate::lookup::magnify::{bilinear_integral, bilinear_weight};
 use crate::lookup::quad::{Footprint, Kind, Quad};
+use crate::lookup::shared_sides::SharedSides;
 use crate::lookup::weighting::{Weighting, filter_projective};
 use crate::lookup::wrap::Wrap;
 use crate::lookup::{adaptive, strips};
@@ -193,6 +194,35 @@ pub fn filter_footprint(
     delta: f64,
     options: &FilterOptions,
 ) -> Result<Filtered> {
+    filter_with(quad, texture, delta, options, None)
+}
+
+/// [`filter_footprint`] for the pixels of a row, left to right: the quad's
+/// side `d a` (corners 3, 0) takes the integral the last quad computed
+/// along its side `b c` (corners 1, 2) where they are the same side, and
+/// this quad's side `b c` is kept in `shared` for the next
+/// ([`crate::lookup::shared_sides`]). The result is
+/// [`filter_footprint`]'s to f64 rounding, for about half the outline's
+/// steps on anisotropic footprints. Applies where the projective
+/// weighting integrates the bands in one outline pass; elsewhere the
+/// lookup is [`filter_footprint`]'s exactly.
+pub fn filter_footprint_shared(
+    quad: &Quad,
+    texture: &Texture,
+    delta: f64,
+    options: &FilterOptions,
+    shared: &mut SharedSides,
+) -> Result<Filtered> {
+    filter_with(quad, texture, delta, options, Some(shared))
+}
+
+fn filter_with(
+    quad: &Quad,
+    texture: &Texture,
+    delta: f64,
+    options: &FilterOptions,
+    shared: Option<&mut SharedSides>,
+) -> Result<Filtered> {
     if !delta.is_finite() {
         return Err(Error::NonFinite("delta"));
     }
@@ -205,12 +235,14 @@ pub fn filter_footprint(
         return Err(Error::InvalidArgument("budget must be > 0".into()));
     }
     let fp = Footprint::new(quad)?;
+    let mut shared = shared;
     if options.weighting == Weighting::Projective
-        && let Some(f) = filter_projective(quad, &fp, texture, delta, options)
+        && let Some(f) =
+            filter_projective(quad, &fp, texture, delta, options, shared.as_deref_mut())
     {
         return Ok(f);
     }
-    Ok(filter_normalised(&fp, texture, delta, options))
+    Ok(filter_normalised_with(&fp, texture, delta, options, shared))
 }
 
 /// Whether formula (9) asks for a level finer than [`LEVEL_RANGE`] allows
@@ -251,6 +283,18 @@ pub fn filter_normalised(
     delta: f64,
     options: &FilterOptions,
 ) -> Filtered {
+    filter_normalised_with(fp, texture, delta, options, None)
+}
+
+/// [`filter_normalised`] with the row's [`SharedSides`] (the adaptive
+/// mode's outline on a tiled plane uses them).
+pub(crate) fn filter_normalised_with(
+    fp: &Footprint,
+    texture: &Texture,
+    delta: f64,
+    options: &FilterOptions,
+    shared: Option<&mut SharedSides>,
+) -> Filtered {
     let tree = texture.tree();
     let depth = i32::from(tree.depth());
     let k = split_level(delta, fp.area, fp.perimeter);
@@ -267,12 +311,16 @@ pub fn filter_normalised(
     let mut sum = [0.0f64; 4];
     if wb < 1.0 {
         let (s, denom) = match options.mode {
-            Mode::Adaptive => adaptive::integrate(fp, texture, k, options, true, None, &mut out),
-            Mode::Descent => adaptive::integrate(fp, texture, k, options, false, None, &mut out),
+            Mode::Adaptive => {
+                adaptive::integrate(fp, texture, k, options, true, None, shared, &mut out)
+            }
+            Mode::Descent => {
+                adaptive::integrate(fp, texture, k, options, false, None, None, &mut out)
+            }
             // past the finest level the strips converge to exact coverage,
             // which the descent computes (see `Mode::Strips`)
             Mode::Strips if beyond_level_range(delta, fp, k) => {
-                adaptive::integrate(fp, texture, k, options, false, None, &mut out)
+                adaptive::integrate(fp, texture, k, options, false, None, None, &mut out)
             }
             Mode::Strips => strips::integrate(fp, tree, k, options, &mut out),
         };

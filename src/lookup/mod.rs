@@ -19,7 +19,9 @@
 //! - [`weighting`]: the pixel's own measure under perspective
 //!   ([`weighting::Weighting::Projective`]): the pixel cut into bands, each
 //!   looked up as above, or all at once: one outline pass, or one descent
-//!   that knows each square's [`band`]s.
+//!   that knows each square's [`band`]s;
+//! - [`shared_sides`]: a row's pixels share their sides `b c` / `d a`, so an
+//!   outline integrates each once.
 
 pub mod adaptive;
 pub mod band;
@@ -31,6 +33,7 @@ pub mod level;
 pub mod magnify;
 pub mod outline;
 pub mod quad;
+pub mod shared_sides;
 pub mod strips;
 pub mod weighting;
 pub mod wrap;

@@ -47,10 +47,12 @@
 
 use crate::lookup::fragment::Family;
 use crate::lookup::quad::{Footprint, Origin};
+use crate::lookup::shared_sides::{Key, Piece, SharedSides, Side, near, on_line};
 use crate::lookup::wrap::Wrap;
 use crate::polygon::Pt;
 use crate::texture::prefix_tables::{Cells, PrefixTables, StripBytes, Strips};
 use crate::texture::tree::Tree;
+use arrayvec::ArrayVec;
 
 /// Footprints narrower than this (tile units, on either axis) are left to
 /// the descent: their outline integral would cancel most of its digits.
@@ -414,6 +416,384 @@ impl<const CH: usize> Eval<'_, CH> {
         }
         (low, high)
     }
+
+    /// [`Eval::edge_split`] of `a -> b` (split at `x`) from a neighbour's
+    /// recorded piece `p` of the same line, either direction: `p`'s values,
+    /// plus the gaps from `a` to its start and from its end to `b`, plus
+    /// the part between the two split points moved across the split (see
+    /// [`crate::lookup::shared_sides`]). Every added piece runs along the
+    /// line, so the sum is the edge's own integral (Green's theorem on a
+    /// path that only doubles back along itself). `None` where `p` is not
+    /// on this edge's line (`on_line`), the splits do not both lie inside
+    /// both pieces, or the additions would cost about what the edge does.
+    fn edge_from(
+        &self,
+        p: &Piece,
+        (a, b, x): (Pt, Pt, Option<Pt>),
+        on_line: fn(Pt, Pt, Pt) -> bool,
+        acc: &mut Outline,
+    ) -> Option<([f64; CH], [f64; CH])> {
+        let dt = b[1] - a[1];
+        if dt == 0.0 || !(on_line(a, b, p.a) && on_line(a, b, p.b)) {
+            return None;
+        }
+        // `p` in this edge's direction: from `start` to `end`, sign `dir`
+        let forward = (p.b[0] - p.a[0]) * (b[0] - a[0]) + (p.b[1] - p.a[1]) * dt > 0.0;
+        let (dir, start, end) = if forward {
+            (1.0, p.a, p.b)
+        } else {
+            (-1.0, p.b, p.a)
+        };
+        // both splits strictly inside both pieces (in `t`), or neither
+        let inside = |v: f64| {
+            let (lo, hi) = (a[1].min(b[1]), a[1].max(b[1]));
+            let (plo, phi) = (start[1].min(end[1]), start[1].max(end[1]));
+            v > lo.max(plo) && v < hi.min(phi)
+        };
+        let shift = match (x, p.split) {
+            (None, None) => None,
+            (Some(x), Some(px)) if inside(x[1]) && inside(px[1]) => Some((x, px)),
+            _ => return None,
+        };
+        // the additions' share of the edge across the strips, and so of its
+        // steps: worth it only well below the recorded piece's cost
+        let extra = (a[1] - start[1]).abs()
+            + (end[1] - b[1]).abs()
+            + shift.map_or(0.0, |(x, px)| (x[1] - px[1]).abs());
+        let share = extra / dt.abs();
+        // (false for a NaN share: a degenerate piece is integrated afresh)
+        let worth = share * f64::from(p.steps) + 4.0 < f64::from(p.steps);
+        if !worth {
+            return None;
+        }
+        let (mut low, mut high) = ([0.0; CH], [0.0; CH]);
+        for c in 0..CH {
+            low[c] = dir * p.low[c];
+            high[c] = dir * p.high[c];
+        }
+        // `low` is the part below the split in `t`: the gap at the lower
+        // end goes there, the other above it (all in `low` without a split)
+        let up = dt > 0.0;
+        let g0 = self.edge(a, start, acc);
+        let g1 = self.edge(end, b, acc);
+        for c in 0..CH {
+            match (shift.is_some(), up) {
+                (false, _) => low[c] += g0[c] + g1[c],
+                (true, true) => {
+                    low[c] += g0[c];
+                    high[c] += g1[c];
+                }
+                (true, false) => {
+                    high[c] += g0[c];
+                    low[c] += g1[c];
+                }
+            }
+        }
+        if let Some((x, px)) = shift
+            && x[1] != px[1]
+        {
+            // the part between the split points, in this edge's direction,
+            // lies below this split and was above the recorded one (or the
+            // reverse)
+            let (lo, hi) = if px[1] < x[1] { (px, x) } else { (x, px) };
+            let j = if up {
+                self.edge(lo, hi, acc)
+            } else {
+                self.edge(hi, lo, acc)
+            };
+            let s = if px[1] < x[1] { 1.0 } else { -1.0 };
+            for c in 0..CH {
+                low[c] += s * j[c];
+                high[c] -= s * j[c];
+            }
+        }
+        Some((low, high))
+    }
+}
+
+impl<const CH: usize> Eval<'_, CH> {
+    /// `∫ F dt` along `a -> b` (no split) from a neighbour's recorded
+    /// pieces of its side `b c` (none split), which run end to end along
+    /// the same line but are cut elsewhere (the pixels' band lines cross
+    /// the side at different heights): the recorded pieces between the end
+    /// points nearest `a` and `b`, each in this edge's direction, plus the
+    /// pieces from `a` to the first and from the last to `b`. `None` where
+    /// a used piece is off this edge's line (`on_line`), the pieces do not
+    /// cover the span between them, or the additions would cost about what
+    /// the edge does.
+    fn edge_from_chain(
+        &self,
+        pieces: &[Piece],
+        (a, b): (Pt, Pt),
+        on_line: fn(Pt, Pt, Pt) -> bool,
+        acc: &mut Outline,
+    ) -> Option<[f64; CH]> {
+        let dt = b[1] - a[1];
+        if dt == 0.0 {
+            return None;
+        }
+        // the recorded end points nearest `a` and `b` (in `t`)
+        let nearest = |q: Pt| {
+            pieces
+                .iter()
+                .filter(|p| p.split.is_none())
+                .flat_map(|p| [p.a, p.b])
+                .min_by(|u, v| (u[1] - q[1]).abs().total_cmp(&(v[1] - q[1]).abs()))
+        };
+        let (e0, e1) = (nearest(a)?, nearest(b)?);
+        let (lo, hi) = (e0[1].min(e1[1]), e0[1].max(e1[1]));
+        if !(on_line(a, b, e0) && on_line(a, b, e1)) || hi == lo {
+            return None;
+        }
+        let mut sum = [0.0; CH];
+        let (mut covered, mut steps) = (0.0, 0u32);
+        for p in pieces.iter().filter(|p| p.split.is_none()) {
+            let (plo, phi) = (p.a[1].min(p.b[1]), p.a[1].max(p.b[1]));
+            if plo < lo || phi > hi {
+                continue;
+            }
+            if !(on_line(a, b, p.a) && on_line(a, b, p.b)) {
+                return None;
+            }
+            let dir = if (p.b[0] - p.a[0]) * (b[0] - a[0]) + (p.b[1] - p.a[1]) * dt > 0.0 {
+                1.0
+            } else {
+                -1.0
+            };
+            for (v, l) in sum.iter_mut().zip(p.low) {
+                *v += dir * l;
+            }
+            covered += phi - plo;
+            steps = steps.saturating_add(p.steps);
+        }
+        // the pieces must cover `[lo, hi]` end to end (rounding aside)
+        if (covered - (hi - lo)).abs() > 1e-9 * (hi - lo) {
+            return None;
+        }
+        // `e0 -> e1` in this edge's direction: the sum is oriented by `dt`,
+        // so it runs from the lower end when `dt > 0`
+        let (start, end) = if (e1[1] - e0[1]) * dt > 0.0 {
+            (e0, e1)
+        } else {
+            (e1, e0)
+        };
+        let extra = (a[1] - start[1]).abs() + (end[1] - b[1]).abs();
+        let worth = extra / dt.abs() * f64::from(steps) + 4.0 < f64::from(steps);
+        if !worth {
+            return None;
+        }
+        let g0 = self.edge(a, start, acc);
+        let g1 = self.edge(end, b, acc);
+        for c in 0..CH {
+            sum[c] += g0[c] + g1[c];
+        }
+        Some(sum)
+    }
+}
+
+/// One lookup's use of [`SharedSides`]: the last lookup's side `b c` in
+/// the same frame, and this one's, recorded as its edges are integrated.
+struct Sharing<'s> {
+    shared: Option<&'s mut SharedSides>,
+    key: Key,
+    /// Index of the last lookup's record with `key`.
+    prev: Option<usize>,
+    /// This lookup's pieces of side `b c` (a recycled buffer).
+    pending: Vec<Piece>,
+    taken: u64,
+    /// This lookup's points of side `d a` moved onto the recorded ones
+    /// they are to rounding ([`Sharing::plan`]): `(own, recorded)`.
+    snaps: ArrayVec<(Pt, Pt), MAX_SNAPS>,
+    /// Pieces of side `d a` (own end points) that are a recorded piece
+    /// once snapped: its index and direction.
+    matched: ArrayVec<(Pt, Pt, usize, f64), MAX_MATCHED>,
+}
+
+/// Snapped points and matched pieces a lookup keeps: a side's pieces, one
+/// per band, with their ends and splits.
+const MAX_MATCHED: usize = crate::lookup::weighting::MAX_CELLS as usize;
+const MAX_SNAPS: usize = 3 * MAX_MATCHED;
+
+/// Bit-exact point equality (`-0.0` and `0.0` apart, as their uses are).
+#[inline]
+fn same_bits(p: Pt, q: Pt) -> bool {
+    p[0].to_bits() == q[0].to_bits() && p[1].to_bits() == q[1].to_bits()
+}
+
+impl<'s> Sharing<'s> {
+    fn start(
+        shared: Option<&'s mut SharedSides>,
+        tables: &PrefixTables,
+        g: usize,
+        family: Family,
+        origin: &Origin,
+        wrap: [Wrap; 2],
+    ) -> Sharing<'s> {
+        let key = Key {
+            tables: tables.uid,
+            level: g,
+            family,
+            tile: origin.tile,
+            mirror: wrap.map(|w| w == Wrap::Mirror),
+        };
+        let mut shared = shared;
+        let pending = shared
+            .as_deref_mut()
+            .map(SharedSides::take_buffer)
+            .unwrap_or_default();
+        let prev = shared.as_deref().and_then(|s| s.find(&key));
+        Sharing {
+            shared,
+            key,
+            prev,
+            pending,
+            taken: 0,
+            snaps: ArrayVec::new(),
+            matched: ArrayVec::new(),
+        }
+    }
+
+    /// Match this lookup's pieces of side `d a` (strip frame) to the last
+    /// lookup's recorded pieces of its side `b c`: where a piece's ends and
+    /// split are the recorded ones to rounding ([`near`]), those points are
+    /// snapped to the recorded ones (in every edge through them, so every
+    /// outline stays closed) and the piece is the recorded one, reversed,
+    /// with nothing to add. That moves this quad's corners by rounding, as
+    /// its own frame's arithmetic does. A point two recorded pieces would
+    /// move differently is left alone, with its pieces.
+    fn plan(&mut self, left: impl Iterator<Item = (Pt, Pt, Option<Pt>)>) {
+        let Some(r) = self
+            .shared
+            .as_deref()
+            .zip(self.prev)
+            .and_then(|(s, i)| s.record(i))
+        else {
+            return;
+        };
+        for (a, b, x) in left {
+            let found = r.pieces.iter().enumerate().find_map(|(k, p)| {
+                let ends = if near(a, p.a) && near(b, p.b) {
+                    (p.a, p.b, 1.0)
+                } else if near(a, p.b) && near(b, p.a) {
+                    (p.b, p.a, -1.0)
+                } else {
+                    return None;
+                };
+                match (x, p.split) {
+                    (None, None) => Some((k, ends, None)),
+                    (Some(x), Some(px)) if near(x, px) => Some((k, ends, Some((x, px)))),
+                    _ => None,
+                }
+            });
+            let Some((k, (ra, rb, dir), split)) = found else {
+                continue;
+            };
+            let moves = [Some((a, ra)), Some((b, rb)), split];
+            // a point already moved elsewhere: keep this piece as it is
+            let clash = moves.iter().flatten().any(|&(from, to)| {
+                self.snaps
+                    .iter()
+                    .any(|&(f, t)| same_bits(f, from) && !same_bits(t, to))
+            });
+            if clash || self.matched.is_full() || self.snaps.remaining_capacity() < 3 {
+                continue;
+            }
+            for (from, to) in moves.into_iter().flatten() {
+                if !self.snaps.iter().any(|&(f, _)| same_bits(f, from)) {
+                    self.snaps.push((from, to));
+                }
+            }
+            self.matched.push((a, b, k, dir));
+        }
+    }
+
+    /// `p`, snapped where [`Sharing::plan`] moved it.
+    #[inline]
+    fn snap(&self, p: Pt) -> Pt {
+        self.snaps
+            .iter()
+            .find(|&&(f, _)| same_bits(f, p))
+            .map_or(p, |&(_, t)| t)
+    }
+
+    /// [`Eval::edge_split`] of the edge (strip frame), taken from the last
+    /// lookup's record where `side` is a piece of `d a` it holds, and
+    /// recorded where `side` is a piece of `b c`.
+    #[inline(always)]
+    fn edge<const CH: usize>(
+        &mut self,
+        ev: &Eval<'_, CH>,
+        side: Side,
+        (a, b, x): (Pt, Pt, Option<Pt>),
+        acc: &mut Outline,
+    ) -> ([f64; CH], [f64; CH]) {
+        let Some(shared) = self.shared.as_deref() else {
+            return ev.edge_split(a, b, x, acc);
+        };
+        let record = self.prev.and_then(|r| shared.record(r));
+        if let (Side::Left(_), Some(r)) = (side, record)
+            && let Some(&(_, _, k, dir)) = self
+                .matched
+                .iter()
+                .find(|m| same_bits(m.0, a) && same_bits(m.1, b))
+            && let Some(p) = r.pieces.get(k)
+        {
+            self.taken += 1;
+            let (mut low, mut high) = ([0.0; CH], [0.0; CH]);
+            for c in 0..CH {
+                low[c] = dir * p.low[c];
+                high[c] = dir * p.high[c];
+            }
+            return (low, high);
+        }
+        let (a, b, x) = if self.snaps.is_empty() {
+            (a, b, x)
+        } else {
+            (self.snap(a), self.snap(b), x.map(|x| self.snap(x)))
+        };
+        let from_prev = match (side, record) {
+            // a split piece: the recorded piece of the same band
+            (Side::Left(i), Some(r)) if x.is_some() => r
+                .pieces
+                .iter()
+                .find(|p| p.band == i)
+                .and_then(|p| ev.edge_from(p, (a, b, x), on_line, acc)),
+            // unsplit pieces: whichever recorded pieces span it
+            (Side::Left(_), Some(r)) => ev
+                .edge_from_chain(&r.pieces, (a, b), on_line, acc)
+                .map(|v| (v, [0.0; CH])),
+            _ => None,
+        };
+        let steps = acc.steps;
+        let (low, high) = match from_prev {
+            Some(v) => {
+                self.taken += 1;
+                v
+            }
+            None => ev.edge_split(a, b, x, acc),
+        };
+        if let Side::Right(band) = side {
+            let pad = |v: [f64; CH]| std::array::from_fn(|c| if c < CH { v[c] } else { 0.0 });
+            self.pending.push(Piece {
+                band,
+                a,
+                b,
+                split: x,
+                low: pad(low),
+                high: pad(high),
+                steps: acc.steps - steps,
+            });
+        }
+        (low, high)
+    }
+
+    /// Keep this lookup's side `b c` for the next.
+    fn finish(self) {
+        if let Some(s) = self.shared {
+            s.reused += self.taken;
+            s.store(self.key, self.pending);
+        }
+    }
 }
 
 /// The evaluator of level `g`'s `family` strips for a footprint whose
@@ -468,6 +848,9 @@ impl<const CH: usize> Eval<'_, CH> {
 /// `[s, t]`; only mirror vs anything else matters (clamp and black must
 /// have been reduced to a tiled plane by [`crate::lookup::wrap::pieces`], whose
 /// pieces lie in one tile). The caller picks `family` with [`family`].
+///
+/// With `shared`, the quad's side `d a` is taken from the last lookup and
+/// its side `b c` recorded, as in [`integrate_edges`].
 #[allow(clippy::too_many_arguments)]
 pub fn integrate(
     tables: &PrefixTables,
@@ -477,11 +860,12 @@ pub fn integrate(
     fp: &Footprint,
     wrap: [Wrap; 2],
     weight: f64,
+    shared: Option<&mut SharedSides>,
     acc: &mut Outline,
 ) {
     per_channel_count!(
         tables.channels,
-        integrate_n(tables, tree, g, family, fp, wrap, weight, acc)
+        integrate_n(tables, tree, g, family, fp, wrap, weight, shared, acc)
     )
 }
 
@@ -495,10 +879,30 @@ fn integrate_n<const CH: usize>(
     fp: &Footprint,
     wrap: [Wrap; 2],
     weight: f64,
+    shared: Option<&mut SharedSides>,
     acc: &mut Outline,
 ) {
     let (ev, ax, sign) = evaluator::<CH>(tables, tree, g, family, &fp.origin, wrap);
     let frac = ax.map(|a| fp.origin.frac[a]);
+    // the quad's sides, where it is one polygon of its own corners
+    let corners = fp
+        .corners
+        .filter(|_| shared.is_some() && fp.polys().len() == 1);
+    let side = |p: &Pt, q: &Pt| match corners {
+        Some(c) if (*p, *q) == (c[1], c[2]) || (*p, *q) == (c[2], c[1]) => Side::Right(0),
+        Some(c) if (*p, *q) == (c[3], c[0]) || (*p, *q) == (c[0], c[3]) => Side::Left(0),
+        _ => Side::Inner,
+    };
+    let mut sharing = Sharing::start(shared, tables, g, family, &fp.origin, wrap);
+    if let (Some(c), [poly]) = (corners, fp.polys()) {
+        let own = |p: &Pt| [p[ax[0]] + frac[0], p[ax[1]] + frac[1]];
+        let pts = poly.points();
+        sharing.plan((0..pts.len()).filter_map(|k| {
+            let (p, q) = (&pts[k], &pts[(k + 1) % pts.len()]);
+            let _ = c;
+            matches!(side(p, q), Side::Left(_)).then(|| (own(p), own(q), None))
+        }));
+    }
     let mut sum = [0.0; CH];
     for poly in fp.polys() {
         let pts = poly.points();
@@ -506,17 +910,18 @@ fn integrate_n<const CH: usize>(
         let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
         let own = |p: &Pt| [p[ax[0]] + frac[0], p[ax[1]] + frac[1]];
         for (k, p) in pts.iter().enumerate() {
-            let a = own(p);
-            let b = own(&pts[(k + 1) % pts.len()]);
+            let q = &pts[(k + 1) % pts.len()];
+            let (a, b) = (own(p), own(q));
             (tmin, tmax) = (tmin.min(a[1]), tmax.max(a[1]));
             (smin, smax) = (smin.min(a[0]), smax.max(a[0]));
-            let e = ev.edge(a, b, acc);
+            let (e, _) = sharing.edge(&ev, side(p, q), (a, b, None), acc);
             for c in 0..CH {
                 sum[c] += e[c];
             }
         }
         ev.count(tmin, tmax, smin, smax, acc);
     }
+    sharing.finish();
     for (a, v) in acc.sum.iter_mut().zip(sum) {
         *a += sign * weight * v;
     }
@@ -533,6 +938,8 @@ pub struct WeightedEdge {
     pub b: Pt,
     pub w: f64,
     pub split: Option<(Pt, f64)>,
+    /// Which pixel side the edge lies on, for [`SharedSides`].
+    pub side: Side,
 }
 
 impl WeightedEdge {
@@ -547,6 +954,7 @@ impl WeightedEdge {
             b: self.a,
             w,
             split,
+            side: self.side,
         }
     }
 }
@@ -558,6 +966,11 @@ impl WeightedEdge {
 /// their weights (the projective weighting's bands, in
 /// [`crate::lookup::weighting`]). `bbox` bounds the edges: it counts the
 /// strips and daughters as [`integrate`] does for one footprint.
+///
+/// With `shared`, edges on the pixel's side `d a` ([`Side::Left`]) take
+/// the last lookup's side `b c` where it is the same side, and this
+/// lookup's side `b c` ([`Side::Right`]) is recorded for the next
+/// ([`crate::lookup::shared_sides`]).
 #[allow(clippy::too_many_arguments)]
 pub fn integrate_edges(
     tables: &PrefixTables,
@@ -568,11 +981,14 @@ pub fn integrate_edges(
     edges: &[WeightedEdge],
     bbox: &crate::polygon::Rect,
     wrap: [Wrap; 2],
+    shared: Option<&mut SharedSides>,
     acc: &mut Outline,
 ) {
     per_channel_count!(
         tables.channels,
-        integrate_edges_n(tables, tree, g, family, origin, edges, bbox, wrap, acc)
+        integrate_edges_n(
+            tables, tree, g, family, origin, edges, bbox, wrap, shared, acc
+        )
     )
 }
 
@@ -587,23 +1003,31 @@ fn integrate_edges_n<const CH: usize>(
     edges: &[WeightedEdge],
     bbox: &crate::polygon::Rect,
     wrap: [Wrap; 2],
+    shared: Option<&mut SharedSides>,
     acc: &mut Outline,
 ) {
     let (ev, ax, sign) = evaluator::<CH>(tables, tree, g, family, origin, wrap);
     let frac = ax.map(|a| origin.frac[a]);
     let own = |p: &Pt| [p[ax[0]] + frac[0], p[ax[1]] + frac[1]];
+    let mut sharing = Sharing::start(shared, tables, g, family, origin, wrap);
+    sharing.plan(
+        edges
+            .iter()
+            .filter(|e| matches!(e.side, Side::Left(_)))
+            .map(|e| (own(&e.a), own(&e.b), e.split.map(|(x, _)| own(&x)))),
+    );
     let mut sum = [0.0; CH];
     for e in edges {
         let (a, b) = (own(&e.a), own(&e.b));
+        let x = e.split.map(|(x, _)| own(&x));
+        let (low, high) = sharing.edge(&ev, e.side, (a, b, x), acc);
         match e.split {
             None => {
-                let v = ev.edge(a, b, acc);
                 for c in 0..CH {
-                    sum[c] += e.w * v[c];
+                    sum[c] += e.w * low[c];
                 }
             }
-            Some((x, w_after)) => {
-                let (low, high) = ev.edge_split(a, b, Some(own(&x)), acc);
+            Some((_, w_after)) => {
                 // `low` is the side of the edge's lower end across the strips
                 let (wl, wh) = if a[1] <= b[1] {
                     (e.w, w_after)
@@ -616,6 +1040,7 @@ fn integrate_edges_n<const CH: usize>(
             }
         }
     }
+    sharing.finish();
     let lo = own(&[bbox.x0, bbox.y0]);
     let hi = own(&[bbox.x1, bbox.y1]);
     ev.count(
@@ -680,6 +1105,174 @@ mod tests {
                 assert_eq!(ev.reflected_before(m), want, "m {m} odd {odd}");
             }
         }
+    }
+
+    /// A recorded side taken from a neighbour equals the side integrated
+    /// afresh, both directions, with and without a split, when the
+    /// recorded points are off this edge's own (moved along it, split
+    /// moved too): the gaps and the split's shift are integrated, not
+    /// dropped. (The lookups' own gaps are rounding-sized; these are
+    /// 10^-4 of the edge, so a dropped correction shows; the splits may be
+    /// far apart, here a tenth of the edge.)
+    #[test]
+    fn recorded_side_equals_the_side_integrated() {
+        let t = tree(16, 16);
+        let tables = PrefixTables::build(&t, usize::MAX).unwrap();
+        // the test's points are exactly on the edge's line but for rounding
+        let loose: fn(Pt, Pt, Pt) -> bool = |a, b, p| {
+            let cross = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+            cross.abs() <= 1e-12
+        };
+        let mut checked = 0;
+        for g in [2usize, 4] {
+            for family in [Family::Gz, Family::Gx] {
+                for wrap in [Wrap::Repeat, Wrap::Mirror] {
+                    let origin = Origin {
+                        tile: [3, -2],
+                        frac: [0.0; 2],
+                    };
+                    let (ev, _, _) = evaluator::<3>(&tables, &t, g, family, &origin, [wrap; 2]);
+                    let (a, b) = ([0.13, 0.07], [0.41, 1.93]);
+                    let at = |u: f64| [a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1])];
+                    for split in [None, Some(0.37)] {
+                        let x = split.map(at);
+                        let mut acc = Outline::default();
+                        let want = ev.edge_split(a, b, x, &mut acc);
+                        // the neighbour's points: 10^-4 of the edge off
+                        let (pa, pb) = (at(-1e-4), at(1.0 + 2e-4));
+                        let px = split.map(|u| at(u + 0.1));
+                        let mut rec = Outline::default();
+                        for (dir, (ra, rb)) in [(1.0, (pa, pb)), (-1.0, (pb, pa))] {
+                            let (low, high) = ev.edge_split(ra, rb, px, &mut rec);
+                            let pad = |v: [f64; 3]| [v[0], v[1], v[2], 0.0];
+                            let p = Piece {
+                                band: 0,
+                                a: ra,
+                                b: rb,
+                                split: px,
+                                low: pad(low),
+                                high: pad(high),
+                                steps: 100,
+                            };
+                            let mut acc = Outline::default();
+                            let (low, high) = ev.edge_from(&p, (a, b, x), loose, &mut acc).unwrap();
+                            for c in 0..3 {
+                                for (got, w) in [(low[c], want.0[c]), (high[c], want.1[c])] {
+                                    assert!(
+                                        (got - w).abs() < 1e-12,
+                                        "g {g} {family:?} {wrap:?} split {split:?} dir {dir}: {got} vs {w}"
+                                    );
+                                }
+                            }
+                            checked += 1;
+                        }
+                        // reversed edge: the same piece, read backwards
+                        let mut acc = Outline::default();
+                        let back = ev.edge_split(b, a, x, &mut acc);
+                        let (low, high) = ev.edge_split(pa, pb, px, &mut rec);
+                        let pad = |v: [f64; 3]| [v[0], v[1], v[2], 0.0];
+                        let p = Piece {
+                            band: 0,
+                            a: pa,
+                            b: pb,
+                            split: px,
+                            low: pad(low),
+                            high: pad(high),
+                            steps: 100,
+                        };
+                        let (l2, h2) = ev.edge_from(&p, (b, a, x), loose, &mut acc).unwrap();
+                        for c in 0..3 {
+                            assert!(
+                                (l2[c] - back.0[c]).abs() < 1e-12
+                                    && (h2[c] - back.1[c]).abs() < 1e-12
+                            );
+                        }
+                        // a piece of another side, or split where this edge is not
+                        assert!(
+                            ev.edge_from(&p, (a, [0.9, 1.5], x), loose, &mut acc)
+                                .is_none()
+                        );
+                        let other = if x.is_some() { None } else { Some(at(0.5)) };
+                        assert!(ev.edge_from(&p, (a, b, other), loose, &mut acc).is_none());
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 2 * 2 * 2 * 2 * 2);
+    }
+
+    /// A side cut into pieces elsewhere than this edge's ends (a rolled
+    /// camera's bands) is rebuilt from the recorded pieces between its
+    /// nearest recorded points plus the two pieces out to its own ends,
+    /// either direction.
+    #[test]
+    fn chained_pieces_equal_the_edge_integrated() {
+        let t = tree(16, 16);
+        let tables = PrefixTables::build(&t, usize::MAX).unwrap();
+        let exact: fn(Pt, Pt, Pt) -> bool = |a, b, p| {
+            let cross = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+            cross.abs() <= 1e-12
+        };
+        let origin = Origin {
+            tile: [0, 0],
+            frac: [0.0; 2],
+        };
+        let mut checked = 0;
+        for family in [Family::Gz, Family::Gx] {
+            let (ev, _, _) = evaluator::<3>(&tables, &t, 4, family, &origin, [Wrap::Repeat; 2]);
+            let (a, b) = ([0.11, 0.05], [0.47, 1.95]);
+            let at = |u: f64| [a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1])];
+            // the neighbour's pieces, cut at its own band lines
+            let cuts = [-0.05, 0.21, 0.38, 0.62, 0.81, 1.04];
+            for reversed in [false, true] {
+                let mut rec = Outline::default();
+                let pieces: Vec<Piece> = cuts
+                    .windows(2)
+                    .enumerate()
+                    .map(|(i, w)| {
+                        let (pa, pb) = if reversed {
+                            (at(w[1]), at(w[0]))
+                        } else {
+                            (at(w[0]), at(w[1]))
+                        };
+                        let steps = rec.steps;
+                        let v = ev.edge(pa, pb, &mut rec);
+                        Piece {
+                            band: i as u8,
+                            a: pa,
+                            b: pb,
+                            split: None,
+                            low: [v[0], v[1], v[2], 0.0],
+                            high: [0.0; 4],
+                            steps: rec.steps - steps + 20,
+                        }
+                    })
+                    .collect();
+                // this lookup's pieces, cut elsewhere, both directions
+                for (u0, u1) in [(0.0, 0.3), (0.3, 0.7), (0.7, 1.0), (1.0, 0.0), (0.66, 0.12)] {
+                    let (p, q) = (at(u0), at(u1));
+                    let mut acc = Outline::default();
+                    let want = ev.edge(p, q, &mut acc);
+                    let got = ev
+                        .edge_from_chain(&pieces, (p, q), exact, &mut acc)
+                        .unwrap();
+                    for c in 0..3 {
+                        assert!(
+                            (got[c] - want[c]).abs() < 1e-12,
+                            "{family:?} reversed {reversed} {u0}..{u1}: {got:?} vs {want:?}"
+                        );
+                    }
+                    checked += 1;
+                }
+                // off the line: nothing to take
+                let mut acc = Outline::default();
+                assert!(
+                    ev.edge_from_chain(&pieces, (a, [0.9, 1.2]), exact, &mut acc)
+                        .is_none()
+                );
+            }
+        }
+        assert_eq!(checked, 20);
     }
 
     /// The outline integral equals the descent's (same level-g means, same

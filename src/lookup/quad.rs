@@ -118,6 +118,11 @@ pub struct Footprint {
     /// Perimeter `P_pp` of the quad's outline (tile units).
     pub perimeter: f64,
     pub kind: Kind,
+    /// The quad's corners `a b c d` in the local frame (`a` at the
+    /// origin), for an area footprint: its polygons' points are these
+    /// values, so an outline can tell the quad's sides
+    /// ([`crate::lookup::shared_sides`]).
+    pub(crate) corners: Option<[Pt; 4]>,
 }
 
 /// Orientation of `c` against the line `a -> b`: positive when `a, b, c`
@@ -252,6 +257,7 @@ impl Footprint {
         let mut fp = Self::from_polys(origin, lobes.polys().iter().copied(), per, Kind::Area)
             .ok_or_else(|| Error::InvalidArgument("quad has no area".into()))?;
         fp.bbox = bbox;
+        fp.corners = Some(local);
         Ok(fp)
     }
 
@@ -302,6 +308,7 @@ impl Footprint {
             area,
             perimeter: perimeter(pts),
             kind,
+            corners: None,
         }
     }
 
@@ -335,6 +342,7 @@ impl Footprint {
             area: 0.0,
             perimeter,
             kind,
+            corners: None,
         };
         for p in polys.into_iter().filter(|p| p.signed_area() > 0.0).take(2) {
             let b = Rect::bounding(p.points());

@@ -145,10 +145,13 @@
 
 use crate::lookup::adaptive;
 use crate::lookup::band::Bands;
-use crate::lookup::filter::{FilterOptions, Filtered, Magnification, Mode, filter_normalised};
+use crate::lookup::filter::{
+    FilterOptions, Filtered, Magnification, Mode, filter_normalised, filter_normalised_with,
+};
 use crate::lookup::level::{estimated_error, level_within_budget, split_level};
 use crate::lookup::outline::{self, Outline, WeightedEdge};
 use crate::lookup::quad::{DEGENERATE_AREA, Footprint, Kind, Quad};
+use crate::lookup::shared_sides::{SharedSides, Side};
 use crate::lookup::wrap::Wrap;
 use crate::polygon::{MAX_CLIPPED, Poly, Pt, Rect, crossing, signed_area};
 use crate::texture::Texture;
@@ -382,6 +385,7 @@ pub(crate) fn filter_projective(
     texture: &Texture,
     delta: f64,
     options: &FilterOptions,
+    mut shared: Option<&mut SharedSides>,
 ) -> Option<Filtered> {
     if fp.kind != Kind::Area {
         return None;
@@ -420,14 +424,22 @@ pub(crate) fn filter_projective(
             let e2 = band_error(ratio.sqrt());
             let two_delta = (delta - e2).max((1.0 - WEIGHT_SHARE) * delta);
             let bounds = [lo, (lo * hi).sqrt(), hi];
-            if let Some(mut out) = banded_outline(fp, &hm, &bounds, texture, two_delta, options) {
+            if let Some(mut out) = banded_outline(
+                fp,
+                &hm,
+                &bounds,
+                texture,
+                two_delta,
+                options,
+                shared.as_deref_mut(),
+            ) {
                 out.weight_cells = 2;
                 out.weight_error = e2;
                 return Some(out);
             }
         }
         // one band: the quad itself
-        let mut out = filter_normalised(fp, texture, cell_delta, &uniform);
+        let mut out = filter_normalised_with(fp, texture, cell_delta, &uniform, shared);
         out.weighting = Weighting::Projective;
         out.weight_cells = 1;
         out.weight_error = e;
@@ -446,7 +458,7 @@ pub(crate) fn filter_projective(
     let bounds = &*bounds;
     // one pass for all bands where the texture and options allow it, the
     // bands one by one everywhere else
-    let mut out = banded_outline(fp, &hm, bounds, texture, cell_delta, options)
+    let mut out = banded_outline(fp, &hm, bounds, texture, cell_delta, options, shared)
         .or_else(|| banded_descent(fp, &hm, bounds, texture, cell_delta, options))
         .or_else(|| bands_one_by_one(fp, &hm, bounds, texture, cell_delta, options))?;
     out.weight_cells = n;
@@ -621,12 +633,20 @@ fn band_edges(hm: &Homography, bounds: &[f64], edges: &mut BandEdges) -> Option<
             };
             let (a, c) = (hm.map(p), hm.map(q));
             let (a, b) = if flip { (c, a) } else { (a, c) };
+            // pieces of the pixel's sides `b c` (x = 1) and `d a` (x = 0):
+            // the cuts put their points exactly on them
+            let side = match (p[0], q[0]) {
+                (1.0, 1.0) => Side::Right(i as u8),
+                (0.0, 0.0) => Side::Left(i as u8),
+                _ => Side::Inner,
+            };
             edges
                 .try_push(WeightedEdge {
                     a,
                     b,
                     w: weight,
                     split: None,
+                    side,
                 })
                 .ok()?;
         }
@@ -696,12 +716,18 @@ fn two_band_edges(hm: &Homography, c: f64, edges: &mut BandEdges) -> Option<()> 
     }
     // the integrator wants counter-clockwise outlines in the texture plane
     let flip = plane[0] + plane[1] < 0.0;
-    for (a, b, x, bp) in sides {
+    for (k, (a, b, x, bp)) in sides.into_iter().enumerate() {
         let e = WeightedEdge {
             a,
             b,
             w: w[bp],
             split: x.map(|x| (x, w[1 - bp])),
+            // the square's sides in order: `a b`, `b c`, `c d`, `d a`
+            side: match k {
+                1 => Side::Right(0),
+                3 => Side::Left(0),
+                _ => Side::Inner,
+            },
         };
         edges.push(if flip { e.reversed() } else { e });
     }
@@ -710,6 +736,7 @@ fn two_band_edges(hm: &Homography, c: f64, edges: &mut BandEdges) -> Option<()> 
         b: x2,
         w: w[0] - w[1],
         split: None,
+        side: Side::Inner,
     };
     edges.push(if flip { line.reversed() } else { line });
     Some(())
@@ -767,6 +794,7 @@ fn banded_outline(
     texture: &Texture,
     delta: f64,
     options: &FilterOptions,
+    shared: Option<&mut SharedSides>,
 ) -> Option<Filtered> {
     let tables = texture.prefix_tables()?;
     if options.mode != Mode::Adaptive
@@ -822,6 +850,7 @@ fn banded_outline(
         &edges,
         &fp.bbox,
         options.wrap,
+        shared,
         &mut line,
     );
     let ch = usize::from(tree.channels());
@@ -942,8 +971,16 @@ fn banded_descent(
         weighting: Weighting::Uniform,
         ..*options
     };
-    let (sum, covered) =
-        adaptive::integrate(fp, texture, k, &uniform, false, Some(&bands), &mut out);
+    let (sum, covered) = adaptive::integrate(
+        fp,
+        texture,
+        k,
+        &uniform,
+        false,
+        Some(&bands),
+        None,
+        &mut out,
+    );
     if !(covered > 0.0 && (covered - bands.total).abs() <= 1e-9 * bands.total) {
         return None;
     }
@@ -1163,7 +1200,7 @@ mod tests {
                         .map(|k| lo * (hi / lo).powf(f64::from(k) / f64::from(n)))
                         .collect();
                     let o = FilterOptions::default();
-                    let Some(a) = banded_outline(&fp, &hm, &bounds, &t, delta, &o) else {
+                    let Some(a) = banded_outline(&fp, &hm, &bounds, &t, delta, &o, None) else {
                         continue;
                     };
                     let d = FilterOptions {
@@ -1236,6 +1273,7 @@ mod tests {
                                     edges,
                                     &fp.bbox,
                                     [Wrap::Repeat; 2],
+                                    None,
                                     &mut acc,
                                 );
                                 acc.sum[0]

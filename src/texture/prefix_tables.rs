@@ -473,11 +473,21 @@ pub(crate) struct Level {
 /// Prefix tables for levels `0..=finest` of one tree. Immutable, shared.
 #[derive(Clone, Debug)]
 pub struct PrefixTables {
+    /// Unique among the process's tables: what
+    /// [`crate::lookup::shared_sides`] keys a recorded side by (a clone
+    /// keeps it: the same values).
+    pub(crate) uid: u64,
     pub(crate) channels: usize,
     pub(crate) levels: Vec<Level>,
     /// The tabled levels' means in the dense layout's flat arrays, for a
     /// record-layout tree (a dense tree's own are read instead).
     own: Option<Storage>,
+}
+
+/// A fresh [`PrefixTables::uid`].
+fn next_uid() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 /// Levels whose uniform share (see [`uniform_shares`]) reaches this get no
@@ -657,6 +667,7 @@ impl PrefixTables {
             })
             .collect();
         Some(PrefixTables {
+            uid: next_uid(),
             channels: ch,
             levels,
             own,
@@ -805,6 +816,7 @@ impl PrefixTables {
             _ => return Err("table means section present exactly with the record layout".into()),
         }
         Ok(PrefixTables {
+            uid: next_uid(),
             channels: ch,
             levels,
             own,
