@@ -352,6 +352,7 @@ unsafe fn render_options(
         dome_samples: d.dome_samples,
         weighting,
         split_curved: d.split_curved && o.no_curvature_split == 0,
+        shared_sides: d.shared_sides,
         budget: if o.budget == 0 {
             DEFAULT_RENDER_BUDGET
         } else {

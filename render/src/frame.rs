@@ -57,8 +57,9 @@ use crate::scene::{Scene, Shape, TextureRef};
 use crate::surfaces::{Coverage, Emission, Layer, Surface, load_surfaces, straight_rgb};
 use crate::textures::{Tex, load_textures};
 use crate::trace::{Hit, Tracer};
+use fragtex::SharedSides;
 use fragtex::Texture;
-use fragtex::lookup::filter::{FilterOptions, filter_footprint};
+use fragtex::lookup::filter::{FilterOptions, filter_footprint, filter_footprint_shared};
 use fragtex::lookup::weighting::Weighting;
 use fragtex::lookup::wrap::Wrap;
 use fragtex::yardstick::mip::Mip;
@@ -193,6 +194,13 @@ pub struct RenderOptions {
     /// `max_depth`. Projective weighting only: the uniform weighting is the
     /// method's one-quad model as published. Default true.
     pub split_curved: bool,
+    /// A whole pixel's quad takes its side `d a` from its left neighbour's
+    /// lookup, which integrated it as its side `b c`
+    /// ([`fragtex::lookup::shared_sides`]): the same colours to f64
+    /// rounding for about half the outline's steps on anisotropic
+    /// footprints. Default true; false looks every quad up alone (the
+    /// side-by-side measure).
+    pub shared_sides: bool,
 }
 
 impl Default for RenderOptions {
@@ -211,6 +219,7 @@ impl Default for RenderOptions {
             dome_samples: DEFAULT_DOME_SAMPLES,
             weighting: Weighting::Projective,
             split_curved: true,
+            shared_sides: true,
         }
     }
 }
@@ -317,12 +326,17 @@ pub struct Stats {
     /// Lookups that `filter_footprint` refused (non-finite quads), answered
     /// by a point sample instead.
     pub lookup_fallbacks: u64,
+    /// Side pieces a pixel's lookup took from its left neighbour's
+    /// instead of integrating them ([`RenderOptions::shared_sides`]).
+    pub shared_side_pieces: u64,
     pub triangles: usize,
     pub effects: Effects,
     pub warnings: Vec<String>,
 }
 
-#[derive(Clone, Copy, Debug, Default)]
+/// A row's tallies, and its lookups' shared sides (a row of pixels is
+/// one thread's, left to right).
+#[derive(Clone, Debug, Default)]
 pub(crate) struct Counts {
     pub subdivision: u64,
     pub sample: u64,
@@ -335,6 +349,10 @@ pub(crate) struct Counts {
     pub curved: u64,
     pub probe: u64,
     pub fallbacks: u64,
+    /// Pieces the row's lookups took from [`Counts::sides`].
+    pub shared_pieces: u64,
+    /// The last whole-pixel lookups' sides `b c`, for the next pixel.
+    pub sides: SharedSides,
 }
 
 impl Counts {
@@ -350,6 +368,7 @@ impl Counts {
         self.curved += o.curved;
         self.probe += o.probe;
         self.fallbacks += o.fallbacks;
+        self.shared_pieces += o.shared_pieces;
         self
     }
 }
@@ -588,6 +607,7 @@ pub fn render(
                 if let Some(p) = progress {
                     p();
                 }
+                c.shared_pieces = c.sides.reused_pieces();
                 (row, c)
             })
             .collect();
@@ -621,6 +641,7 @@ pub fn render(
     stats.pixels_subdivided = counts.subdivided;
     stats.pixels_curved = counts.curved;
     stats.lookup_fallbacks = counts.fallbacks;
+    stats.shared_side_pieces = counts.shared_pieces;
     stats.time_s.total = t0.elapsed().as_secs_f64();
     Ok((
         Image {
@@ -777,7 +798,13 @@ impl Ctx<'_> {
                     weighting,
                     ..FilterOptions::default()
                 };
-                match filter_footprint(q, tree, self.opts.delta, &o) {
+                // a whole pixel shares its sides with its row neighbours
+                let f = if depth == 0 && self.opts.shared_sides {
+                    filter_footprint_shared(q, tree, self.opts.delta, &o, &mut c.sides)
+                } else {
+                    filter_footprint(q, tree, self.opts.delta, &o)
+                };
+                match f {
                     Ok(f) => {
                         c.fragments += u64::from(f.fragments);
                         f.colour.map(f64::from)

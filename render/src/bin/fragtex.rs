@@ -100,6 +100,11 @@ enum Cmd {
         /// where it misplaces more than delta of its area.
         #[arg(long)]
         no_curvature_split: bool,
+        /// Look every pixel's quad up alone: no side shared with the left
+        /// neighbour's lookup (the same colours to rounding, slower; for
+        /// side-by-side timing).
+        #[arg(long)]
+        no_shared_sides: bool,
         /// filter_footprint work budget per pixel quad (see the library docs).
         #[arg(long, default_value_t = fragtex_render::frame::DEFAULT_RENDER_BUDGET)]
         budget: u32,
@@ -380,6 +385,7 @@ fn run(cli: Cli) -> Result<(), String> {
             weighting,
             camera,
             no_curvature_split,
+            no_shared_sides,
             light_samples,
             dome_samples,
             region,
@@ -438,6 +444,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     fragtex::Weighting::Projective
                 },
                 split_curved: !no_curvature_split,
+                shared_sides: !no_shared_sides,
             };
             let rows = opts.region.map_or(h, |r| r[3].saturating_sub(r[1]));
             let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {

@@ -34,8 +34,9 @@ use std::time::Instant;
 use crate::camera::Camera;
 use crate::frame::{Filter, Image, RenderOptions, Stats, render};
 use crate::scene::Scene;
+use fragtex::SharedSides;
 use fragtex::Weighting;
-use fragtex::lookup::filter::{FilterOptions, filter_footprint};
+use fragtex::lookup::filter::{FilterOptions, filter_footprint_shared};
 use fragtex::texture::colour::ColourSpace;
 use metrics::Bands;
 use textures::StudyTexture;
@@ -1095,10 +1096,12 @@ fn horizon_lookups(cam: &Camera, tree: &fragtex::Texture, delta: f64) -> Result<
         if row.len() != (w + 1) as usize || row_prev.len() != (w + 1) as usize {
             return Err("horizon corner rays missed the plane".into());
         }
+        // the renderer's way: a row's pixels share their sides
+        let mut sides = SharedSides::new();
         for i in 0..w as usize {
             let q = [row_prev[i], row_prev[i + 1], row[i + 1], row[i]];
             acc += f64::from(
-                filter_footprint(&q, tree, delta, &opts)
+                filter_footprint_shared(&q, tree, delta, &opts, &mut sides)
                     .map_err(|e| e.to_string())?
                     .colour[0],
             );
