@@ -1482,6 +1482,42 @@ FragtexStatus fragtex_filter_batch(const FragtexTree *tree,
                                    FragtexFilterStats *out_stats);
 
 /**
+ * Filter a row of `count` pixels from its corners, as a corner-ray
+ * renderer traces them: `top` holds the `count + 1` corners along the
+ * pixels' upper edge (`s, t` pairs, left to right), `bottom` the
+ * `count + 1` along the lower edge; pixel `i` is the quad
+ * `top[i], top[i + 1], bottom[i + 1], bottom[i]`. Each result is what
+ * `fragtex_filter_footprint` gives for that quad, to f64 rounding (in
+ * this library's tests, the same f32 colours): neighbouring pixels share
+ * a side, and its outline integral is computed once, which saves about
+ * half the work of anisotropic footprints (perspective towards a
+ * horizon).
+ *
+ * - `out_rgba`: `4 * count` floats, as for `fragtex_filter_batch`;
+ * - `out_stats`: NULL, or `count` stats structs as for
+ *   `fragtex_filter_batch`.
+ *
+ * Every pixel is filtered even if some fail; a failed pixel's colour is
+ * 0. Returns `FRAGTEX_OK` when all succeeded, else the status of the
+ * first failure (its index is in the last-error message). `count` 0 is a
+ * no-op. Thread-safe like `fragtex_filter_footprint`: rows may be
+ * filtered on many threads at once.
+ *
+ * # Safety
+ * `top` and `bottom` NULL or `2 * (count + 1)` readable doubles each;
+ * `out_rgba` NULL or `4 * count` writable floats; `out_stats` NULL or
+ * valid for `count` elements of its stride.
+ */
+FragtexStatus fragtex_filter_row(const FragtexTree *tree,
+                                 size_t count,
+                                 const double *top,
+                                 const double *bottom,
+                                 float delta,
+                                 const FragtexFilterOptions *options,
+                                 float *out_rgba,
+                                 FragtexFilterStats *out_stats);
+
+/**
  * Open a packed tree file (`.ftree`, written by `fragtex pack` or
  * `fragtex_tree_save_packed`) in place: the file is memory-mapped read-only
  * and validated (header and section checksums, the tree's structure and

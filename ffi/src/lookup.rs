@@ -1,7 +1,10 @@
 //! Lookups through the C ABI: a footprint quad (or OpenImageIO-style
 //! derivatives) and a tree in, the integral colour and what it cost out.
 
-use fragtex_core::{Family, FilterOptions, Filtered, Kind, Texture, Weighting, filter_footprint};
+use fragtex_core::{
+    Family, FilterOptions, Filtered, Kind, SharedSides, Texture, Weighting, filter_footprint,
+    filter_footprint_shared,
+};
 
 use crate::convert;
 use crate::error::{Fail, FragtexStatus};
@@ -253,6 +256,16 @@ impl Lookup<'_> {
             self.texture,
             self.delta,
             &self.options,
+        )?)
+    }
+
+    fn run_shared(&self, quad: &[[f64; 2]; 4], shared: &mut SharedSides) -> Result<Filtered, Fail> {
+        Ok(filter_footprint_shared(
+            quad,
+            self.texture,
+            self.delta,
+            &self.options,
+            shared,
         )?)
     }
 
@@ -530,17 +543,62 @@ pub unsafe extern "C" fn fragtex_filter_batch(
         // SAFETY: non-NULL, aligned, `count` quads readable per the contract,
         // total size checked to fit isize.
         let qs = unsafe { std::slice::from_raw_parts(quads.cast::<[f64; 8]>(), count) };
-        // SAFETY: as above for `count` RGBA outputs (half the size of qs).
-        let outs = unsafe { std::slice::from_raw_parts_mut(out_rgba.cast::<[f32; 4]>(), count) };
+        let quad = |i: usize| {
+            let q = &qs[i];
+            [[q[0], q[1]], [q[2], q[3]], [q[4], q[5]], [q[6], q[7]]]
+        };
+        let lookups = Lookups {
+            tree,
+            delta,
+            options,
+            count,
+        };
+        // SAFETY: `out_rgba` checked, `count` RGBA outputs half the size of
+        // `qs`; the rest forwarded.
+        unsafe { lookups.each(quad, None, out_rgba, out_stats) }
+    })
+}
+
+/// `count` lookups of one tree, for [`Lookups::each`].
+struct Lookups {
+    tree: *const FragtexTree,
+    delta: f32,
+    options: *const FragtexFilterOptions,
+    count: usize,
+}
+
+impl Lookups {
+    /// Filter quads `quad(0..count)` into `out_rgba` (zeroed first) and
+    /// `out_stats`, each failure leaving its colour 0; with `shared`, a
+    /// row's pixels left to right.
+    ///
+    /// # Safety
+    /// `out_rgba` non-NULL, aligned and valid for `4 * count` floats, the
+    /// size checked to fit `isize`; `tree`, `options` and `out_stats` as
+    /// for `fragtex_filter_batch`.
+    unsafe fn each(
+        &self,
+        quad: impl Fn(usize) -> [[f64; 2]; 4],
+        mut shared: Option<&mut SharedSides>,
+        out_rgba: *mut f32,
+        out_stats: *mut FragtexFilterStats,
+    ) -> Result<(), Fail> {
+        // SAFETY: per the contract above.
+        let outs =
+            unsafe { std::slice::from_raw_parts_mut(out_rgba.cast::<[f32; 4]>(), self.count) };
         outs.fill([0.0; 4]);
         // SAFETY: forwarded contract.
         let stride = unsafe { stats_size(out_stats)? };
         // SAFETY: forwarded contract.
-        let lookup = unsafe { begin_lookup(tree, delta, options)? };
+        let lookup = unsafe { begin_lookup(self.tree, self.delta, self.options)? };
         let mut first_fail: Option<Fail> = None;
-        for (i, (q, out)) in qs.iter().zip(outs.iter_mut()).enumerate() {
-            let corners = [[q[0], q[1]], [q[2], q[3]], [q[4], q[5]], [q[6], q[7]]];
-            match lookup.run(&corners) {
+        for (i, out) in outs.iter_mut().enumerate() {
+            let corners = quad(i);
+            let f = match shared.as_deref_mut() {
+                Some(s) => lookup.run_shared(&corners, s),
+                None => lookup.run(&corners),
+            };
+            match f {
                 Ok(f) => {
                     *out = lookup.rgba(&f);
                     if let Some(size) = stride {
@@ -568,6 +626,85 @@ pub unsafe extern "C" fn fragtex_filter_batch(
             None => Ok(()),
             Some(e) => Err(e),
         }
+    }
+}
+
+/// Filter a row of `count` pixels from its corners, as a corner-ray
+/// renderer traces them: `top` holds the `count + 1` corners along the
+/// pixels' upper edge (`s, t` pairs, left to right), `bottom` the
+/// `count + 1` along the lower edge; pixel `i` is the quad
+/// `top[i], top[i + 1], bottom[i + 1], bottom[i]`. Each result is what
+/// `fragtex_filter_footprint` gives for that quad, to f64 rounding (in
+/// this library's tests, the same f32 colours): neighbouring pixels share
+/// a side, and its outline integral is computed once, which saves about
+/// half the work of anisotropic footprints (perspective towards a
+/// horizon).
+///
+/// - `out_rgba`: `4 * count` floats, as for `fragtex_filter_batch`;
+/// - `out_stats`: NULL, or `count` stats structs as for
+///   `fragtex_filter_batch`.
+///
+/// Every pixel is filtered even if some fail; a failed pixel's colour is
+/// 0. Returns `FRAGTEX_OK` when all succeeded, else the status of the
+/// first failure (its index is in the last-error message). `count` 0 is a
+/// no-op. Thread-safe like `fragtex_filter_footprint`: rows may be
+/// filtered on many threads at once.
+///
+/// # Safety
+/// `top` and `bottom` NULL or `2 * (count + 1)` readable doubles each;
+/// `out_rgba` NULL or `4 * count` writable floats; `out_stats` NULL or
+/// valid for `count` elements of its stride.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fragtex_filter_row(
+    tree: *const FragtexTree,
+    count: usize,
+    top: *const f64,
+    bottom: *const f64,
+    delta: f32,
+    options: *const FragtexFilterOptions,
+    out_rgba: *mut f32,
+    out_stats: *mut FragtexFilterStats,
+) -> FragtexStatus {
+    guard(|| {
+        if count == 0 {
+            return Ok(());
+        }
+        for (p, name) in [(top, "top"), (bottom, "bottom")] {
+            if p.is_null() {
+                return Err(null(name));
+            }
+            check_aligned(p, name)?;
+        }
+        if out_rgba.is_null() {
+            return Err(null("out_rgba"));
+        }
+        check_aligned(out_rgba, "out_rgba")?;
+        let corners = count.checked_add(1).filter(|n| {
+            n.checked_mul(size_of::<[f64; 2]>())
+                .is_some_and(|b| b <= isize::MAX as usize)
+        });
+        let Some(corners) = corners else {
+            return Err(Fail::bad_size(format!("count {count} too large")));
+        };
+        // SAFETY: non-NULL, aligned, `count + 1` corners readable per the
+        // contract, total size checked to fit isize.
+        let (top, bottom) = unsafe {
+            (
+                std::slice::from_raw_parts(top.cast::<[f64; 2]>(), corners),
+                std::slice::from_raw_parts(bottom.cast::<[f64; 2]>(), corners),
+            )
+        };
+        let quad = |i: usize| [top[i], top[i + 1], bottom[i + 1], bottom[i]];
+        let lookups = Lookups {
+            tree,
+            delta,
+            options,
+            count,
+        };
+        let mut shared = SharedSides::new();
+        // SAFETY: `out_rgba` checked, `count` RGBA outputs the size of
+        // `count` corners; the rest forwarded.
+        unsafe { lookups.each(quad, Some(&mut shared), out_rgba, out_stats) }
     })
 }
 

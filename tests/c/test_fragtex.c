@@ -354,6 +354,76 @@ static void test_batch(void) {
     fragtex_tree_free(tree);
 }
 
+/* A row of pixels from its corners: a perspective grid (rows of corners
+ * at growing depth), each pixel's colour what fragtex_filter_footprint
+ * gives for its quad, for fewer outline steps (the shared sides); bad
+ * arguments refused, a bad corner failing only its two pixels. */
+static float zone64(uint32_t x, uint32_t y) {
+    return 0.5f + 0.5f * (float)cos(0.05 * (double)(x * x + y * y));
+}
+
+static void test_row(void) {
+    FragtexTree *tree = grey_tree(64, 64, zone64);
+    enum { N = 24 };
+    double top[2 * (N + 1)], bottom[2 * (N + 1)], q[8];
+    float out[4 * N];
+    FragtexFilterStats st[N];
+    FragtexFilterOptions o;
+    unsigned long steps_row = 0, steps_alone = 0;
+    int i, k, w;
+    for (w = 0; w < 2; w++) {
+        CHECK_STATUS(fragtex_filter_options_default(&o), FRAGTEX_OK);
+        o.weighting = w ? FRAGTEX_WEIGHTING_PROJECTIVE : FRAGTEX_WEIGHTING_UNIFORM;
+        for (i = 0; i <= N; i++) {
+            /* screen x = i - N/2 on rows y = 3 and 4 below the horizon, the
+             * plane's (u, v) rotated by 0.5 rad in the texture (the long
+             * sides then cross many texel rows and columns) */
+            double x = (double)i - N / 2.0, c = cos(0.5), sn = sin(0.5);
+            double u0 = 0.004 * x * 40.0 / 3.0, v0 = 0.004 * 1600.0 / 9.0;
+            double u1 = 0.004 * x * 40.0 / 4.0, v1 = 0.004 * 1600.0 / 16.0;
+            top[2 * i] = 0.31 + c * u0 - sn * v0;
+            top[2 * i + 1] = 0.17 + sn * u0 + c * v0;
+            bottom[2 * i] = 0.31 + c * u1 - sn * v1;
+            bottom[2 * i + 1] = 0.17 + sn * u1 + c * v1;
+        }
+        memset(st, 0, sizeof st);
+        st[0].struct_size = sizeof st[0];
+        CHECK_STATUS(fragtex_filter_row(tree, N, top, bottom, 0.05f, &o, out, st), FRAGTEX_OK);
+        for (i = 0; i < N; i++) {
+            float one[4];
+            FragtexFilterStats s1;
+            memset(&s1, 0, sizeof s1);
+            s1.struct_size = sizeof s1;
+            q[0] = top[2 * i]; q[1] = top[2 * i + 1];
+            q[2] = top[2 * i + 2]; q[3] = top[2 * i + 3];
+            q[4] = bottom[2 * i + 2]; q[5] = bottom[2 * i + 3];
+            q[6] = bottom[2 * i]; q[7] = bottom[2 * i + 1];
+            CHECK_STATUS(fragtex_filter_footprint(tree, q, 0.05f, &o, one, &s1), FRAGTEX_OK);
+            for (k = 0; k < 4; k++) CHECK_NEAR(out[4 * i + k], one[k], 4e-7 * fabs(one[k]) + 1e-9);
+            steps_row += st[i].outline_steps;
+            steps_alone += s1.outline_steps;
+            if (getenv("DBG")) fprintf(stderr, "w %d i %d: %u %u cells %u fam %u lvl %d\n", w, i, (unsigned)st[i].outline_steps, (unsigned)s1.outline_steps, (unsigned)s1.weight_cells, (unsigned)s1.family, s1.traversal_level);
+        }
+    }
+    CHECK(steps_alone > 0);
+    CHECK(steps_row * 10 < steps_alone * 8); /* the shared sides saved steps */
+    if (steps_row * 10 >= steps_alone * 8)
+        fprintf(stderr, "outline steps: %lu in rows, %lu alone\n", steps_row, steps_alone);
+    /* a bad corner: its two pixels fail (colour 0), the others are filtered */
+    top[2 * 5] = (double)NAN;
+    CHECK_STATUS(fragtex_filter_row(tree, N, top, bottom, 0.05f, NULL, out, NULL), FRAGTEX_ERR_NON_FINITE);
+    CHECK(strstr(fragtex_last_error(), "quad 4") != NULL);
+    CHECK(out[4 * 4] == 0.0f && out[4 * 5] == 0.0f);
+    CHECK(out[4 * 3] > 0.0f && out[4 * 6] > 0.0f);
+    CHECK_STATUS(fragtex_filter_row(tree, N, NULL, bottom, 0.05f, NULL, out, NULL), FRAGTEX_ERR_NULL_POINTER);
+    CHECK_STATUS(fragtex_filter_row(tree, N, top, NULL, 0.05f, NULL, out, NULL), FRAGTEX_ERR_NULL_POINTER);
+    CHECK_STATUS(fragtex_filter_row(tree, N, top, bottom, 0.05f, NULL, NULL, NULL), FRAGTEX_ERR_NULL_POINTER);
+    CHECK_STATUS(fragtex_filter_row(NULL, N, top, bottom, 0.05f, NULL, out, NULL), FRAGTEX_ERR_NULL_POINTER);
+    CHECK_STATUS(fragtex_filter_row(tree, 0, NULL, NULL, 0.05f, NULL, NULL, NULL), FRAGTEX_OK);
+    CHECK_STATUS(fragtex_filter_row(tree, (size_t)-1, top, bottom, 0.05f, NULL, out, NULL), FRAGTEX_ERR_BAD_SIZE);
+    fragtex_tree_free(tree);
+}
+
 static void test_files(void) {
     char path[4096];
     FragtexTree *tree = (FragtexTree *)1;
@@ -563,6 +633,7 @@ int main(int argc, char **argv) {
     test_wrap();
     test_derivatives();
     test_batch();
+    test_row();
     test_files();
     test_errors();
     return check_report();
