@@ -402,7 +402,6 @@ static void test_row(void) {
             for (k = 0; k < 4; k++) CHECK_NEAR(out[4 * i + k], one[k], 4e-7 * fabs(one[k]) + 1e-9);
             steps_row += st[i].outline_steps;
             steps_alone += s1.outline_steps;
-            if (getenv("DBG")) fprintf(stderr, "w %d i %d: %u %u cells %u fam %u lvl %d\n", w, i, (unsigned)st[i].outline_steps, (unsigned)s1.outline_steps, (unsigned)s1.weight_cells, (unsigned)s1.family, s1.traversal_level);
         }
     }
     CHECK(steps_alone > 0);
