@@ -251,6 +251,12 @@ pub struct Phases {
 pub struct Rays {
     /// The shared `(w+1) x (h+1)` grid.
     pub corner: u64,
+    /// Rays a region right of the frame's left edge traces for the pixel
+    /// column left of it (its corners, and any rays those pixels need):
+    /// they hand the region's first pixels their shared sides
+    /// ([`RenderOptions::shared_sides`]), so a tile is the whole frame's
+    /// pixels bit for bit. 0 for a whole frame.
+    pub region_edge: u64,
     /// Extra corner and centre rays of subdivided pixels (the centre ray
     /// of a part split for curvature is counted under `probe`).
     pub subdivision: u64,
@@ -351,6 +357,8 @@ pub(crate) struct Counts {
     pub fallbacks: u64,
     /// Pieces the row's lookups took from [`Counts::sides`].
     pub shared_pieces: u64,
+    /// [`Rays::region_edge`]'s rays of the row's warm-up pixel.
+    pub edge_rays: u64,
     /// The last whole-pixel lookups' sides `b c`, for the next pixel.
     pub sides: SharedSides,
 }
@@ -369,6 +377,7 @@ impl Counts {
         self.probe += o.probe;
         self.fallbacks += o.fallbacks;
         self.shared_pieces += o.shared_pieces;
+        self.edge_rays += o.edge_rays;
         self
     }
 }
@@ -573,12 +582,56 @@ pub fn render(
             } else {
                 (Vec::new(), Counts::default(), 0)
             };
+        // A region's first pixel of a row shares its side `d a` with the
+        // pixel left of the region, as in the whole frame: that pixel is
+        // rendered first, for its side `b c` alone (its corners traced, its
+        // colour and tallies dropped), so a tiled render is the whole
+        // frame's bit for bit.
+        let warm = x0 > 0 && opts.shared_sides && opts.filter == Filter::Fragment;
+        let left: Vec<Sample> = if warm {
+            (0..=h)
+                .into_par_iter()
+                .map(|j| {
+                    let x = f64::from(x0 - 1);
+                    ctx.trace(
+                        x,
+                        f64::from(y0 + j),
+                        Kind::Corner,
+                        0,
+                        &mut Counts::default(),
+                    )
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         let tc = tc0.elapsed().as_secs_f64();
         let tp0 = Instant::now();
         let rows: Vec<(Vec<[f32; 4]>, Counts)> = (0..h)
             .into_par_iter()
             .map(|j| {
                 let mut c = Counts::default();
+                if warm {
+                    let (j0, j1) = (j as usize, j as usize + 1);
+                    let s = [left[j0], corners[j0][0], corners[j1][0], left[j1]];
+                    let part = Part {
+                        x: f64::from(x0 - 1),
+                        y: f64::from(y0 + j),
+                        size: 1.0,
+                        depth: 0,
+                        layer: 0,
+                        grid: None,
+                    };
+                    let mut scratch = Counts::default();
+                    ctx.area_pixel(s, part, &mut scratch);
+                    c.sides = scratch.sides;
+                    c.edge_rays = scratch.subdivision
+                        + scratch.probe
+                        + scratch.sample
+                        + scratch.shadow
+                        + scratch.continuation
+                        + scratch.ambient;
+                }
                 let row = (0..w)
                     .map(|i| {
                         let (px, py) = (x0 + i, y0 + j);
@@ -617,12 +670,14 @@ pub fn render(
             px.extend(r);
             counts = counts.add(c);
         }
+        counts.edge_rays += left.len() as u64;
         (px, counts, corner_rays, tc, tp0.elapsed().as_secs_f64())
     });
     stats.time_s.corner_rays = tc;
     stats.time_s.pixels = tp;
     stats.rays = Rays {
         corner: corner_rays,
+        region_edge: counts.edge_rays,
         subdivision: counts.subdivision,
         probe: counts.probe,
         sample: counts.sample,

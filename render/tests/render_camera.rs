@@ -90,6 +90,15 @@ fn corner_rays_are_shared() {
     };
     let (crop, st2) = render(&s, &r, None).unwrap();
     assert_eq!(st2.rays.corner, 21 * 21);
+    // and the column left of it, whose pixels hand the region's first ones
+    // their shared sides (a whole frame has none)
+    assert!(st2.rays.region_edge >= 21, "{}", st2.rays.region_edge);
+    assert_eq!(st.rays.region_edge, 0);
+    let alone = RenderOptions {
+        shared_sides: false,
+        ..r.clone()
+    };
+    assert_eq!(render(&s, &alone, None).unwrap().1.rays.region_edge, 0);
     for y in 0..20 {
         for x in 0..20 {
             let a = crop.pixels[y * 20 + x];
@@ -222,4 +231,54 @@ fn point_filter_hits_the_texels_horizon_md_names() {
     assert!(wrong <= 10, "{wrong} of {checked} pixels hit another texel");
     assert!(ambiguous < checked / 100, "{ambiguous} ambiguous pixels");
     eprintln!("point filter: {wrong} wrong, {ambiguous} ambiguous of {checked}");
+}
+
+/// Tiles of the zoneplate horizon (an outline texture, whose lookups share
+/// most sides) at widths that cut pixel rows anywhere are the whole frame's
+/// pixels bit for bit: a region's first pixel of a row takes its shared
+/// side from the pixel left of the region, as in the whole frame. The
+/// shared sides are used (the stats count them), and the frame looked up
+/// pixel by pixel has the same pixels too.
+#[test]
+fn tiles_are_the_frame_with_shared_sides() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/scenes/horizon_zoneplate.usda");
+    let s = fragtex_render::scene::usd::load(&p).expect("horizon_zoneplate.usda loads");
+    let opts = RenderOptions {
+        width: 160,
+        height: 120,
+        threads: Some(2),
+        ..RenderOptions::default()
+    };
+    let (img, st) = render(&s, &opts, None).unwrap();
+    assert!(st.shared_side_pieces > 5000, "{}", st.shared_side_pieces);
+    let alone = RenderOptions {
+        shared_sides: false,
+        ..opts.clone()
+    };
+    let (img1, st1) = render(&s, &alone, None).unwrap();
+    assert_eq!(st1.shared_side_pieces, 0);
+    assert_eq!(img.pixels, img1.pixels);
+    for [x0, x1] in [[0u32, 37], [37, 81], [81, 160]] {
+        for [y0, y1] in [[0u32, 50], [50, 120]] {
+            let r = RenderOptions {
+                region: Some([x0, y0, x1, y1]),
+                ..opts.clone()
+            };
+            let (tile, _) = render(&s, &r, None).unwrap();
+            let w = (x1 - x0) as usize;
+            for y in 0..(y1 - y0) as usize {
+                for x in 0..w {
+                    let (a, b) = (
+                        tile.pixels[y * w + x],
+                        img.pixels[(y + y0 as usize) * 160 + x + x0 as usize],
+                    );
+                    assert_eq!(
+                        a.map(f32::to_bits),
+                        b.map(f32::to_bits),
+                        "tile [{x0}, {x1}) x [{y0}, {y1}) pixel ({x}, {y})"
+                    );
+                }
+            }
+        }
+    }
 }
