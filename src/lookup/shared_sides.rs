@@ -62,7 +62,11 @@
 //! whole-pixel quads from left to right, corners in the order `a b c d`
 //! (`b` right of `a`, `d` below `a`). Any other order, or a quad that
 //! does not share a side with the last one, is still looked up exactly:
-//! nothing matches, and nothing is reused.
+//! nothing matches, and nothing is reused. A host that renders a frame in
+//! tiles and wants each tile to be the frame's pixels bit for bit looks up
+//! the pixel left of a tile's row first (its result dropped), as
+//! `fragtex render` does for a region: the tile's first pixel then takes
+//! its side from the same lookup as in the whole frame.
 
 use crate::lookup::fragment::Family;
 use crate::polygon::Pt;
