@@ -203,9 +203,12 @@ pub fn filter_footprint(
 /// this quad's side `b c` is kept in `shared` for the next
 /// ([`crate::lookup::shared_sides`]). The result is
 /// [`filter_footprint`]'s to f64 rounding, for about half the outline's
-/// steps on anisotropic footprints. Applies where the projective
-/// weighting integrates the bands in one outline pass; elsewhere the
-/// lookup is [`filter_footprint`]'s exactly.
+/// steps on anisotropic footprints. Applies where the outline takes the
+/// quad in one pass on a repeat or mirror wrap (a convex quad under the
+/// uniform weighting, the projective weighting's bands); elsewhere (the
+/// descent, clamp and black wraps, bow-ties) the lookup is
+/// [`filter_footprint`]'s exactly. Tiles: see
+/// [`crate::lookup::shared_sides`], "Use".
 pub fn filter_footprint_shared(
     quad: &Quad,
     texture: &Texture,
