@@ -438,12 +438,8 @@ impl<const CH: usize> Eval<'_, CH> {
             return None;
         }
         // `p` in this edge's direction: from `start` to `end`, sign `dir`
-        let forward = (p.b[0] - p.a[0]) * (b[0] - a[0]) + (p.b[1] - p.a[1]) * dt > 0.0;
-        let (dir, start, end) = if forward {
-            (1.0, p.a, p.b)
-        } else {
-            (-1.0, p.b, p.a)
-        };
+        let dir = p.direction(a, b);
+        let (start, end) = if dir > 0.0 { (p.a, p.b) } else { (p.b, p.a) };
         // both splits strictly inside both pieces (in `t`), or neither
         let inside = |v: f64| {
             let (lo, hi) = (a[1].min(b[1]), a[1].max(b[1]));
@@ -466,11 +462,7 @@ impl<const CH: usize> Eval<'_, CH> {
         if !worth {
             return None;
         }
-        let (mut low, mut high) = ([0.0; CH], [0.0; CH]);
-        for c in 0..CH {
-            low[c] = dir * p.low[c];
-            high[c] = dir * p.high[c];
-        }
+        let (mut low, mut high) = p.values::<CH>(dir);
         // `low` is the part below the split in `t`: the gap at the lower
         // end goes there, the other above it (all in `low` without a split)
         let up = dt > 0.0;
@@ -509,9 +501,7 @@ impl<const CH: usize> Eval<'_, CH> {
         }
         Some((low, high))
     }
-}
 
-impl<const CH: usize> Eval<'_, CH> {
     /// `∫ F dt` along `a -> b` (no split) from a neighbour's recorded
     /// pieces of its side `b c` (none split), which run end to end along
     /// the same line but are cut elsewhere (the pixels' band lines cross
@@ -555,13 +545,9 @@ impl<const CH: usize> Eval<'_, CH> {
             if !(on_line(a, b, p.a) && on_line(a, b, p.b)) {
                 return None;
             }
-            let dir = if (p.b[0] - p.a[0]) * (b[0] - a[0]) + (p.b[1] - p.a[1]) * dt > 0.0 {
-                1.0
-            } else {
-                -1.0
-            };
-            for (v, l) in sum.iter_mut().zip(p.low) {
-                *v += dir * l;
+            let (low, _) = p.values::<CH>(p.direction(a, b));
+            for (v, l) in sum.iter_mut().zip(low) {
+                *v += l;
             }
             covered += phi - plo;
             steps = steps.saturating_add(p.steps);
@@ -739,12 +725,7 @@ impl<'s> Sharing<'s> {
             && let Some(p) = r.pieces.get(k)
         {
             self.taken += 1;
-            let (mut low, mut high) = ([0.0; CH], [0.0; CH]);
-            for c in 0..CH {
-                low[c] = dir * p.low[c];
-                high[c] = dir * p.high[c];
-            }
-            return (low, high);
+            return p.values::<CH>(dir);
         }
         let (a, b, x) = if self.snaps.is_empty() {
             (a, b, x)
@@ -893,13 +874,12 @@ fn integrate_n<const CH: usize>(
         Some(c) if (*p, *q) == (c[3], c[0]) || (*p, *q) == (c[0], c[3]) => Side::Left(0),
         _ => Side::Inner,
     };
+    let own = |p: &Pt| [p[ax[0]] + frac[0], p[ax[1]] + frac[1]];
     let mut sharing = Sharing::start(shared, tables, g, family, &fp.origin, wrap);
-    if let (Some(c), [poly]) = (corners, fp.polys()) {
-        let own = |p: &Pt| [p[ax[0]] + frac[0], p[ax[1]] + frac[1]];
+    if let (Some(_), [poly]) = (corners, fp.polys()) {
         let pts = poly.points();
         sharing.plan((0..pts.len()).filter_map(|k| {
             let (p, q) = (&pts[k], &pts[(k + 1) % pts.len()]);
-            let _ = c;
             matches!(side(p, q), Side::Left(_)).then(|| (own(p), own(q), None))
         }));
     }
@@ -908,7 +888,6 @@ fn integrate_n<const CH: usize>(
         let pts = poly.points();
         let (mut tmin, mut tmax) = (f64::INFINITY, f64::NEG_INFINITY);
         let (mut smin, mut smax) = (f64::INFINITY, f64::NEG_INFINITY);
-        let own = |p: &Pt| [p[ax[0]] + frac[0], p[ax[1]] + frac[1]];
         for (k, p) in pts.iter().enumerate() {
             let q = &pts[(k + 1) % pts.len()];
             let (a, b) = (own(p), own(q));

@@ -115,6 +115,27 @@ pub(crate) struct Piece {
     pub steps: u32,
 }
 
+impl Piece {
+    /// `1` where the piece runs the way of the edge `a -> b` (same line),
+    /// `-1` where it runs against it.
+    #[inline]
+    pub(crate) fn direction(&self, a: Pt, b: Pt) -> f64 {
+        let along =
+            (self.b[0] - self.a[0]) * (b[0] - a[0]) + (self.b[1] - self.a[1]) * (b[1] - a[1]);
+        if along > 0.0 { 1.0 } else { -1.0 }
+    }
+
+    /// `(low, high)` for `CH` channels, taken in direction `dir` (`±1`:
+    /// reversing an edge negates its integral).
+    #[inline]
+    pub(crate) fn values<const CH: usize>(&self, dir: f64) -> ([f64; CH], [f64; CH]) {
+        (
+            std::array::from_fn(|c| dir * self.low[c]),
+            std::array::from_fn(|c| dir * self.high[c]),
+        )
+    }
+}
+
 #[derive(Clone, Debug)]
 pub(crate) struct Record {
     pub key: Key,
@@ -193,10 +214,7 @@ impl SharedSides {
 /// Off it, the recorded piece is another side's.
 #[inline]
 pub(crate) fn on_line(a: Pt, b: Pt, p: Pt) -> bool {
-    let m = [a, b, p]
-        .iter()
-        .fold(0.0f64, |m, q| m.max(q[0].abs()).max(q[1].abs()));
-    let tol = 64.0 * f64::EPSILON * m.max(f64::MIN_POSITIVE);
+    let tol = rounding(&[a, b, p]);
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     // distance from the line, times the edge's length
     let cross = dx * (p[1] - a[1]) - dy * (p[0] - a[0]);
@@ -208,7 +226,16 @@ pub(crate) fn on_line(a: Pt, b: Pt, p: Pt) -> bool {
 /// pixels' local frames and homographies make of one corner hit.
 #[inline]
 pub(crate) fn near(p: Pt, q: Pt) -> bool {
-    let m = p[0].abs().max(p[1].abs()).max(q[0].abs()).max(q[1].abs());
-    let tol = 64.0 * f64::EPSILON * m.max(f64::MIN_POSITIVE);
+    let tol = rounding(&[p, q]);
     (p[0] - q[0]).abs() <= tol && (p[1] - q[1]).abs() <= tol
+}
+
+/// 64 units in the last place of the largest coordinate of `pts`: what
+/// two pixels' local frames and homographies make of one point.
+#[inline]
+fn rounding(pts: &[Pt]) -> f64 {
+    let m = pts
+        .iter()
+        .fold(0.0f64, |m, q| m.max(q[0].abs()).max(q[1].abs()));
+    64.0 * f64::EPSILON * m.max(f64::MIN_POSITIVE)
 }
