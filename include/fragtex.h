@@ -707,9 +707,11 @@ typedef struct {
  * or zero it and set `struct_size = sizeof(FragtexRenderOptions)` (all-zero
  * fields are the defaults). NULL means all defaults: the scene's image
  * size, delta 0.05, the fragment filter, the whole image, all cores.
- * Version 2 appended `no_curvature_split`; a caller compiled against
- * version 1 (`struct_size` = `offsetof(FragtexRenderOptions,
- * no_curvature_split)`) gets its default.
+ * Version 2 appended `no_curvature_split`, version 3 `no_shared_sides`; a
+ * caller compiled against an older version (`struct_size` =
+ * `offsetof(FragtexRenderOptions, no_curvature_split)` for version 1,
+ * `offsetof(FragtexRenderOptions, no_shared_sides)` for version 2) gets
+ * the defaults of the fields it lacks.
  */
 typedef struct {
   /**
@@ -778,6 +780,16 @@ typedef struct {
    * left in. Anything else is refused.
    */
   uint32_t no_curvature_split;
+  /**
+   * 0 = a row's pixels share the side between them (the renderer's
+   * default: the outline integral of pixel `i`'s side `b c` is pixel
+   * `i + 1`'s side `d a`, computed once; the same colours to f64
+   * rounding, and a region the whole frame's pixels bit for bit). 1 =
+   * every lookup integrates all its sides (`fragtex render
+   * --no-shared-sides`): for side-by-side timing. Anything else is
+   * refused.
+   */
+  uint32_t no_shared_sides;
 } FragtexRenderOptions;
 #endif
 
@@ -787,10 +799,12 @@ typedef struct {
  * sizeof(FragtexRenderStats)` before the call; the library fills the rest
  * (and leaves `struct_size`). Times are wall-clock seconds. Version 2
  * appended the fields from `rays_continuation` on (the effects that ran),
- * version 3 those from `rays_probe` on (the curvature split's work); a
+ * version 3 those from `rays_probe` on (the curvature split's work),
+ * version 4 those from `rays_region_edge` on (the shared sides' work); a
  * caller compiled against an older version (`struct_size` =
  * `offsetof(FragtexRenderStats, rays_continuation)` for version 1,
- * `offsetof(FragtexRenderStats, rays_probe)` for version 2) gets its
+ * `offsetof(FragtexRenderStats, rays_probe)` for version 2,
+ * `offsetof(FragtexRenderStats, rays_region_edge)` for version 3) gets its
  * version's fields and nothing is written past its struct.
  */
 typedef struct {
@@ -962,6 +976,17 @@ typedef struct {
    * too).
    */
   uint64_t pixels_split_for_curvature;
+  /**
+   * Corner rays of the pixel column left of a region (x0 > 0) traced so
+   * that the region's first pixels share their side `d a` as in the
+   * whole frame; their colours are dropped. Not in `rays_corner`.
+   */
+  uint64_t rays_region_edge;
+  /**
+   * Outline pieces of pixel sides taken from the left neighbour's
+   * lookup instead of integrated (0 with `no_shared_sides`).
+   */
+  uint64_t shared_side_pieces;
 } FragtexRenderStats;
 #endif
 

@@ -44,9 +44,11 @@ pub enum FragtexRenderFilter {
 /// or zero it and set `struct_size = sizeof(FragtexRenderOptions)` (all-zero
 /// fields are the defaults). NULL means all defaults: the scene's image
 /// size, delta 0.05, the fragment filter, the whole image, all cores.
-/// Version 2 appended `no_curvature_split`; a caller compiled against
-/// version 1 (`struct_size` = `offsetof(FragtexRenderOptions,
-/// no_curvature_split)`) gets its default.
+/// Version 2 appended `no_curvature_split`, version 3 `no_shared_sides`; a
+/// caller compiled against an older version (`struct_size` =
+/// `offsetof(FragtexRenderOptions, no_curvature_split)` for version 1,
+/// `offsetof(FragtexRenderOptions, no_shared_sides)` for version 2) gets
+/// the defaults of the fields it lacks.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FragtexRenderOptions {
@@ -94,6 +96,15 @@ pub struct FragtexRenderOptions {
     /// (`fragtex render --no-curvature-split`): faster, the quad's error
     /// left in. Anything else is refused.
     pub no_curvature_split: u32,
+    // ---- version 3 ----
+    /// 0 = a row's pixels share the side between them (the renderer's
+    /// default: the outline integral of pixel `i`'s side `b c` is pixel
+    /// `i + 1`'s side `d a`, computed once; the same colours to f64
+    /// rounding, and a region the whole frame's pixels bit for bit). 1 =
+    /// every lookup integrates all its sides (`fragtex render
+    /// --no-shared-sides`): for side-by-side timing. Anything else is
+    /// refused.
+    pub no_shared_sides: u32,
 }
 
 /// `sizeof(FragtexRenderOptions)` of version 1 (up to `weighting`): the
@@ -105,10 +116,12 @@ pub const RENDER_OPTIONS_V1_SIZE: usize =
 /// sizeof(FragtexRenderStats)` before the call; the library fills the rest
 /// (and leaves `struct_size`). Times are wall-clock seconds. Version 2
 /// appended the fields from `rays_continuation` on (the effects that ran),
-/// version 3 those from `rays_probe` on (the curvature split's work); a
+/// version 3 those from `rays_probe` on (the curvature split's work),
+/// version 4 those from `rays_region_edge` on (the shared sides' work); a
 /// caller compiled against an older version (`struct_size` =
 /// `offsetof(FragtexRenderStats, rays_continuation)` for version 1,
-/// `offsetof(FragtexRenderStats, rays_probe)` for version 2) gets its
+/// `offsetof(FragtexRenderStats, rays_probe)` for version 2,
+/// `offsetof(FragtexRenderStats, rays_region_edge)` for version 3) gets its
 /// version's fields and nothing is written past its struct.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -204,6 +217,14 @@ pub struct FragtexRenderStats {
     /// their area on a curved surface (counted in `pixels_subdivided`
     /// too).
     pub pixels_split_for_curvature: u64,
+    // ---- version 4 ----
+    /// Corner rays of the pixel column left of a region (x0 > 0) traced so
+    /// that the region's first pixels share their side `d a` as in the
+    /// whole frame; their colours are dropped. Not in `rays_corner`.
+    pub rays_region_edge: u64,
+    /// Outline pieces of pixel sides taken from the left neighbour's
+    /// lookup instead of integrated (0 with `no_shared_sides`).
+    pub shared_side_pieces: u64,
 }
 
 /// `sizeof(FragtexRenderStats)` of version 1 (up to `triangles`): the
@@ -230,6 +251,7 @@ fn default_render_options() -> FragtexRenderOptions {
         delta: 0.0,
         weighting: 0,
         no_curvature_split: 0,
+        no_shared_sides: 0,
     }
 }
 
@@ -324,6 +346,12 @@ unsafe fn render_options(
             o.no_curvature_split
         )));
     }
+    if o.no_shared_sides > 1 {
+        return Err(Fail::invalid(format!(
+            "options.no_shared_sides {}: 0 (shared sides) or 1 (every lookup alone)",
+            o.no_shared_sides
+        )));
+    }
     if o.max_depth > 8 {
         return Err(Fail::invalid(format!(
             "options.max_depth {}: 1..=8 (0 = 3)",
@@ -352,7 +380,7 @@ unsafe fn render_options(
         dome_samples: d.dome_samples,
         weighting,
         split_curved: d.split_curved && o.no_curvature_split == 0,
-        shared_sides: d.shared_sides,
+        shared_sides: d.shared_sides && o.no_shared_sides == 0,
         budget: if o.budget == 0 {
             DEFAULT_RENDER_BUDGET
         } else {
@@ -423,6 +451,8 @@ fn stats_of(s: &Stats, struct_size: u32, width: u32, height: u32) -> FragtexRend
         reserved: 0,
         rays_probe: s.rays.probe,
         pixels_split_for_curvature: s.pixels_curved,
+        rays_region_edge: s.rays.region_edge,
+        shared_side_pieces: s.shared_side_pieces,
     }
 }
 
@@ -658,19 +688,25 @@ pub unsafe extern "C" fn fragtex_image_write(
 const _: () = {
     const fn sync<T: Sync + Send>() {}
     sync::<FragtexScene>();
-    // options: 14 u32 in version 1, one more in version 2, no padding
-    // (read_versioned_from copies the caller's bytes over the defaults)
+    // options: 14 u32 in version 1, one more in versions 2 and 3 each, no
+    // padding (read_versioned_from copies the caller's bytes over the
+    // defaults)
     assert!(RENDER_OPTIONS_V1_SIZE == 56);
-    assert!(size_of::<FragtexRenderOptions>() == 60);
-    // stats version 1; version 2 appends 3 u64 and 12 u32, version 3 two
-    // u64, no padding anywhere (write_out_prefix copies the struct's bytes)
+    assert!(size_of::<FragtexRenderOptions>() == 64);
+    // stats version 1; version 2 appends 3 u64 and 12 u32, versions 3 and
+    // 4 two u64 each, no padding anywhere (write_out_prefix copies the
+    // struct's bytes)
     assert!(RENDER_STATS_V1_SIZE == 32 + 5 * 8 + 11 * 8);
     assert!(
         std::mem::offset_of!(FragtexRenderStats, rays_probe)
             == RENDER_STATS_V1_SIZE + 3 * 8 + 12 * 4
     );
     assert!(
-        size_of::<FragtexRenderStats>()
+        std::mem::offset_of!(FragtexRenderStats, rays_region_edge)
             == std::mem::offset_of!(FragtexRenderStats, rays_probe) + 2 * 8
+    );
+    assert!(
+        size_of::<FragtexRenderStats>()
+            == std::mem::offset_of!(FragtexRenderStats, rays_region_edge) + 2 * 8
     );
 };

@@ -125,6 +125,14 @@ static void test_options(void) {
     o.struct_size = (uint32_t)offsetof(FragtexRenderOptions, no_curvature_split);
     CHECK_STATUS(fragtex_render_output_size(s, &o, &w, &h), FRAGTEX_OK);
     o.no_curvature_split = 0;
+    o.struct_size = sizeof o;
+    o.no_shared_sides = 2;
+    CHECK_STATUS(fragtex_render_output_size(s, &o, &w, &h), FRAGTEX_ERR_INVALID_ARGUMENT);
+    CHECK(strstr(fragtex_last_error(), "no_shared_sides") != NULL);
+    /* version 2 (no no_shared_sides): read that far */
+    o.struct_size = (uint32_t)offsetof(FragtexRenderOptions, no_shared_sides);
+    CHECK_STATUS(fragtex_render_output_size(s, &o, &w, &h), FRAGTEX_OK);
+    o.no_shared_sides = 0;
     o.struct_size = (uint32_t)offsetof(FragtexRenderOptions, no_curvature_split) - 4;
     CHECK_STATUS(fragtex_render_output_size(s, &o, &w, &h), FRAGTEX_ERR_STRUCT_SIZE);
     o.struct_size = 8;
@@ -225,11 +233,15 @@ static void test_horizon(void) {
     CHECK(st.default_camera == 0 && st.prototypes == 0 && st.reserved == 0);
     /* version 3: a plane needs no curvature probes */
     CHECK(st.rays_probe == 0 && st.pixels_split_for_curvature == 0);
+    /* version 4: the region (x0 = 24) traced the column of corners left of
+     * it, 9 rays at least, counted apart from its 17 x 9 corner grid */
+    CHECK(st.rays_region_edge >= 9 && st.rays_corner == 17 * 9);
     /* callers compiled against versions 1 (up to `triangles`) and 2 (up to
      * `reserved`): the library fills that much and leaves the rest of their
      * memory alone */
     older_stats(s, &o, crop, 4 * 16 * 8, offsetof(FragtexRenderStats, rays_continuation));
     older_stats(s, &o, crop, 4 * 16 * 8, offsetof(FragtexRenderStats, rays_probe));
+    older_stats(s, &o, crop, 4 * 16 * 8, offsetof(FragtexRenderStats, rays_region_edge));
     st.struct_size = (uint32_t)offsetof(FragtexRenderStats, rays_continuation) - 8;
     CHECK_STATUS(fragtex_render(s, &o, crop, 4 * 16 * 8, &st), FRAGTEX_ERR_STRUCT_SIZE);
 
@@ -323,6 +335,61 @@ static void test_curvature_split(void) {
     fragtex_scene_free(s);
 }
 
+/* Shared sides: on the zone-plate horizon a row's pixels take the side
+ * between them from the left neighbour's lookup (`shared_side_pieces`);
+ * `no_shared_sides` integrates every side and gives the same colours to f32
+ * rounding. A region right of x = 0 first traces the column left of it
+ * (`rays_region_edge`) and is then the whole frame's window bit for bit. */
+static void test_shared_sides(void) {
+    enum { W = 64, H = 48 };
+    FragtexScene *s = load("horizon_zoneplate.usda");
+    FragtexRenderOptions o;
+    FragtexRenderStats st;
+    float *shared = malloc(sizeof(float) * 4 * W * H);
+    float *alone = malloc(sizeof(float) * 4 * W * H);
+    float *crop = malloc(sizeof(float) * 4 * 20 * 10);
+    double worst = 0.0;
+    size_t i;
+    int x, y, same = 1;
+    fragtex_render_options_default(&o);
+    o.width = W;
+    o.height = H;
+    o.threads = 2;
+    stats_init(&st);
+    CHECK_STATUS(fragtex_render(s, &o, shared, 4 * W * H, &st), FRAGTEX_OK);
+    CHECK(st.shared_side_pieces > 0);
+    CHECK(st.rays_region_edge == 0); /* a whole frame has no region edge */
+    o.no_shared_sides = 1;
+    stats_init(&st);
+    CHECK_STATUS(fragtex_render(s, &o, alone, 4 * W * H, &st), FRAGTEX_OK);
+    CHECK(st.shared_side_pieces == 0);
+    for (i = 0; i < 4 * (size_t)W * H; i++) {
+        double d = fabs((double)shared[i] - (double)alone[i]);
+        if (d > worst) worst = d;
+    }
+    CHECK(worst <= 1e-6);
+    o.no_shared_sides = 0;
+    o.region_x0 = 30; o.region_y0 = 20; o.region_x1 = 50; o.region_y1 = 30;
+    stats_init(&st);
+    CHECK_STATUS(fragtex_render(s, &o, crop, 4 * 20 * 10, &st), FRAGTEX_OK);
+    CHECK(st.rays_region_edge >= 11 && st.rays_corner == 21 * 11);
+    CHECK(st.shared_side_pieces > 0);
+    for (y = 0; y < 10; y++)
+        for (x = 0; x < 20; x++)
+            if (memcmp(crop + 4 * (y * 20 + x), shared + 4 * ((y + 20) * W + x + 30),
+                       4 * sizeof(float)) != 0)
+                same = 0;
+    CHECK(same);
+    o.no_shared_sides = 1;
+    stats_init(&st);
+    CHECK_STATUS(fragtex_render(s, &o, crop, 4 * 20 * 10, &st), FRAGTEX_OK);
+    CHECK(st.rays_region_edge == 0 && st.shared_side_pieces == 0);
+    free(shared);
+    free(alone);
+    free(crop);
+    fragtex_scene_free(s);
+}
+
 static void test_files(void) {
     FragtexScene *s = load("horizon.usda");
     FragtexRenderOptions o;
@@ -362,6 +429,7 @@ int main(int argc, char **argv) {
     test_horizon();
     test_lit();
     test_curvature_split();
+    test_shared_sides();
     test_files();
     return check_report();
 }

@@ -514,12 +514,13 @@ fn run(cli: Cli) -> Result<(), String> {
                     }
                 };
                 eprintln!(
-                    "fragtex: {}x{} {} in {:.3} s ({} corner + {} subdivision{} + {} sample + {} shadow{}{} rays, {} lookups, {:.1} fragments/lookup, {} pixels subdivided{}) -> {}",
+                    "fragtex: {}x{} {} in {:.3} s ({} corner{} + {} subdivision{} + {} sample + {} shadow{}{} rays, {} lookups, {:.1} fragments/lookup{}, {} pixels subdivided{}) -> {}",
                     img.width,
                     img.height,
                     st.filter,
                     st.time_s.total,
                     st.rays.corner,
+                    more(st.rays.region_edge, "region edge"),
                     st.rays.subdivision,
                     more(st.rays.probe, "curvature probe"),
                     st.rays.sample,
@@ -528,6 +529,11 @@ fn run(cli: Cli) -> Result<(), String> {
                     more(st.rays.ambient, "ambient"),
                     st.lookups,
                     st.mean_fragments,
+                    if st.shared_side_pieces > 0 {
+                        format!(", {} side pieces shared", st.shared_side_pieces)
+                    } else {
+                        String::new()
+                    },
                     st.pixels_subdivided,
                     if st.pixels_curved > 0 {
                         format!(", {} of them for curvature", st.pixels_curved)
