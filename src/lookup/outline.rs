@@ -47,12 +47,11 @@
 
 use crate::lookup::fragment::Family;
 use crate::lookup::quad::{Footprint, Origin};
-use crate::lookup::shared_sides::{Key, Piece, SharedSides, Side, near, on_line};
+use crate::lookup::shared_sides::{Key, Matched, Piece, SharedSides, Side, Snap, near, on_line};
 use crate::lookup::wrap::Wrap;
 use crate::polygon::Pt;
 use crate::texture::prefix_tables::{Cells, PrefixTables, StripBytes, Strips};
 use crate::texture::tree::Tree;
-use arrayvec::ArrayVec;
 
 /// Footprints narrower than this (tile units, on either axis) are left to
 /// the descent: their outline integral would cancel most of its digits.
@@ -211,6 +210,21 @@ impl<const CH: usize> Eval<'_, CH> {
         (f, g)
     }
 
+    /// [`Eval::along`] of `sigma`, from `slot` when filled, else computed
+    /// into it (spelled out: `Option::get_or_insert_with` was left out of
+    /// line, a call a step).
+    #[inline(always)]
+    fn along_cached(&self, sigma: f64, slot: &mut Option<Along>) -> Along {
+        match *slot {
+            Some(a) => a,
+            None => {
+                let a = self.along(sigma);
+                *slot = Some(a);
+                a
+            }
+        }
+    }
+
     /// `[F, G]` at plane coordinate `sigma` (tile units from the origin
     /// tile's left edge), row `r`.
     #[inline(always)]
@@ -219,6 +233,7 @@ impl<const CH: usize> Eval<'_, CH> {
     }
 
     /// Left edge (plane coordinate) of the cell holding `sigma`.
+    #[inline(always)]
     fn cell_left(&self, sigma: f64) -> f64 {
         let mf = floor(sigma);
         let u = sigma - mf;
@@ -245,8 +260,8 @@ impl<const CH: usize> Eval<'_, CH> {
         let d = sb - sa;
         let mut out = [0.0; CH];
         if d.abs() >= self.st.along.min_width {
-            let (_, ga) = self.plane_at(r, aa.get_or_insert_with(|| self.along(sa)));
-            let (_, gb) = self.plane_at(r, ab.get_or_insert_with(|| self.along(sb)));
+            let (_, ga) = self.plane_at(r, &self.along_cached(sa, aa));
+            let (_, gb) = self.plane_at(r, &self.along_cached(sb, ab));
             for c in 0..CH {
                 out[c] = (gb[c] - ga[c]) / d;
             }
@@ -306,6 +321,7 @@ impl<const CH: usize> Eval<'_, CH> {
     /// two halves of an edge piece cut at `sx`, sharing `G(sx)` where both
     /// are long enough for the `G` difference. `aa`, `ab` as in
     /// [`Eval::mean_f`].
+    #[inline(always)]
     fn mean_f_split(
         &self,
         r: usize,
@@ -321,9 +337,9 @@ impl<const CH: usize> Eval<'_, CH> {
             let m1 = self.mean_f(r, sa, aa, sx, &mut ax);
             return (m1, self.mean_f(r, sx, &mut ax, sb, ab));
         }
-        let (_, ga) = self.plane_at(r, aa.get_or_insert_with(|| self.along(sa)));
+        let (_, ga) = self.plane_at(r, &self.along_cached(sa, aa));
         let (_, gx) = self.plane(r, sx);
-        let (_, gb) = self.plane_at(r, ab.get_or_insert_with(|| self.along(sb)));
+        let (_, gb) = self.plane_at(r, &self.along_cached(sb, ab));
         let (mut m1, mut m2) = ([0.0; CH], [0.0; CH]);
         for c in 0..CH {
             m1[c] = (gx[c] - ga[c]) / (sx - sa);
@@ -372,14 +388,17 @@ impl<const CH: usize> Eval<'_, CH> {
         let (mut mt, mut i) = self.band_of(lo);
         // the previous piece's far end `(t, s)` and its `along`: where the
         // edge leaves a strip it enters the next, at the same `s`
-        let mut carry: Option<(f64, f64, Option<Along>)> = None;
+        // (kept in three locals, not one `Option` of a tuple: the step's
+        // hottest loads then read whole values the last step stored)
+        let (mut carry_t, mut carry_s, mut carry_a) = (f64::NAN, 0.0, None);
         loop {
             let (b0, b1, r) = self.band(mt, i);
             let (ta, tb) = (b0.max(lo), b1.min(hi));
             if tb > ta {
-                let (sa, mut aa) = match carry {
-                    Some((t, s, a)) if t == ta => (s, a),
-                    _ => (at(ta), None),
+                let (sa, mut aa) = if carry_t == ta {
+                    (carry_s, carry_a)
+                } else {
+                    (at(ta), None)
                 };
                 let (sb, mut ab) = (at(tb), None);
                 match split {
@@ -403,7 +422,7 @@ impl<const CH: usize> Eval<'_, CH> {
                         }
                     }
                 }
-                carry = Some((tb, sb, ab));
+                (carry_t, carry_s, carry_a) = (tb, sb, ab);
             }
             if b1 >= hi {
                 break;
@@ -589,10 +608,10 @@ struct Sharing<'s> {
     taken: u64,
     /// This lookup's points of side `d a` moved onto the recorded ones
     /// they are to rounding ([`Sharing::plan`]): `(own, recorded)`.
-    snaps: ArrayVec<(Pt, Pt), MAX_SNAPS>,
+    snaps: Vec<Snap>,
     /// Pieces of side `d a` (own end points) that are a recorded piece
     /// once snapped: its index and direction.
-    matched: ArrayVec<(Pt, Pt, usize, f64), MAX_MATCHED>,
+    matched: Vec<Matched>,
 }
 
 /// Snapped points and matched pieces a lookup keeps: a side's pieces, one
@@ -623,9 +642,9 @@ impl<'s> Sharing<'s> {
             mirror: wrap.map(|w| w == Wrap::Mirror),
         };
         let mut shared = shared;
-        let pending = shared
+        let (pending, snaps, matched) = shared
             .as_deref_mut()
-            .map(SharedSides::take_buffer)
+            .map(SharedSides::take_buffers)
             .unwrap_or_default();
         let prev = shared.as_deref().and_then(|s| s.find(&key));
         Sharing {
@@ -634,8 +653,8 @@ impl<'s> Sharing<'s> {
             prev,
             pending,
             taken: 0,
-            snaps: ArrayVec::new(),
-            matched: ArrayVec::new(),
+            snaps,
+            matched,
         }
     }
 
@@ -681,7 +700,7 @@ impl<'s> Sharing<'s> {
                     .iter()
                     .any(|&(f, t)| same_bits(f, from) && !same_bits(t, to))
             });
-            if clash || self.matched.is_full() || self.snaps.remaining_capacity() < 3 {
+            if clash || self.matched.len() >= MAX_MATCHED || self.snaps.len() + 3 > MAX_SNAPS {
                 continue;
             }
             for (from, to) in moves.into_iter().flatten() {
@@ -773,6 +792,7 @@ impl<'s> Sharing<'s> {
         if let Some(s) = self.shared {
             s.reused += self.taken;
             s.store(self.key, self.pending);
+            s.give_back(self.snaps, self.matched);
         }
     }
 }

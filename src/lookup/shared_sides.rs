@@ -136,6 +136,13 @@ impl Piece {
     }
 }
 
+/// A point of side `d a` moved onto a recorded one: `(own, recorded)`.
+pub(crate) type Snap = (Pt, Pt);
+
+/// A piece of side `d a` (own end points) that is a recorded piece once
+/// snapped: its index and direction.
+pub(crate) type Matched = (Pt, Pt, usize, f64);
+
 #[derive(Clone, Debug)]
 pub(crate) struct Record {
     pub key: Key,
@@ -151,6 +158,8 @@ pub struct SharedSides {
     next: usize,
     /// The next record's buffer (the one a stored record replaced).
     spare: Vec<Piece>,
+    /// A lookup's snapped points and matched pieces, lent per lookup.
+    scratch: (Vec<Snap>, Vec<Matched>),
     /// Pieces taken from a neighbour so far.
     pub(crate) reused: u64,
 }
@@ -183,11 +192,21 @@ impl SharedSides {
         self.slots.get(i)?.as_ref()
     }
 
-    /// An empty buffer for a lookup's pieces (no allocation once warm).
-    pub(crate) fn take_buffer(&mut self) -> Vec<Piece> {
+    /// Empty buffers for a lookup's pieces, snapped points and matched
+    /// pieces (no allocation once warm; kept here rather than in the
+    /// lookup's frame, which would move them at every call).
+    pub(crate) fn take_buffers(&mut self) -> (Vec<Piece>, Vec<Snap>, Vec<Matched>) {
         let mut v = std::mem::take(&mut self.spare);
         v.clear();
-        v
+        let (mut s, mut m) = std::mem::take(&mut self.scratch);
+        s.clear();
+        m.clear();
+        (v, s, m)
+    }
+
+    /// Return the buffers [`SharedSides::take_buffers`] lent.
+    pub(crate) fn give_back(&mut self, snaps: Vec<Snap>, matched: Vec<Matched>) {
+        self.scratch = (snaps, matched);
     }
 
     /// Keep `pieces` as the side `b c` of the last lookup with `key`, in its

@@ -113,7 +113,7 @@ impl Edges {
 
     /// The cell `j` with `edges[j] <= u < edges[j + 1]`, for `u` in `[0, 1]`
     /// (1 and anything beyond fall in the last cell, below 0 in the first).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn cell(&self, u: f64) -> usize {
         let n = self.cells();
         if self.uniform {
@@ -132,11 +132,18 @@ impl Edges {
             }
             j
         } else {
-            self.edges
-                .partition_point(|e| *e <= u)
-                .saturating_sub(1)
-                .min(n - 1)
+            self.search(u)
         }
+    }
+
+    /// [`Edges::cell`] on a non-uniform grid: a binary search, kept out of
+    /// line so the uniform grids' arithmetic inlines into every step.
+    #[inline(never)]
+    fn search(&self, u: f64) -> usize {
+        self.edges
+            .partition_point(|e| *e <= u)
+            .saturating_sub(1)
+            .min(self.cells() - 1)
     }
 }
 
