@@ -10,7 +10,8 @@ use crate::convert;
 use crate::error::{Fail, FragtexStatus};
 use crate::panic::guard;
 use crate::ptr::{
-    check_aligned, null, out_struct_size_from, read_versioned_from, write_out_prefix,
+    check_aligned, non_null_aligned, null, out_struct_size_from, read_versioned_from,
+    write_out_prefix,
 };
 use crate::tree::{FragtexTree, texture_ref};
 
@@ -211,10 +212,7 @@ pub unsafe extern "C" fn fragtex_filter_options_default(
     out: *mut FragtexFilterOptions,
 ) -> FragtexStatus {
     guard(|| {
-        if out.is_null() {
-            return Err(null("out"));
-        }
-        check_aligned(out, "out")?;
+        non_null_aligned(out, "out")?;
         // SAFETY: non-NULL and aligned (checked); the caller guarantees it
         // points to a writable FragtexFilterOptions.
         unsafe { out.write(default_filter_options()) };
@@ -360,10 +358,7 @@ unsafe fn filter_quad(
     out_rgba: *mut f32,
     out_stats: *mut FragtexFilterStats,
 ) -> Result<(), Fail> {
-    if out_rgba.is_null() {
-        return Err(null("out_rgba"));
-    }
-    check_aligned(out_rgba, "out_rgba")?;
+    non_null_aligned(out_rgba, "out_rgba")?;
     // defined output even on failure
     // SAFETY: non-NULL, aligned; writable for 4 floats per the contract.
     unsafe { write_rgba(out_rgba, [0.0; 4]) };
@@ -451,10 +446,7 @@ pub unsafe extern "C" fn fragtex_derivatives_quad(
     out_quad: *mut f64,
 ) -> FragtexStatus {
     guard(|| {
-        if out_quad.is_null() {
-            return Err(null("out_quad"));
-        }
-        check_aligned(out_quad, "out_quad")?;
+        non_null_aligned(out_quad, "out_quad")?;
         let q = convert::derivatives_quad(s, t, dsdx, dtdx, dsdy, dtdy);
         let flat = [
             q[0][0], q[0][1], q[1][0], q[1][1], q[2][0], q[2][1], q[3][0], q[3][1],
@@ -670,15 +662,9 @@ pub unsafe extern "C" fn fragtex_filter_row(
             return Ok(());
         }
         for (p, name) in [(top, "top"), (bottom, "bottom")] {
-            if p.is_null() {
-                return Err(null(name));
-            }
-            check_aligned(p, name)?;
+            non_null_aligned(p, name)?;
         }
-        if out_rgba.is_null() {
-            return Err(null("out_rgba"));
-        }
-        check_aligned(out_rgba, "out_rgba")?;
+        non_null_aligned(out_rgba, "out_rgba")?;
         let corners = count.checked_add(1).filter(|n| {
             n.checked_mul(size_of::<[f64; 2]>())
                 .is_some_and(|b| b <= isize::MAX as usize)

@@ -30,6 +30,16 @@ pub(crate) fn check_aligned<T>(p: *const T, what: &str) -> Result<(), Fail> {
     }
 }
 
+/// A pointer argument that must be given: NULL is
+/// `FRAGTEX_ERR_NULL_POINTER`, a misaligned one an invalid argument
+/// ([`check_aligned`]), in that order.
+pub(crate) fn non_null_aligned<T>(p: *const T, what: &str) -> Result<(), Fail> {
+    if p.is_null() {
+        return Err(null(what));
+    }
+    check_aligned(p, what)
+}
+
 /// Largest `struct_size` accepted from a caller: far above any version.
 const MAX_STRUCT_SIZE: u32 = 4096;
 
@@ -117,10 +127,7 @@ pub(crate) unsafe fn read_versioned_from<T: Copy>(
 /// `p` is NULL or a live handle: a `Box<T>` leaked by this library and only
 /// read (shared) until it is freed.
 pub(crate) unsafe fn try_ref<'a, T>(p: *const T, what: &str) -> Result<&'a T, Fail> {
-    if p.is_null() {
-        return Err(null(what));
-    }
-    check_aligned(p, what)?;
+    non_null_aligned(p, what)?;
     // SAFETY: non-NULL, aligned; a live handle is only ever read (shared)
     // until it is freed, per the contract.
     Ok(unsafe { &*p })
@@ -132,10 +139,7 @@ pub(crate) unsafe fn try_ref<'a, T>(p: *const T, what: &str) -> Result<&'a T, Fa
 /// # Safety
 /// `out` is NULL or writable for one pointer.
 pub(crate) unsafe fn clear_out<T>(out: *mut *mut T, what: &str) -> Result<(), Fail> {
-    if out.is_null() {
-        return Err(null(what));
-    }
-    check_aligned(out, what)?;
+    non_null_aligned(out, what)?;
     // SAFETY: non-NULL, aligned, writable per the contract.
     unsafe { out.write(std::ptr::null_mut()) };
     Ok(())

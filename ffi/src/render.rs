@@ -17,7 +17,7 @@ use fragtex_render::scene::Scene;
 use crate::error::{Fail, FragtexStatus};
 use crate::panic::guard;
 use crate::ptr::{
-    check_aligned, null, out_struct_size_from, path_arg, read_versioned_from, write_out_prefix,
+    non_null_aligned, out_struct_size_from, path_arg, read_versioned_from, write_out_prefix,
     write_size,
 };
 use crate::scene::{FragtexScene, scene_ref};
@@ -494,10 +494,7 @@ pub unsafe extern "C" fn fragtex_render_options_default(
     out: *mut FragtexRenderOptions,
 ) -> FragtexStatus {
     guard(|| {
-        if out.is_null() {
-            return Err(null("out"));
-        }
-        check_aligned(out, "out")?;
+        non_null_aligned(out, "out")?;
         // SAFETY: non-NULL, aligned, writable per the contract.
         unsafe { out.write(default_render_options()) };
         Ok(())
@@ -560,10 +557,7 @@ pub unsafe extern "C" fn fragtex_render(
         let s = unsafe { scene_ref(scene)? };
         // SAFETY: forwarded contract.
         let opts = unsafe { render_options(s, options)? };
-        if out_rgba.is_null() {
-            return Err(null("out_rgba"));
-        }
-        check_aligned(out_rgba, "out_rgba")?;
+        non_null_aligned(out_rgba, "out_rgba")?;
         let (w, h) = output_size(&opts);
         let need = (w as usize)
             .checked_mul(h as usize)
@@ -665,10 +659,7 @@ pub unsafe extern "C" fn fragtex_image_write(
         // SAFETY: forwarded contract.
         let path = unsafe { path_arg(path, "path")? };
         check_image_path(&path, png_bits)?;
-        if rgba.is_null() {
-            return Err(null("rgba"));
-        }
-        check_aligned(rgba, "rgba")?;
+        non_null_aligned(rgba, "rgba")?;
         if width == 0 || height == 0 || width > MAX_RENDER_SIDE || height > MAX_RENDER_SIDE {
             return Err(Fail::bad_size(format!(
                 "image {width}x{height}: each side must be 1..={MAX_RENDER_SIDE}"

@@ -16,7 +16,7 @@ use fragtex_render::scene::isolate::{self, Isolation, LoadError, LoadOptions};
 
 use crate::error::{Fail, FragtexStatus};
 use crate::panic::guard;
-use crate::ptr::{check_aligned, clear_out, null, path_arg, read_versioned, try_ref, write_size};
+use crate::ptr::{clear_out, non_null_aligned, path_arg, read_versioned, try_ref, write_size};
 
 /// A loaded scene: created by `fragtex_scene_from_file`, released with
 /// `fragtex_scene_free`. Immutable: any number of threads may render one
@@ -106,10 +106,7 @@ pub unsafe extern "C" fn fragtex_scene_load_options_default(
     out: *mut FragtexSceneLoadOptions,
 ) -> FragtexStatus {
     guard(|| {
-        if out.is_null() {
-            return Err(null("out"));
-        }
-        check_aligned(out, "out")?;
+        non_null_aligned(out, "out")?;
         // SAFETY: non-NULL, aligned, writable per the contract.
         unsafe { out.write(default_load_options()) };
         Ok(())
@@ -325,10 +322,7 @@ pub unsafe extern "C" fn fragtex_scene_warning_count(
     guard(|| {
         // SAFETY: forwarded contract.
         let s = unsafe { try_ref(scene, "scene")? };
-        if out_count.is_null() {
-            return Err(null("out_count"));
-        }
-        check_aligned(out_count, "out_count")?;
+        non_null_aligned(out_count, "out_count")?;
         let n = u32::try_from(s.warnings.len()).unwrap_or(u32::MAX);
         // SAFETY: non-NULL, aligned, writable per the contract.
         unsafe { out_count.write(n) };
@@ -350,10 +344,7 @@ pub unsafe extern "C" fn fragtex_scene_warning(
     out_message: *mut *const c_char,
 ) -> FragtexStatus {
     guard(|| {
-        if out_message.is_null() {
-            return Err(null("out_message"));
-        }
-        check_aligned(out_message, "out_message")?;
+        non_null_aligned(out_message, "out_message")?;
         // SAFETY: non-NULL, aligned, writable per the contract.
         unsafe { out_message.write(std::ptr::null()) };
         // SAFETY: forwarded contract.

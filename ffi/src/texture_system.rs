@@ -18,7 +18,9 @@ use fragtex_core::system::{
 use crate::convert;
 use crate::error::{Fail, FragtexStatus};
 use crate::panic::guard;
-use crate::ptr::{check_aligned, clear_out, null, out_struct_size, read_versioned, try_ref};
+use crate::ptr::{
+    check_aligned, clear_out, non_null_aligned, null, out_struct_size, read_versioned, try_ref,
+};
 
 /// A texture system: textures by file name, opened on first use and kept
 /// until invalidated. Created by `fragtex_texture_system_new`, released by
@@ -276,10 +278,7 @@ pub unsafe extern "C" fn fragtex_texture_system_options_default(
     out: *mut FragtexTextureSystemOptions,
 ) -> FragtexStatus {
     guard(|| {
-        if out.is_null() {
-            return Err(null("out"));
-        }
-        check_aligned(out, "out")?;
+        non_null_aligned(out, "out")?;
         // SAFETY: non-NULL, aligned, writable per the contract.
         unsafe { out.write(default_system_options()) };
         Ok(())
@@ -294,10 +293,7 @@ pub unsafe extern "C" fn fragtex_texture_system_options_default(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fragtex_texture_opt_default(out: *mut FragtexTextureOpt) -> FragtexStatus {
     guard(|| {
-        if out.is_null() {
-            return Err(null("out"));
-        }
-        check_aligned(out, "out")?;
+        non_null_aligned(out, "out")?;
         // SAFETY: non-NULL, aligned, writable per the contract.
         unsafe { out.write(default_texture_opt()) };
         Ok(())
@@ -511,10 +507,7 @@ unsafe fn begin<'a>(
         return Err(Fail::invalid(format!("nchannels {nchannels} (1 to 4096)")));
     }
     let n = nchannels as usize;
-    if out.is_null() {
-        return Err(null("out"));
-    }
-    check_aligned(out, "out")?;
+    non_null_aligned(out, "out")?;
     // SAFETY: non-NULL, aligned, nchannels writable floats per the contract.
     let out = unsafe { std::slice::from_raw_parts_mut(out, n) };
     out.fill(0.0);
@@ -641,10 +634,7 @@ impl Lookup<'_> {
 /// # Safety
 /// `quad` NULL or 8 readable doubles.
 unsafe fn quad_arg(quad: *const f64) -> Result<[[f64; 2]; 4], Fail> {
-    if quad.is_null() {
-        return Err(null("quad"));
-    }
-    check_aligned(quad, "quad")?;
+    non_null_aligned(quad, "quad")?;
     // SAFETY: non-NULL, aligned, 8 readable doubles per the contract.
     let q = unsafe { quad.cast::<[f64; 8]>().read() };
     Ok([[q[0], q[1]], [q[2], q[3]], [q[4], q[5]], [q[6], q[7]]])

@@ -11,7 +11,7 @@ use fragtex_core::{Texels, Texture, build_texture};
 use crate::convert;
 use crate::error::{Fail, FragtexStatus};
 use crate::panic::guard;
-use crate::ptr::{check_aligned, clear_out, null, path_arg, read_versioned, sample_slice, try_ref};
+use crate::ptr::{clear_out, non_null_aligned, path_arg, read_versioned, sample_slice, try_ref};
 
 /// How 8- and 16-bit code values relate to light.
 #[repr(u32)]
@@ -94,10 +94,7 @@ pub unsafe extern "C" fn fragtex_tree_options_default(
     out: *mut FragtexTreeOptions,
 ) -> FragtexStatus {
     guard(|| {
-        if out.is_null() {
-            return Err(null("out"));
-        }
-        check_aligned(out, "out")?;
+        non_null_aligned(out, "out")?;
         // SAFETY: non-NULL and aligned (checked); the caller guarantees it
         // points to a writable FragtexTreeOptions.
         unsafe { out.write(default_tree_options()) };
@@ -340,10 +337,7 @@ pub(crate) unsafe fn query<T>(
     guard(|| {
         // SAFETY: forwarded contract (NULL checked inside).
         let texture = unsafe { texture_ref(tree)? };
-        if out.is_null() {
-            return Err(null("out"));
-        }
-        check_aligned(out, "out")?;
+        non_null_aligned(out, "out")?;
         let v = get(texture);
         // SAFETY: non-NULL, aligned, writable per the contract.
         unsafe { out.write(v) };
