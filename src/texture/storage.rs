@@ -143,4 +143,15 @@ impl Mapped {
             let _ = self.map.advise(memmap2::Advice::Random);
         }
     }
+
+    /// Tell the kernel the map is about to be read in order (validation):
+    /// read ahead generously. Under [`Mapped::advise_random`] a cold file
+    /// (not in the page cache) is read a 4 KiB page per fault: opening a
+    /// 2.9 GB file took 723,266 major faults and 71 s against 18 s warm.
+    pub(crate) fn advise_sequential(&self) {
+        #[cfg(unix)]
+        {
+            let _ = self.map.advise(memmap2::Advice::Sequential);
+        }
+    }
 }

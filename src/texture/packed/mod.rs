@@ -26,8 +26,11 @@
 //! bit. A bad file is an [`Error::Decode`] with a one-line reason.
 //!
 //! # Memory
-//! [`open`] maps the file read-only. Validation reads every page once; the
-//! pages it has checked are dropped from the resident set as it goes
+//! [`open`] maps the file read-only. Validation reads every page, in file
+//! order under sequential read-ahead (`MADV_SEQUENTIAL`: a file not in the
+//! page cache is read in large requests, not a page a fault); then the map
+//! is advised random (`MADV_RANDOM`), so a lookup's fault reads only its
+//! page. The pages validation has checked are dropped from the resident set as it goes
 //! (`MADV_DONTNEED`, harmless on a read-only file mapping: they fault back
 //! in from the page cache on the next access), so after opening a lookup
 //! makes resident only the pages it touches. Several processes opening the
@@ -292,10 +295,13 @@ fn open_map(path: &Path) -> Result<(Texture, Header, Mapped)> {
     let map = Arc::new(unsafe { memmap2::Mmap::map(&file) }.map_err(io)?);
     let h = Header::parse(&map, map.len() as u64).map_err(|r| decode_err(path, r))?;
     let mapped = Mapped::new(map, 0);
-    mapped.advise_random();
+    // validation reads every section in file order; lookups afterwards
+    // read a page here and there
+    mapped.advise_sequential();
     let whole = Storage::Mapped(mapped.clone());
     let t = assemble(&h, &whole).map_err(|r| decode_err(path, r))?;
     whole.release();
+    mapped.advise_random();
     Ok((t, h, mapped))
 }
 
