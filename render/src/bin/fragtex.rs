@@ -267,6 +267,11 @@ struct StudyArgs {
     no_memory: bool,
     #[arg(long)]
     no_scaling: bool,
+    /// Rounds of the interleaved fragtex δ=0.05 / OpenImageIO aniso-16
+    /// timing per raster texture (default 7, quick 3; 0 skips it; needs
+    /// --oiio-host).
+    #[arg(long, value_name = "N")]
+    head_to_head_rounds: Option<u32>,
 }
 
 fn study(a: StudyArgs) -> Result<(), String> {
@@ -303,6 +308,9 @@ fn study(a: StudyArgs) -> Result<(), String> {
     o.objects = !a.no_objects;
     o.memory = !a.no_memory;
     o.scaling = !a.no_scaling;
+    if let Some(n) = a.head_to_head_rounds {
+        o.head_to_head_rounds = n;
+    }
     let s = fragtex_render::study::run(&o)?;
     eprintln!(
         "study: {} frames judged in {:.0} s; wrote {}/results.csv",

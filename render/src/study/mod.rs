@@ -11,8 +11,10 @@
 //! reference: RMSE / PSNR over all pixels, below the horizon, in a band near
 //! the horizon and in a mid-distance band ([`metrics::Bands`]). It also
 //! measures memory per representation and frame time against image size,
-//! texture size and vector depth, and writes `results.csv`, Markdown
-//! tables, SVG plots and PNG crops into the output directory.
+//! texture size and vector depth, times fragtex δ = 0.05 against
+//! OpenImageIO aniso-16 in interleaved rounds ([`head_to_head`]), and
+//! writes `results.csv`, `head_to_head.csv`, Markdown tables, SVG plots and
+//! PNG crops into the output directory.
 //!
 //! Frame time = wall time of the ray and lookup phases (texture loading,
 //! tree and MIP building excluded), fastest of up to 5 runs, at a fixed
@@ -20,6 +22,7 @@
 //! [`metrics`]; this module does the I/O and the running.
 
 pub mod exact_reference;
+pub mod head_to_head;
 pub mod memory;
 pub mod metrics;
 pub mod oiio;
@@ -82,6 +85,9 @@ pub struct StudyOptions {
     pub scale_depths: Vec<u8>,
     /// Repeat a method until its frame times add up to this (at most 5 runs).
     pub min_time: f64,
+    /// Rounds of the interleaved fragtex / OpenImageIO aniso-16 timing per
+    /// raster texture ([`head_to_head`]; 0 skips it; it needs `oiio_host`).
+    pub head_to_head_rounds: u32,
     /// The command line, for the report.
     pub command: String,
     /// Print progress to stderr.
@@ -114,6 +120,7 @@ impl StudyOptions {
             scale_packed: vec![1024, 4096, 16384],
             scale_depths: vec![12, 14, 16, 18, 20],
             min_time: 1.0,
+            head_to_head_rounds: 7,
             command: String::new(),
             verbose: true,
         }
@@ -135,6 +142,7 @@ impl StudyOptions {
             scale_packed: vec![256, 1024],
             scale_depths: vec![12, 16],
             min_time: 0.2,
+            head_to_head_rounds: 3,
             ..StudyOptions::full(out)
         }
     }
@@ -242,6 +250,8 @@ pub struct Study {
     pub memory: Vec<memory::Footprint>,
     pub scaling: Vec<ScaleRow>,
     pub bands: Option<Bands>,
+    /// The interleaved fragtex / OpenImageIO aniso-16 timing, per texture.
+    pub head_to_head: Vec<head_to_head::HeadToHead>,
     pub notes: Vec<String>,
     pub seconds: f64,
 }
@@ -286,6 +296,12 @@ fn from_grey(v: &[f32]) -> Vec<[f32; 4]> {
     v.iter().map(|&g| [g, g, g, 1.0]).collect()
 }
 
+/// A frame's time, seconds: wall time of the ray and lookup phases (corner
+/// rays and pixels; texture loading and BVH building excluded).
+fn frame_time(st: &Stats) -> f64 {
+    st.time_s.corner_rays + st.time_s.pixels
+}
+
 /// Render, repeated until the frame times add up to `min_time` (at most 5
 /// runs); the image of the last run and the fastest frame time.
 fn timed(
@@ -296,7 +312,7 @@ fn timed(
     let (mut best, mut total, mut runs) = (f64::INFINITY, 0.0, 0);
     loop {
         let (img, st) = render(scene, o, None)?;
-        let t = st.time_s.corner_rays + st.time_s.pixels;
+        let t = frame_time(&st);
         best = best.min(t);
         total += t;
         runs += 1;
@@ -692,7 +708,7 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
             if let Some(host) = &o.oiio_host {
                 let dir = work.join("oiio");
                 std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-                match oiio::run(host, slug, &tex_file(t), w, h, 3, &dir) {
+                match oiio::run(host, slug, &tex_file(t), w, h, 3, &oiio::MODES, &dir) {
                     Ok(frames) => {
                         for f in frames {
                             let px = from_grey(&f.pixels);
@@ -825,6 +841,20 @@ pub fn run(o: &StudyOptions) -> Result<Study, String> {
         )?;
     }
 
+    if let Some(host) = &o.oiio_host {
+        say(
+            o,
+            "head to head: fragtex delta=0.05 against OpenImageIO aniso-16",
+        );
+        study.head_to_head = head_to_head::run(
+            o,
+            host,
+            &horizon,
+            tex_file,
+            &work.join("head_to_head"),
+            &mut study.notes,
+        )?;
+    }
     if let Some(pov) = &o.povray {
         match placement(o, pov, &cam, hfov, &work) {
             Ok(p) => study.placement = Some(p),
@@ -1149,8 +1179,16 @@ fn scaling(o: &StudyOptions, horizon: &Scene, work: &Path) -> Result<Vec<ScaleRo
         if let Some(host) = &o.oiio_host {
             let d = dir.join(format!("oiio_{sw}"));
             std::fs::create_dir_all(&d).map_err(|e| e.to_string())?;
-            if let Ok(frames) = oiio::run(host, "checker", &dir.join("checker.png"), sw, sh, 1, &d)
-            {
+            if let Ok(frames) = oiio::run(
+                host,
+                "checker",
+                &dir.join("checker.png"),
+                sw,
+                sh,
+                1,
+                &oiio::MODES,
+                &d,
+            ) {
                 for f in frames {
                     out.push(ScaleRow {
                         axis: "image width".into(),
@@ -1197,7 +1235,8 @@ fn scaling(o: &StudyOptions, horizon: &Scene, work: &Path) -> Result<Vec<ScaleRo
         if let Some(host) = &o.oiio_host {
             let d = dir.join(format!("oiio_t{ts}"));
             std::fs::create_dir_all(&d).map_err(|e| e.to_string())?;
-            if let Ok(frames) = oiio::run(host, "photo", &p, o.width, o.height, 1, &d) {
+            if let Ok(frames) = oiio::run(host, "photo", &p, o.width, o.height, 1, &oiio::MODES, &d)
+            {
                 for f in frames {
                     out.push(ScaleRow {
                         axis: "texture size".into(),
@@ -1460,6 +1499,7 @@ pub fn markdown(o: &StudyOptions, study: &Study) -> String {
         }
         m.push_str(&verdict(study, scene, tex));
     }
+    m.push_str(&head_to_head::markdown(&study.head_to_head, &study.rows));
     if let Some(p) = &study.placement {
         let _ = writeln!(
             m,
@@ -1578,6 +1618,14 @@ fn write_outputs(o: &StudyOptions, study: &Study) -> Result<(), String> {
     let w =
         |p: PathBuf, s: &str| std::fs::write(&p, s).map_err(|e| format!("{}: {e}", p.display()));
     w(o.out.join("results.csv"), &csv(study))?;
+    w(
+        o.out.join("head_to_head.csv"),
+        &head_to_head::csv(&study.head_to_head),
+    )?;
+    w(
+        o.out.join("head_to_head_rounds.csv"),
+        &head_to_head::rounds_csv(&study.head_to_head),
+    )?;
     let md = markdown(o, study);
     w(o.out.join("results.md"), &md)?;
     let mut keys: Vec<(String, String)> = study

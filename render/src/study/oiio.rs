@@ -23,8 +23,11 @@ pub struct Frame {
 /// The host's modes that are OpenImageIO's.
 pub const MODES: [&str; 2] = ["oiio-trilinear", "oiio-aniso16"];
 
-/// Run `host` on the grey PNG `texture` (named `name`) at `width x height`,
-/// output into `dir`.
+/// Run `host` on the grey PNG `texture` (named `name`) at `width x height`
+/// in the given `modes` (some of [`MODES`]; the host renders only those),
+/// the fastest of `repeat` frames each, output into `dir`. The frames come
+/// back in the order of `modes`.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     host: &Path,
     name: &str,
@@ -32,15 +35,19 @@ pub fn run(
     width: u32,
     height: u32,
     repeat: u32,
+    modes: &[&str],
     dir: &Path,
 ) -> Result<Vec<Frame>, String> {
+    if modes.is_empty() {
+        return Ok(Vec::new());
+    }
     let o = Command::new(host)
         .arg("--out")
         .arg(dir)
         .args(["--ref-n", "0", "--textures", "none", "--float"])
         .arg("--texture")
         .arg(format!("{name}={}", texture.display()))
-        .args(["--modes", &MODES.join(",")])
+        .args(["--modes", &modes.join(",")])
         .args([
             "--width",
             &width.to_string(),
@@ -59,7 +66,7 @@ pub fn run(
         ));
     }
     let mut frames = Vec::new();
-    for mode in MODES {
+    for &mode in modes {
         let line = text
             .lines()
             .find(|l| {
