@@ -22,7 +22,8 @@
 //! own measure costs.
 //!
 //! Prints the frame time (fastest of `--reps` passes), the median and p99
-//! lookup, mean fragments, the texture's bytes and the process's peak RSS.
+//! lookup, mean fragments, the texture's bytes, the process's peak RSS and
+//! a digest of every colour's bits (equal digests: bit-identical lookups).
 //! `--packed` saves the built texture to a temporary `.ftree` and opens it
 //! mapped; `--save` keeps that file; `--open` skips the build and opens an
 //! existing file (then the resident set after the frame is what the frame
@@ -236,6 +237,9 @@ fn main() {
     let mut ns = Vec::with_capacity(quads.len());
     let mut frags = 0u64;
     let mut steps = Vec::with_capacity(quads.len());
+    // FNV-1a over every colour's bits in the last pass: equal digests before
+    // and after a change show it left every lookup bit-identical
+    let mut digest = 0xcbf2_9ce4_8422_2325u64;
     for rep in 0..reps.max(1) {
         let last = rep + 1 == reps.max(1);
         let t = Instant::now();
@@ -251,6 +255,11 @@ fn main() {
                 ns.push(t1.elapsed().as_nanos() as f64);
                 frags += u64::from(f.fragments);
                 steps.push((f.outline_steps, f.nodes_visited, f.traversal_level >= depth));
+                for v in f.colour {
+                    for b in v.to_bits().to_le_bytes() {
+                        digest = (digest ^ u64::from(b)).wrapping_mul(0x100_0000_01b3);
+                    }
+                }
             }
             black_box(f);
         }
@@ -263,7 +272,7 @@ fn main() {
         "texture {kind} {n}x{n}x{channels} {}{} mode {mode:?} delta {delta}: {} lookups, \
          frame {best:.4} s (best of {reps}), median {:.2} us, p99 {:.2} us, \
          {:.1} fragments a lookup, texture {:.1} MB{}, build/open {build_s:.2} s, \
-         peak RSS {:.0} MB, RSS now {:.0} MB",
+         peak RSS {:.0} MB, RSS now {:.0} MB, colour digest {digest:016x}",
         if packed_file { "packed" } else { "in memory" },
         if shared {
             format!(", shared sides ({} pieces reused)", sides.reused_pieces())

@@ -176,7 +176,16 @@ impl Poly {
         ];
         let mut left = cuts.iter().filter(|c| c.0).count();
         if left == 0 {
-            *out = *self;
+            // the points only: `out`'s slots past `len` are never read
+            out.len = self.len;
+            out.pts[..self.len].copy_from_slice(self.points());
+            return;
+        }
+        if left == 1 {
+            // one pass, straight into `out`: no scratch polygon to clear
+            if let Some(&(_, axis, v, above)) = cuts.iter().find(|c| c.0) {
+                self.clip_axis_into(out, axis, v, above);
+            }
             return;
         }
         let mut scratch = Poly::EMPTY;

@@ -136,6 +136,18 @@ struct Parts {
 }
 
 impl Parts {
+    const EMPTY: Parts = Parts {
+        polys: [Poly::EMPTY; 2],
+        count: 0,
+        bbox: Rect {
+            x0: 0.0,
+            y0: 0.0,
+            x1: 0.0,
+            y1: 0.0,
+        },
+        area: 0.0,
+    };
+
     fn of(fp: &Footprint) -> Parts {
         let mut p = Parts {
             polys: [Poly::EMPTY; 2],
@@ -156,17 +168,15 @@ impl Parts {
         b.x0 >= r.x1 || b.x1 <= r.x0 || b.y0 >= r.y1 || b.y1 <= r.y0
     }
 
-    /// The parts inside `r` (which the caller has checked `misses` for).
-    fn clip(&self, r: &Rect) -> Parts {
-        if r.contains_rect(&self.bbox) {
-            return *self;
-        }
-        let mut out = Parts {
-            polys: [Poly::EMPTY; 2],
-            count: 0,
-            bbox: Rect::bounding(&[]),
-            area: 0.0,
-        };
+    /// Write the parts inside `r` into `out` (whose polygons' old points
+    /// are overwritten, so it need not be cleared: a node clips all its
+    /// children into one buffer). The caller has checked `misses`, and
+    /// that `r` does not contain the parts whole (then they are used as
+    /// they are, not copied).
+    fn clip_into(&self, r: &Rect, out: &mut Parts) {
+        out.count = 0;
+        out.bbox = Rect::bounding(&[]);
+        out.area = 0.0;
         for poly in &self.polys[..self.count] {
             // clipped in place; a part that comes out empty is overwritten
             let c = &mut out.polys[out.count];
@@ -184,7 +194,6 @@ impl Parts {
                 out.area += a;
             }
         }
-        out
     }
 }
 
@@ -275,11 +284,12 @@ impl Descent<'_> {
             return;
         }
         acc.visited = acc.visited.saturating_add(1);
-        let clipped;
+        let mut clipped;
         let parts = if r.contains_rect(&parent.bbox) {
             parent
         } else {
-            clipped = parent.clip(&r);
+            clipped = Parts::EMPTY;
+            parent.clip_into(&r, &mut clipped);
             &clipped
         };
         let a = parts.area;
@@ -347,6 +357,9 @@ impl Descent<'_> {
             return;
         }
         if let Some(children) = self.tree.children(&node) {
+            // the children's clipped parts, one at a time (made on the
+            // first clip: most nodes pass their parts whole or not at all)
+            let mut cp: Option<Parts> = None;
             for ch in children {
                 if ch.rect.is_empty() {
                     continue;
@@ -362,9 +375,10 @@ impl Descent<'_> {
                     self.node(ch, cr, place, parts, acc);
                     continue;
                 }
-                let cp = parts.clip(&cr);
+                let cp = cp.get_or_insert(Parts::EMPTY);
+                parts.clip_into(&cr, cp);
                 if cp.area > 0.0 {
-                    self.node(ch, cr, place, &cp, acc);
+                    self.node(ch, cr, place, cp, acc);
                 }
             }
         }

@@ -159,54 +159,60 @@ fn crossing(p0: Pt, p1: Pt, q0: Pt, q1: Pt) -> Option<Pt> {
     Some([p0[0] + t * (p1[0] - p0[0]), p0[1] + t * (p1[1] - p0[1])])
 }
 
-fn ccw(pts: &[Pt]) -> Poly {
-    let mut p = Poly::new(pts);
-    if p.signed_area() < 0.0 {
-        p.pts[..p.len].reverse();
+/// Write `pts` into `out` counter-clockwise; returns its signed area,
+/// computed on the points as stored (a reversed polygon's fan starts at
+/// another vertex, so its area is recomputed, not negated: every later
+/// `signed_area()` of the part gives this same value).
+fn ccw_into(pts: &[Pt], out: &mut Poly) -> f64 {
+    out.len = pts.len();
+    out.pts[..pts.len()].copy_from_slice(pts);
+    let a = out.signed_area();
+    if a < 0.0 {
+        out.pts[..pts.len()].reverse();
+        return out.signed_area();
     }
+    a
+}
+
+fn ccw(pts: &[Pt]) -> Poly {
+    let mut p = Poly::EMPTY;
+    ccw_into(pts, &mut p);
     p
 }
 
-/// A simple quad as convex CCW parts: itself, or two triangles split at
-/// the reflex corner (found by exact orientation, so a corner a hair from
-/// straight is classified right).
-fn convex_parts(q: &[Pt; 4]) -> Lobes {
+/// The quad's parts as one or two convex CCW polygons, written into
+/// `parts` with their signed areas in `areas`; returns how many. A
+/// bow-tie gives its two lobes split at the crossing point; a simple quad
+/// gives itself, or two triangles split at the reflex corner (found by
+/// exact orientation, so a corner a hair from straight is classified
+/// right). Written in place: the parts are built for every lookup, and a
+/// pair of [`Poly`]s is half a kilobyte to move.
+fn convex_parts(q: &[Pt; 4], parts: &mut [Poly; 2], areas: &mut [f64; 2]) -> usize {
+    let [la, lb, lc, ld] = *q;
+    let mut two = |p0: &[Pt], p1: &[Pt]| {
+        let [a0, a1] = parts;
+        areas[0] = ccw_into(p0, a0);
+        areas[1] = ccw_into(p1, a1);
+        2
+    };
+    if let Some(x) = crossing(la, lb, lc, ld) {
+        return two(&[x, lb, lc], &[x, ld, la]);
+    }
+    if let Some(x) = crossing(lb, lc, ld, la) {
+        return two(&[la, lb, x], &[x, lc, ld]);
+    }
     let area = signed_area(q);
     // a straight corner (turn 0) is not reflex
     let reflex = |i: usize| opposite(orient(q[(i + 3) % 4], q[i], q[(i + 1) % 4]), area);
     match (0..4).find(|&i| reflex(i)) {
-        None => Lobes::one(ccw(q)),
-        Some(r) => Lobes::two(
-            ccw(&[q[r], q[(r + 1) % 4], q[(r + 2) % 4]]),
-            ccw(&[q[(r + 2) % 4], q[(r + 3) % 4], q[r]]),
+        None => {
+            areas[0] = ccw_into(q, &mut parts[0]);
+            1
+        }
+        Some(r) => two(
+            &[q[r], q[(r + 1) % 4], q[(r + 2) % 4]],
+            &[q[(r + 2) % 4], q[(r + 3) % 4], q[r]],
         ),
-    }
-}
-
-/// One or two convex CCW polygons, on the stack (a quad's parts are built
-/// for every lookup).
-struct Lobes {
-    polys: [Poly; 2],
-    count: usize,
-}
-
-impl Lobes {
-    fn one(a: Poly) -> Lobes {
-        Lobes {
-            polys: [a, Poly::EMPTY],
-            count: 1,
-        }
-    }
-
-    fn two(a: Poly, b: Poly) -> Lobes {
-        Lobes {
-            polys: [a, b],
-            count: 2,
-        }
-    }
-
-    fn polys(&self) -> &[Poly] {
-        &self.polys[..self.count]
     }
 }
 
@@ -238,26 +244,42 @@ impl Footprint {
         }
         let bbox = Rect::bounding(&local);
         let ext = (bbox.x1 - bbox.x0).max(bbox.y1 - bbox.y0);
-        let per = perimeter(&local);
-        let [la, lb, lc, ld] = local;
-        let lobes = if let Some(x) = crossing(la, lb, lc, ld) {
-            Lobes::two(ccw(&[x, lb, lc]), ccw(&[x, ld, la]))
-        } else if let Some(x) = crossing(lb, lc, ld, la) {
-            Lobes::two(ccw(&[la, lb, x]), ccw(&[x, lc, ld]))
-        } else {
-            convex_parts(&local)
+        let mut fp = Footprint {
+            origin,
+            parts: [Poly::EMPTY; 2],
+            count: 0,
+            bounds: [bbox; 2],
+            areas: [0.0; 2],
+            bbox,
+            area: 0.0,
+            perimeter: perimeter(&local),
+            kind: Kind::Area,
+            corners: Some(local),
         };
-        let area: f64 = lobes.polys().iter().map(|p| p.signed_area().abs()).sum();
+        let mut areas = [0.0; 2];
+        let n = convex_parts(&local, &mut fp.parts, &mut areas);
+        let area: f64 = areas[..n].iter().map(|a| a.abs()).sum();
         if ext < MIN_EXTENT {
             return Ok(Self::point(origin));
         }
         if area.is_nan() || area <= DEGENERATE_AREA * ext * ext {
             return Ok(Self::line(origin, &local));
         }
-        let mut fp = Self::from_polys(origin, lobes.polys().iter().copied(), per, Kind::Area)
-            .ok_or_else(|| Error::InvalidArgument("quad has no area".into()))?;
-        fp.bbox = bbox;
-        fp.corners = Some(local);
+        // keep the parts of positive area, in order (as `from_polys`)
+        for (i, &a) in areas[..n].iter().enumerate() {
+            if a > 0.0 {
+                if fp.count < i {
+                    fp.parts[fp.count] = fp.parts[i];
+                }
+                fp.bounds[fp.count] = Rect::bounding(fp.parts[fp.count].points());
+                fp.areas[fp.count] = a;
+                fp.area += a;
+                fp.count += 1;
+            }
+        }
+        if fp.count == 0 {
+            return Err(Error::InvalidArgument("quad has no area".into()));
+        }
         Ok(fp)
     }
 
