@@ -38,7 +38,7 @@
 
 use crate::lookup::band::Bands;
 use crate::lookup::fragment::grid_offset;
-use crate::lookup::level::side;
+use crate::lookup::level::{ceil_log2, side};
 use crate::lookup::quad::Footprint;
 use crate::lookup::wrap::Wrap;
 use crate::polygon::{Poly, Rect};
@@ -216,7 +216,11 @@ impl Descent<'_> {
                 .saturating_add(self.fp.area.ceil().min(u64::MAX as f64) as u64);
             return;
         }
-        let j0 = (-ext.log2()).floor().clamp(-60.0, 0.0) as i32;
+        // floor(-log2(ext)) = -ceil(log2(ext))
+        let j0 = match ceil_log2(ext) {
+            Some(c) => (-c).clamp(-60, 0),
+            None => (-ext.log2()).floor().clamp(-60.0, 0.0) as i32,
+        };
         // Start at the footprint's own size even when the stop level is
         // coarser: every square of level <= 0 contributes the tree's mean,
         // so the result is the same, but squares far larger than the

@@ -9,9 +9,37 @@
 pub const LEVEL_RANGE: std::ops::RangeInclusive<i32> = -60..=60;
 
 /// Side of a level-`k` square, `l(k) = 2^-k` (tile units).
+///
+/// Built from its exponent bits inside [`LEVEL_RANGE`] (the value `exp2`
+/// gives exactly, without its libm call: a lookup computes several sides).
 #[inline]
 pub fn side(k: i32) -> f64 {
-    (-f64::from(k)).exp2()
+    if LEVEL_RANGE.contains(&k) {
+        f64::from_bits(((1023 - i64::from(k)) as u64) << 52)
+    } else {
+        (-f64::from(k)).exp2()
+    }
+}
+
+/// `floor(log2(x))` read from the exponent bits of a positive normal `x`
+/// (exact: `x = m 2^e` with `m` in `[1, 2)`; a rounded `log2` can land a
+/// value a hair below a power of two on it), `None` for anything else.
+/// libm's `log2` is a call of some fifty instructions, and a lookup takes
+/// the levels of its quad, its bands and its descent from it.
+#[inline]
+pub fn floor_log2(x: f64) -> Option<i32> {
+    if !(x.is_normal() && x > 0.0) {
+        return None;
+    }
+    Some(((x.to_bits() >> 52) & 0x7ff) as i32 - 1023)
+}
+
+/// `ceil(log2(x))` for a positive normal `x` (exact), `None` otherwise.
+#[inline]
+pub fn ceil_log2(x: f64) -> Option<i32> {
+    let e = floor_log2(x)?;
+    let power_of_two = x.to_bits() & ((1u64 << 52) - 1) == 0;
+    Some(if power_of_two { e } else { e + 1 })
 }
 
 /// Formula (9): the coarsest level whose estimated relative error (8) is at
@@ -25,7 +53,13 @@ pub fn side(k: i32) -> f64 {
 /// `area` and `perimeter` must be positive and finite (the footprint
 /// normalisation guarantees it).
 pub fn split_level(delta: f64, area: f64, perimeter: f64) -> i32 {
-    let k = (-(delta * area / perimeter).log2() - 1.0).ceil();
+    let x = delta * area / perimeter;
+    // with x = m 2^e, m in [1, 2): -log2(x) - 1 lies in (-e - 2, -e - 1],
+    // so its ceiling is -e - 1 exactly
+    if let Some(e) = floor_log2(x) {
+        return (-e - 1).clamp(*LEVEL_RANGE.start(), *LEVEL_RANGE.end());
+    }
+    let k = (-x.log2() - 1.0).ceil();
     if k.is_nan() {
         return *LEVEL_RANGE.end();
     }
@@ -51,9 +85,11 @@ pub fn crossed_squares(k: i32, perimeter: f64) -> f64 {
 pub fn level_within_budget(k: i32, perimeter: f64, budget: u32) -> i32 {
     let room = (f64::from(budget) - 4.0).max(1.0);
     // sqrt(2) P 2^k <= room  <=>  k <= log2(room / (sqrt(2) P))
-    let kmax = (room / (std::f64::consts::SQRT_2 * perimeter))
-        .log2()
-        .floor();
+    let y = room / (std::f64::consts::SQRT_2 * perimeter);
+    if let Some(e) = floor_log2(y) {
+        return k.min(e.clamp(*LEVEL_RANGE.start(), *LEVEL_RANGE.end()));
+    }
+    let kmax = y.log2().floor();
     if kmax.is_nan() {
         return k;
     }
@@ -102,6 +138,41 @@ mod tests {
                 assert!(estimated_error(k, s, p) <= d * (1.0 + 1e-12));
                 assert!(estimated_error(k - 1, s, p) > d * (1.0 - 1e-12));
             }
+        }
+    }
+
+    /// The exponent-bit logarithms and sides equal libm's on powers of two,
+    /// their neighbours, subnormals and non-finite values.
+    #[test]
+    fn exponent_logs_and_sides_are_libms() {
+        for k in LEVEL_RANGE {
+            assert_eq!(side(k).to_bits(), (-f64::from(k)).exp2().to_bits(), "{k}");
+        }
+        assert_eq!(side(100), (-100f64).exp2());
+        // (not f64::MAX: libm's log2 rounds it up to 1024)
+        for x in [f64::MIN_POSITIVE, 1.0, 3.0, 0.1, 1e-300, 1e300] {
+            assert_eq!(floor_log2(x), Some(x.log2().floor() as i32), "{x:e}");
+            assert_eq!(ceil_log2(x), Some(x.log2().ceil() as i32), "{x:e}");
+        }
+        // exact at and beside every power of two (where a rounded log2 may
+        // land on the integer from either side), and at the largest float
+        assert_eq!(floor_log2(f64::MAX), Some(1023));
+        for e in -1021..=1023 {
+            let p = f64::from(e).exp2();
+            assert_eq!((floor_log2(p), ceil_log2(p)), (Some(e), Some(e)));
+            let above = [p.next_up(), p * 1.5];
+            for x in above.into_iter().filter(|x| x.is_finite()) {
+                assert_eq!((floor_log2(x), ceil_log2(x)), (Some(e), Some(e + 1)));
+            }
+            let below = p.next_down();
+            assert_eq!(
+                (floor_log2(below), ceil_log2(below)),
+                (Some(e - 1), Some(e))
+            );
+        }
+        for x in [0.0, -1.0, 1e-310, f64::INFINITY, f64::NAN] {
+            assert_eq!(floor_log2(x), None);
+            assert_eq!(ceil_log2(x), None);
         }
     }
 
