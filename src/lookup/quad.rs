@@ -226,6 +226,7 @@ pub const MAX_COORD: f64 = 9_007_199_254_740_992.0;
 impl Footprint {
     /// Check a quad and normalise it. Non-finite corners are an error;
     /// corners beyond [`MAX_COORD`] are an invalid argument.
+    #[inline]
     pub fn new(quad: &Quad) -> Result<Footprint> {
         if quad.iter().flatten().any(|v| !v.is_finite()) {
             return Err(Error::NonFinite("quad corner"));
