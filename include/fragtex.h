@@ -1377,6 +1377,28 @@ int fragtex_has_render(void);
 FragtexStatus fragtex_texture_cache_set_max_memory_mb(uint64_t mb);
 
 /**
+ * Set how many threads validate a packed `.ftree` file while it opens,
+ * for the whole process: the texture cache's loads (texture systems,
+ * renders), `fragtex_tree_open_packed` and `fragtex_tree_from_file`. 1
+ * (the default) validates on the calling thread and starts no thread; 0
+ * uses one thread per available core; `n` at most `n` threads, values
+ * past 64 count as 64. The threads are started for one open and joined
+ * before it returns; the checks and any error are the same whatever the
+ * count. The last value set wins; opens already running keep theirs.
+ * Always `FRAGTEX_OK`.
+ */
+FragtexStatus fragtex_texture_cache_set_open_threads(uint32_t n);
+
+/**
+ * The setting `fragtex_texture_cache_set_open_threads` made (0: all cores;
+ * capped at 64), 1 unless set, into `*out_threads`.
+ *
+ * # Safety
+ * `out_threads` NULL or writable.
+ */
+FragtexStatus fragtex_texture_cache_open_threads(uint32_t *out_threads);
+
+/**
  * Copy the process's texture cache counters into `*out_stats` (its
  * `struct_size` set by the caller).
  *

@@ -90,6 +90,50 @@ fn files_load_once_and_reload_when_rewritten() {
     assert!(c.get(&missing, &o).is_err());
 }
 
+/// The process's open-thread setting: 1 unless set, 0 kept as "all
+/// cores", capped at 64; a `.ftree` file the cache loads on 4 threads is
+/// the texture the file holds, and a damaged one fails as on 1 thread.
+fn open_threads_apply_to_cache_loads() {
+    use fragtex::packed;
+    assert_eq!(packed::open_threads(), 1, "the library's default");
+    assert_eq!(packed::open_thread_count(), 1);
+    packed::set_open_threads(0);
+    assert_eq!(packed::open_threads(), 0);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    assert_eq!(packed::open_thread_count(), cores.min(64));
+    packed::set_open_threads(1000);
+    assert_eq!(packed::open_threads(), packed::MAX_OPEN_THREADS);
+    assert_eq!(packed::open_thread_count(), 64);
+    let d = dir();
+    let texture = common::grey(700, 500, |x, y| ((x * 7 + y * 13) % 101) as f32 / 100.0);
+    assert!(texture.tree().is_dense() && texture.prefix_tables().is_some());
+    let (good, bad) = (d.join("threads.ftree"), d.join("threads-bad.ftree"));
+    packed::save(&texture, packed::Encoding::Linear, &good).unwrap();
+    let mut bytes = std::fs::read(&good).unwrap();
+    let n = bytes.len();
+    bytes[n / 3] ^= 0x20;
+    bytes[n - 9] ^= 0x20;
+    std::fs::write(&bad, &bytes).unwrap();
+    let mut errors = Vec::new();
+    for threads in [4, 1] {
+        packed::set_open_threads(threads);
+        let c = cache(64 << 20);
+        let t = c.get(&good, &LoadOptions::default()).unwrap();
+        assert!(t.tree().is_mapped());
+        let q = common::parallelogram([0.3, 0.7], [0.2, 0.03], [0.01, 0.1]);
+        let f = |t: &fragtex::Texture| filter_footprint(&q, t, 0.05, &FilterOptions::default());
+        assert_eq!(f(&t).unwrap(), f(&texture).unwrap(), "{threads} threads");
+        errors.push(
+            c.get(&bad, &LoadOptions::default())
+                .unwrap_err()
+                .to_string(),
+        );
+    }
+    assert_eq!(errors[0], errors[1]);
+    assert!(errors[0].contains("checksum mismatch"), "{}", errors[0]);
+    assert_eq!(packed::open_threads(), 1);
+}
+
 /// The small load test: 8 threads, 12 RGB textures of 256^2 (19 MB of
 /// files) under a 4 MiB cap. Every result equals the uncapped
 /// single-threaded one, the cache evicts, and trimming brings the resident
@@ -120,6 +164,7 @@ fn eight_threads_under_a_small_cap_match_the_uncapped_run() {
 #[test]
 fn texture_cache() {
     too_small_a_cap_is_an_error();
+    open_threads_apply_to_cache_loads();
     files_load_once_and_reload_when_rewritten();
     eight_threads_under_a_small_cap_match_the_uncapped_run();
     let _ = std::fs::remove_dir_all(dir());

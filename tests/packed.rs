@@ -673,3 +673,261 @@ fn version_2_files_open_and_match_tables_built_now() {
         same_lookups(&old, &new, name);
     }
 }
+
+// ---------------------------------------------------------------------------
+// validation on several threads
+
+/// Textures whose validation splits into several chunks of each kind: a
+/// 2048^2 grey photo (a 45 MB file: two 16 MiB checksum chunks for its
+/// means and for its tables, four runs of texels, four bands of the next
+/// level, four bands a family of the finest tables), an odd-sized RGB one,
+/// and a record-layout one with tables (its walk on one thread, its
+/// tables on several).
+fn threaded_textures() -> Vec<(&'static str, Texture)> {
+    let rgb = {
+        let (w, h) = (301, 170);
+        let px: Vec<f32> = (0..w * h * 3)
+            .map(|i| ((i * 7919) % 257) as f32 / 256.0)
+            .collect();
+        fragtex::build_texture(
+            &fragtex::Texels::from_f32(&px, w as u32, h as u32, 3, w * 3).unwrap(),
+            None,
+        )
+        .unwrap()
+    };
+    let records =
+        Texture::new(photo(90, 70).tree().to_records().unwrap()).with_prefix_tables(usize::MAX);
+    vec![
+        ("photo 2048^2", big()),
+        ("rgb 301x170", rgb),
+        ("records", records),
+    ]
+}
+
+/// The 2048^2 grey photo with tables, built once for the tests below.
+fn big() -> Texture {
+    static BIG: std::sync::OnceLock<Texture> = std::sync::OnceLock::new();
+    BIG.get_or_init(|| {
+        let t = photo(2048, 2048);
+        assert!(t.tree().is_dense() && t.prefix_tables().is_some());
+        t
+    })
+    .clone()
+}
+
+/// Lookups over random quads, bit for bit (not every cell: the big
+/// texture's 4 M would dominate the run).
+fn same_quads(a: &Texture, b: &Texture, what: &str) {
+    let mut rng = SplitMix(3);
+    for i in 0..200 {
+        let q = random_quad(&mut rng);
+        let o = options(i);
+        let x = filter_footprint(&q, a, 0.05, &o).unwrap();
+        let y = filter_footprint(&q, b, 0.05, &o).unwrap();
+        assert_eq!(x, y, "{what}: quad {q:?}");
+    }
+}
+
+/// A file opened on 1, 2, 4 and all threads is the same texture: it
+/// writes back to the file's own bytes and looks up what the texture
+/// built in memory does.
+#[test]
+fn threads_open_the_same_texture() {
+    let dir = scratch();
+    for (name, texture) in threaded_textures() {
+        let path = dir.path().join("t.ftree");
+        packed::save(&texture, Encoding::Linear, &path).unwrap();
+        let file = std::fs::read(&path).unwrap();
+        for threads in [1, 2, 4, 0] {
+            let what = format!("{name}, {threads} threads");
+            let (mapped, _) = packed::open_with_threads(&path, threads).unwrap();
+            assert!(mapped.tree().is_mapped(), "{what}");
+            assert!(packed_bytes(&mapped) == file, "{what}: written back");
+            same_quads(&texture, &mapped, &what);
+            let (read, _) = packed::from_bytes_with_threads(&file, &path, threads).unwrap();
+            assert!(packed_bytes(&read) == file, "{what}: read");
+        }
+    }
+}
+
+/// The reason a damaged file is refused with on `threads` threads.
+fn refused(bytes: &[u8], threads: u32, what: &str) -> String {
+    match packed::from_bytes_with_threads(bytes, Path::new("t.ftree"), threads) {
+        Ok(_) => panic!("{what}: accepted on {threads} threads"),
+        Err(Error::Decode { reason, .. }) => reason,
+        Err(e) => panic!("{what}: wrong error kind {e}"),
+    }
+}
+
+/// Damage in several places at once (bytes of the means, leaf bits and
+/// tables flipped, texels made NaN, checksums stale or rewritten, the file
+/// truncated): every thread count refuses the file with the reason one
+/// thread gives, the first failure in its order, and that reason is the
+/// one for the earliest damage.
+#[test]
+fn damaged_files_give_one_error_whatever_the_threads() {
+    let good = packed_bytes(&big());
+    let (m, ml) = section(&good, 0);
+    let (l, ll) = section(&good, 1);
+    let (t, tl) = section(&good, 2);
+    // the f32 (means) or byte at a share of a section, 4-byte aligned
+    let at = |start: usize, len: usize, share: f64| start + ((len as f64 * share) as usize & !3);
+    let flip_mean = |b: &mut Vec<u8>, at: usize| b[at + 2] ^= 0x40; // a mantissa bit: finite
+    let nan = |b: &mut Vec<u8>, at: usize| b[at..at + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    type Damage = Box<dyn Fn(&mut Vec<u8>)>;
+    let cases: Vec<(&str, Damage, bool, &str)> = vec![
+        (
+            "means flipped, checksum stale",
+            Box::new(move |b| {
+                for s in [0.2, 0.7, 0.95] {
+                    flip_mean(b, at(m, ml, s));
+                }
+            }),
+            false,
+            "means section checksum mismatch",
+        ),
+        (
+            "tables flipped, checksum stale",
+            Box::new(move |b| {
+                for s in [0.4, 0.9] {
+                    b[at(t, tl, s)] ^= 1;
+                }
+            }),
+            false,
+            "tables section checksum mismatch",
+        ),
+        (
+            "texels and coarser squares changed",
+            // the finest level is the last three quarters of the means
+            Box::new(move |b| {
+                for s in [0.0, 0.1, 0.5, 0.8, 0.99] {
+                    flip_mean(b, at(m, ml, s));
+                }
+            }),
+            true,
+            "disagrees with its children",
+        ),
+        (
+            "texels made NaN",
+            Box::new(move |b| {
+                for s in [0.97, 0.6, 0.3] {
+                    nan(b, at(m, ml, s));
+                }
+            }),
+            true,
+            "not finite",
+        ),
+        (
+            "leaf bits toggled",
+            Box::new(move |b| {
+                for s in [0.9, 0.5, 0.1] {
+                    b[at(l, ll, s)] ^= 0x10;
+                }
+            }),
+            true,
+            "",
+        ),
+        (
+            // level 10's rows, its columns, level 11's rows, its columns
+            // (the finest level is the last three quarters of the tables)
+            "checkpoints and totals flipped",
+            Box::new(move |b| {
+                for s in [0.12, 0.2, 0.6, 0.999] {
+                    b[at(t, tl, s)] ^= 0x08;
+                }
+            }),
+            true,
+            "tables disagree with the means",
+        ),
+        (
+            "the finest tables flipped",
+            Box::new(move |b| {
+                for s in [0.93, 0.999] {
+                    b[at(t, tl, s)] ^= 0x08;
+                }
+            }),
+            true,
+            "tables disagree with the means",
+        ),
+        (
+            "a node and a table flipped",
+            Box::new(move |b| {
+                b[at(t, tl, 0.5)] ^= 0x08;
+                flip_mean(b, at(m, ml, 0.9));
+            }),
+            true,
+            "disagrees with its children",
+        ),
+        (
+            "truncated by half",
+            Box::new(|b| b.truncate(b.len() / 2)),
+            false,
+            "header says",
+        ),
+        (
+            "truncated by a byte",
+            Box::new(|b| b.truncate(b.len() - 1)),
+            false,
+            "header says",
+        ),
+    ];
+    let dir = scratch();
+    let path = dir.path().join("bad.ftree");
+    let mut reasons = Vec::new();
+    for (what, damage, reseal, want) in &cases {
+        let mut b = good.clone();
+        damage(&mut b);
+        if *reseal {
+            reseal_v2(&mut b);
+        }
+        let one = refused(&b, 1, what);
+        assert!(one.contains(want), "{what}: {one:?} lacks {want:?}");
+        for threads in [2, 3, 4, 0] {
+            assert_eq!(refused(&b, threads, what), one, "{what}, {threads} threads");
+        }
+        // and mapped from a file
+        std::fs::write(&path, &b).unwrap();
+        for threads in [1, 4] {
+            match packed::open_with_threads(&path, threads) {
+                Err(Error::Decode { reason, .. }) => {
+                    assert_eq!(reason, one, "{what}: opened on {threads} threads")
+                }
+                other => panic!("{what}: {:?}", other.map(|_| ())),
+            }
+        }
+        reasons.push(one);
+    }
+    // the damage earliest in one pass's order is the one named, so
+    // dropping it names the next (and several threads agree again)
+    let mut b = good.clone();
+    flip_mean(&mut b, at(m, ml, 0.8));
+    flip_mean(&mut b, at(m, ml, 0.99));
+    reseal_v2(&mut b);
+    let later = refused(&b, 1, "later texels");
+    assert_eq!(refused(&b, 4, "later texels"), later);
+    assert_ne!(later, reasons[2], "the texel at 0.5 of the means was named");
+    let tables = |shares: &[f64]| {
+        let mut b = good.clone();
+        for &s in shares {
+            b[at(t, tl, s)] ^= 0x08;
+        }
+        reseal_v2(&mut b);
+        let one = refused(&b, 1, "tables");
+        assert_eq!(refused(&b, 4, "tables"), one, "{shares:?}");
+        one
+    };
+    assert_eq!(reasons[5], "level 10's row tables disagree with the means");
+    assert_eq!(
+        tables(&[0.2, 0.6, 0.999]),
+        "level 10's column tables disagree with the means"
+    );
+    assert_eq!(
+        tables(&[0.6, 0.999]),
+        "level 11's row tables disagree with the means"
+    );
+    assert_eq!(tables(&[0.999]), reasons[6]);
+    assert_eq!(
+        reasons[6],
+        "level 11's column tables disagree with the means"
+    );
+}

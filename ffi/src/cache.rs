@@ -1,12 +1,14 @@
-//! The process's texture cache through the C ABI: its cap and its stats.
-//! Every texture a `FragtexTextureSystem` or a render loads by file name
-//! goes through it (`fragtex::texture::cache::TextureCache::global`).
+//! The process's texture cache through the C ABI: its cap, the threads
+//! that validate a file it opens, and its stats. Every texture a
+//! `FragtexTextureSystem` or a render loads by file name goes through it
+//! (`fragtex::texture::cache::TextureCache::global`).
 
+use fragtex_core::packed;
 use fragtex_core::texture::cache::{CacheStats, TextureCache};
 
 use crate::error::{Fail, FragtexStatus};
 use crate::panic::guard;
-use crate::ptr::{null, out_struct_size, write_out_prefix};
+use crate::ptr::{non_null_aligned, null, out_struct_size, write_out_prefix};
 
 /// What the process's texture cache has done (`fragtex_texture_cache_stats`).
 /// The caller sets `struct_size = sizeof(FragtexCacheStats)`.
@@ -51,6 +53,40 @@ pub struct FragtexCacheStats {
 pub extern "C" fn fragtex_texture_cache_set_max_memory_mb(mb: u64) -> FragtexStatus {
     guard(|| {
         TextureCache::global().set_max_bytes(mb.saturating_mul(1 << 20))?;
+        Ok(())
+    })
+}
+
+/// Set how many threads validate a packed `.ftree` file while it opens,
+/// for the whole process: the texture cache's loads (texture systems,
+/// renders), `fragtex_tree_open_packed` and `fragtex_tree_from_file`. 1
+/// (the default) validates on the calling thread and starts no thread; 0
+/// uses one thread per available core; `n` at most `n` threads, values
+/// past 64 count as 64. The threads are started for one open and joined
+/// before it returns; the checks and any error are the same whatever the
+/// count. The last value set wins; opens already running keep theirs.
+/// Always `FRAGTEX_OK`.
+#[unsafe(no_mangle)]
+pub extern "C" fn fragtex_texture_cache_set_open_threads(n: u32) -> FragtexStatus {
+    guard(|| {
+        packed::set_open_threads(n);
+        Ok::<(), Fail>(())
+    })
+}
+
+/// The setting `fragtex_texture_cache_set_open_threads` made (0: all cores;
+/// capped at 64), 1 unless set, into `*out_threads`.
+///
+/// # Safety
+/// `out_threads` NULL or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fragtex_texture_cache_open_threads(
+    out_threads: *mut u32,
+) -> FragtexStatus {
+    guard(|| {
+        non_null_aligned(out_threads, "out_threads")?;
+        // SAFETY: non-NULL, aligned, writable per the contract.
+        unsafe { out_threads.write(packed::open_threads()) };
         Ok(())
     })
 }

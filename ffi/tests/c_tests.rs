@@ -29,6 +29,7 @@ fn c_tests_under_sanitizers() {
         ("test_fragtex.c", false),
         ("test_threads.c", false),
         ("test_packed.c", false),
+        ("test_open_threads.c", false),
         ("test_texture_system.c", false),
         ("test_render.c", false),
         ("test_scene_guard.c", false),

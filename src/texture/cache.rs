@@ -30,8 +30,10 @@
 //! overshoot is what the lookups since the last trim touch (measured in
 //! `docs/benchmarks.md`, "Texture cache"). Loading is one file at a time:
 //! opening a packed file reads all of it once to validate it (releasing
-//! the pages level by level as it goes), and building a texture from an
-//! image holds its texels and tree in memory until it is spilled.
+//! the pages level by level as it goes; on as many threads as the
+//! process's setting, [`packed::set_open_threads`], 1 by default), and
+//! building a texture from an image holds its texels and tree in memory
+//! until it is spilled.
 //!
 //! Linux only for the bound: elsewhere the cache still shares textures but
 //! does not trim (the resident count is unknown).

@@ -51,6 +51,33 @@ pub const TILE: u32 = 64;
 /// bytes read (see [`Dense::pace`]).
 pub(crate) const PACE_BYTES: u64 = 32 << 20;
 
+/// The bytes a validation pass has read since it last dropped a mapped
+/// file's pages, counted by all the threads of the pass together: however
+/// many read, the pages are dropped every [`PACE_BYTES`] read in all, so
+/// the pass keeps about as much resident as one thread does.
+#[derive(Debug, Default)]
+pub(crate) struct Pace(std::sync::atomic::AtomicU64);
+
+impl Pace {
+    /// Count `bytes` more read; true (to one thread) once [`PACE_BYTES`]
+    /// are counted, and the count starts again.
+    pub(crate) fn read(&self, bytes: u64) -> bool {
+        use std::sync::atomic::Ordering::Relaxed;
+        // of the threads that see the count cross the limit, the one that
+        // resets it drops the pages
+        self.0.fetch_add(bytes, Relaxed) + bytes >= PACE_BYTES
+            && self.0.swap(0, Relaxed) >= PACE_BYTES
+    }
+}
+
+/// [`Dense::validate`] checks the texels for finite values in runs of this
+/// many bytes of means, a run a chunk of work for one thread.
+const TEXEL_RUN_BYTES: u64 = 4 << 20;
+
+/// ... and a coarser level in bands of about this many squares (whole
+/// rows, at least one), a band a chunk of work.
+const BAND_SQUARES: u32 = 1 << 18;
+
 /// Largest number of stored squares (flat indices are `u32`).
 pub const MAX_SQUARES: u64 = u32::MAX as u64;
 
@@ -381,18 +408,23 @@ impl Dense {
     /// leaf bit as computed from its children, padding squares zero. Reads
     /// every square about twice (as itself, then as a child), finest level
     /// first, releasing mapped pages level by level as they are done with.
-    pub(crate) fn validate(&self) -> std::result::Result<(), String> {
+    ///
+    /// On up to `threads` threads (1: the calling thread alone): the texels
+    /// in runs of [`TEXEL_RUN_BYTES`] and the coarser levels in bands of
+    /// rows, checked concurrently; the error is the one a single pass
+    /// meets first, whatever the thread count.
+    pub(crate) fn validate(&self, threads: usize) -> std::result::Result<(), String> {
         match self.channels {
-            1 => self.validate_for::<1>(),
-            2 => self.validate_for::<2>(),
-            3 => self.validate_for::<3>(),
-            4 => self.validate_for::<4>(),
+            1 => self.validate_for::<1>(threads),
+            2 => self.validate_for::<2>(threads),
+            3 => self.validate_for::<3>(threads),
+            4 => self.validate_for::<4>(threads),
             c => Err(format!("{c} channels (1 to 4 are stored)")),
         }
     }
 
     /// [`Dense::validate`] for exactly `CH` channels (the reads unrolled).
-    fn validate_for<const CH: usize>(&self) -> std::result::Result<(), String> {
+    fn validate_for<const CH: usize>(&self, threads: usize) -> std::result::Result<(), String> {
         let depth = self.depth;
         let (bytes, bits) = (self.means.bytes(), self.leaves.bytes());
         let read = |k: u32| {
@@ -400,7 +432,7 @@ impl Dense {
             m[..CH].copy_from_slice(&means::<CH>(bytes, k));
             (m, leaf_bit(bits, k))
         };
-        let mut read_since = 0u64;
+        let read_since = Pace::default();
         // the last byte's bits past the last square are zero
         if !self.squares.is_multiple_of(8) {
             let last = bits[(self.squares / 8) as usize];
@@ -410,12 +442,13 @@ impl Dense {
         }
         // padding (the stored squares of a level's whole tiles past its real
         // ones: `index` maps the padded grid one-to-one onto the level's
-        // range) is zero
+        // range) is zero (a level pads less than a tile's width of rows and
+        // columns: one thread)
         for (g, l) in self.levels.iter().enumerate() {
             let side = 1u32 << l.tile_log;
             let (px, py) = (l.tiles_x * side, l.tiles_y * side);
             for j in 0..py {
-                self.pace(&mut read_since, u64::from(px));
+                self.pace(&read_since, u64::from(px));
                 let from = if j < l.ny { l.nx } else { 0 };
                 for i in from..px {
                     let k = l.index(i, j);
@@ -428,23 +461,29 @@ impl Dense {
         // The texels, in storage order: with the padding zero, every texel
         // is finite and a leaf exactly when the level's whole range is
         // finite and holds `nx ny` leaf bits. Only on failure is the level
-        // walked again, row by row, to name the first bad texel.
+        // walked again, row by row (one thread), to name the first bad
+        // texel.
         let fine = self.levels[usize::from(depth)];
         let (lo, hi) = (u64::from(fine.base), fine.base_after());
-        let mut finite = true;
-        let chunk = (PACE_BYTES / (4 * CH as u64)).max(1);
-        let mut k = lo;
-        while finite && k < hi {
-            let end = (k + chunk).min(hi);
-            finite = bytes[k as usize * 4 * CH..end as usize * 4 * CH]
-                .chunks_exact(4)
-                .all(|w| f32::from_le_bytes([w[0], w[1], w[2], w[3]]).is_finite());
-            self.pace(&mut read_since, end - k);
-            k = end;
-        }
+        let run = (TEXEL_RUN_BYTES / (4 * CH as u64)).max(1);
+        let finite = crate::texture::parallel::first_failure(
+            threads,
+            (hi - lo).div_ceil(run) as usize,
+            || (),
+            |r, _| {
+                let k = lo + r as u64 * run;
+                let end = (k + run).min(hi);
+                let finite = bytes[k as usize * 4 * CH..end as usize * 4 * CH]
+                    .chunks_exact(4)
+                    .all(|w| f32::from_le_bytes([w[0], w[1], w[2], w[3]]).is_finite());
+                self.pace(&read_since, end - k);
+                if finite { Ok(()) } else { Err(()) }
+            },
+        )
+        .is_ok();
         if !finite || count_bits(bits, lo, hi) != u64::from(fine.nx) * u64::from(fine.ny) {
             for j in 0..fine.ny {
-                self.pace(&mut read_since, u64::from(fine.nx));
+                self.pace(&read_since, u64::from(fine.nx));
                 for i in 0..fine.nx {
                     let (m, leaf) = read(fine.index(i, j));
                     if !leaf {
@@ -458,38 +497,85 @@ impl Dense {
             // unreachable with the padding checked, but never accept
             return Err("the texels' level disagrees with its leaf bits".into());
         }
+        // The coarser levels, finest first, each in bands of rows: the
+        // order of one pass, row by row, a level after the finer one (a
+        // level reads its children's stored means, not their checks, so
+        // bands of any levels may run at once).
+        let mut bands: Vec<(u8, u32, u32)> = Vec::new();
         for g in (0..depth).rev() {
             let lv = self.levels[usize::from(g)];
-            for j in 0..lv.ny {
-                // a square reads up to 4 children
-                self.pace(&mut read_since, 5 * u64::from(lv.nx));
-                for i in 0..lv.nx {
-                    let want = square(&self.axes, &self.levels, g, i, j, CH, read);
-                    let got = read(lv.index(i, j));
-                    if got.0.iter().any(|v| !v.is_finite()) {
-                        return Err(format!("level {g} square ({i}, {j}) is not finite"));
-                    }
-                    if got.0.map(f32::to_bits) != want.0.map(f32::to_bits) || got.1 != want.1 {
-                        return Err(format!(
-                            "level {g} square ({i}, {j}) disagrees with its children"
-                        ));
-                    }
-                }
-            }
-            self.release_level(g + 1);
+            let rows = (BAND_SQUARES / lv.nx).max(1);
+            bands.extend(
+                (0..lv.ny)
+                    .step_by(rows as usize)
+                    .map(|j| (g, j, (j + rows).min(lv.ny))),
+            );
         }
+        crate::texture::parallel::first_failure(
+            threads,
+            bands.len(),
+            || (),
+            |b, _| {
+                let (g, j0, j1) = bands[b];
+                self.check_band::<CH>(g, j0..j1, &read_since)?;
+                // the level's last band: its children's level is done with
+                // (by one thread; others may still fault a page back)
+                if j1 == self.levels[usize::from(g)].ny {
+                    self.release_level(g + 1);
+                }
+                Ok::<(), String>(())
+            },
+        )?;
         self.release_level(0);
         Ok(())
     }
 
+    /// Check rows `rows` of level `g < depth` against their children:
+    /// every square finite, its mean and leaf bit what [`square`] computes,
+    /// the first failure in row order named. `since` counts the bytes read
+    /// by the pass (see [`Dense::pace`]).
+    // Out of line and on its own so that the compiler inlines `square`'s
+    // reads into the loop as it does in one function, not in a closure.
+    #[inline(never)]
+    fn check_band<const CH: usize>(
+        &self,
+        g: u8,
+        rows: std::ops::Range<u32>,
+        since: &Pace,
+    ) -> std::result::Result<(), String> {
+        let (bytes, bits) = (self.means.bytes(), self.leaves.bytes());
+        let read = |k: u32| {
+            let mut m = [0.0f32; 4];
+            m[..CH].copy_from_slice(&means::<CH>(bytes, k));
+            (m, leaf_bit(bits, k))
+        };
+        let lv = self.levels[usize::from(g)];
+        for j in rows {
+            // a square reads up to 4 children
+            self.pace(since, 5 * u64::from(lv.nx));
+            for i in 0..lv.nx {
+                let want = square(&self.axes, &self.levels, g, i, j, CH, read);
+                let got = read(lv.index(i, j));
+                if got.0.iter().any(|v| !v.is_finite()) {
+                    return Err(format!("level {g} square ({i}, {j}) is not finite"));
+                }
+                if got.0.map(f32::to_bits) != want.0.map(f32::to_bits) || got.1 != want.1 {
+                    return Err(format!(
+                        "level {g} square ({i}, {j}) disagrees with its children"
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Count `squares` more squares read by a validation pass and, every
-    /// [`PACE_BYTES`] of means, drop all mapped pages: a pass over a file of
-    /// any size keeps about that much resident (pages still needed fault
-    /// back in from the page cache).
-    pub(crate) fn pace(&self, since: &mut u64, squares: u64) {
-        *since += squares * 4 * u64::from(self.channels);
-        if *since >= PACE_BYTES {
-            *since = 0;
+    /// [`PACE_BYTES`] of means its threads read in all, drop all mapped
+    /// pages: a pass over a file of any size, on any number of threads,
+    /// keeps about that much resident (pages still needed, by this thread
+    /// or another, fault back in from the page cache).
+    pub(crate) fn pace(&self, since: &Pace, squares: u64) {
+        if since.read(squares * 4 * u64::from(self.channels)) {
             self.release_all();
         }
     }
@@ -974,7 +1060,9 @@ mod tests {
                     v
                 };
                 let d = Dense::build(w, h, ch, texel, None).unwrap();
-                assert_eq!(d.validate(), Ok(()), "{w}x{h}x{ch}");
+                for threads in [1, 3] {
+                    assert_eq!(d.validate(threads), Ok(()), "{w}x{h}x{ch}");
+                }
                 let fine = d.levels[usize::from(d.depth)];
                 let (means, leaves) = (d.mean_bytes().to_vec(), d.leaf_bytes().to_vec());
                 for (x, y) in [(0, 0), (w - 1, h - 1), (w / 2, h / 3)] {
@@ -983,30 +1071,76 @@ mod tests {
                     let mut bad = means.clone();
                     let at = (k * usize::from(ch) + c) * 4;
                     bad[at..at + 4].copy_from_slice(&f32::INFINITY.to_le_bytes());
-                    let e = Dense::from_parts(
-                        w,
-                        h,
-                        ch,
-                        Storage::Owned(bad),
-                        Storage::Owned(leaves.clone()),
-                    )
-                    .unwrap()
-                    .validate();
-                    assert_eq!(e, Err(format!("texel ({x}, {y}) is not finite")), "{w}x{h}");
                     let mut cleared = leaves.clone();
                     cleared[k / 8] &= !(1 << (k % 8));
-                    let e = Dense::from_parts(
-                        w,
-                        h,
-                        ch,
-                        Storage::Owned(means.clone()),
-                        Storage::Owned(cleared),
-                    )
-                    .unwrap()
-                    .validate();
-                    assert_eq!(e, Err(format!("texel ({x}, {y}) is not a leaf")), "{w}x{h}");
+                    for threads in [1, 3] {
+                        let e = Dense::from_parts(
+                            w,
+                            h,
+                            ch,
+                            Storage::Owned(bad.clone()),
+                            Storage::Owned(leaves.clone()),
+                        )
+                        .unwrap()
+                        .validate(threads);
+                        assert_eq!(e, Err(format!("texel ({x}, {y}) is not finite")), "{w}x{h}");
+                        let e = Dense::from_parts(
+                            w,
+                            h,
+                            ch,
+                            Storage::Owned(means.clone()),
+                            Storage::Owned(cleared.clone()),
+                        )
+                        .unwrap()
+                        .validate(threads);
+                        assert_eq!(e, Err(format!("texel ({x}, {y}) is not a leaf")), "{w}x{h}");
+                    }
                 }
             }
+        }
+    }
+
+    /// Squares changed at several levels and places: every thread count
+    /// reports the one a single pass meets first (finest level first, row
+    /// by row), and with it gone the next one.
+    #[test]
+    fn validation_reports_the_first_failure_whatever_the_threads() {
+        let (w, h) = (300, 200);
+        let texel = |x: u32, y: u32| [((x * 7 + y * 13) % 11) as f32 / 10.0, 0.0, 0.0, 0.0];
+        let d = Dense::build(w, h, 1, texel, None).unwrap();
+        let depth = d.depth;
+        // (level, i, j), in the order one pass checks them
+        let mut places = vec![
+            (depth - 1, 3, 2),
+            (depth - 1, 140, 90),
+            (depth - 3, 30, 20),
+            (2, 1, 3),
+            (0, 0, 0),
+        ];
+        while !places.is_empty() {
+            let mut bad = d.mean_bytes().to_vec();
+            for &(g, i, j) in &places {
+                let k = d.levels[usize::from(g)].index(i, j) as usize;
+                let v = f32::from_le_bytes(bad[4 * k..4 * k + 4].try_into().unwrap());
+                bad[4 * k..4 * k + 4].copy_from_slice(&(v + 0.25).to_le_bytes());
+            }
+            let (g, i, j) = places[0];
+            let want = Err(format!(
+                "level {g} square ({i}, {j}) disagrees with its children"
+            ));
+            for threads in [1, 2, 4, 7] {
+                let e = Dense::from_parts(
+                    w,
+                    h,
+                    1,
+                    Storage::Owned(bad.clone()),
+                    Storage::Owned(d.leaf_bytes().to_vec()),
+                )
+                .unwrap()
+                .validate(threads);
+                assert_eq!(e, want, "threads {threads}, {places:?}");
+            }
+            places.remove(0);
         }
     }
 }

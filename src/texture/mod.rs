@@ -21,6 +21,7 @@ pub mod colour;
 pub mod dense;
 pub mod load;
 pub mod packed;
+pub(crate) mod parallel;
 pub mod prefix_tables;
 pub mod raster;
 pub(crate) mod storage;

@@ -62,6 +62,11 @@ pub const CHECKPOINT: usize = BLOCK as usize / 2;
 /// Files of format version 2 have blocks of one strip (strip-major).
 pub const BLOCK_STRIPS: usize = 64;
 
+/// [`PrefixTables::validate`] recomputes the strips in bands of about this
+/// many cells (whole strips, at least one), a band a chunk of work for one
+/// thread.
+const BAND_CELLS: usize = 1 << 20;
+
 /// Default limit on the bytes of prefix tables built with a texture: none
 /// (every level that is not mostly uniform).
 pub const DEFAULT_PREFIX_BYTES: usize = usize::MAX;
@@ -320,31 +325,39 @@ impl Strips {
         }
     }
 
-    /// Whether the stored checkpoints and totals are exactly (bit for bit)
-    /// what the means give, strip by strip (no allocation beyond a strip).
-    fn matches(&self, cells: Cells<'_>, pace: &dyn Fn()) -> bool {
+    /// Whether the stored checkpoints and totals of strips `strips` are
+    /// exactly (bit for bit) what the means give, strip by strip, into the
+    /// scratch `cp` and `tot` (resized to a strip's values). `since` counts
+    /// the bytes the pass reads; every [`dense::PACE_BYTES`] `pace` drops
+    /// the means' mapped pages and the checkpoints' are dropped too.
+    fn matches(
+        &self,
+        cells: Cells<'_>,
+        strips: std::ops::Range<usize>,
+        since: &dense::Pace,
+        (cp, tot): &mut (Vec<f64>, Vec<f64>),
+        pace: &dyn Fn(),
+    ) -> bool {
         let ch = self.ch;
         let (per_cp, per_tot) = (2 * self.per_strip * ch, 2 * ch);
-        let (mut cp, mut tot) = (vec![0.0; per_cp], vec![0.0; per_tot]);
+        cp.resize(per_cp, 0.0);
+        tot.resize(per_tot, 0.0);
         let (scp, stot) = (self.checkpoints.bytes(), self.totals.bytes());
         let same = |want: &[f64], stored: &[u8], from: usize| {
             want.iter()
                 .enumerate()
                 .all(|(i, v)| v.to_bits() == f64_at(stored, from + i).to_bits())
         };
-        let mut since = 0u64;
-        (0..self.across.cells()).all(|r| {
-            self.compute_strip(cells, r, &mut cp, &mut tot);
-            since += (self.along.cells() * ch * 4 + per_cp * 8) as u64;
-            if since >= dense::PACE_BYTES {
-                since = 0;
+        strips.into_iter().all(|r| {
+            self.compute_strip(cells, r, cp, tot);
+            if since.read((self.along.cells() * ch * 4 + per_cp * 8) as u64) {
                 pace();
                 self.checkpoints.release();
             }
             (0..self.per_strip).all(|c| {
                 let want = &cp[2 * c * ch..2 * (c + 1) * ch];
                 same(want, scp, 2 * self.checkpoint(r, c))
-            }) && same(&tot, stot, r * per_tot)
+            }) && same(tot, stot, r * per_tot)
         })
     }
 
@@ -834,7 +847,13 @@ impl PrefixTables {
     /// computes for `tree` at the same levels: the uniform shares, the
     /// copied means of a record-layout tree, every checkpoint and total, bit
     /// for bit.
-    pub(crate) fn validate(&self, tree: &Tree) -> std::result::Result<(), String> {
+    ///
+    /// The checkpoints and totals on up to `threads` threads (1: the
+    /// calling thread alone), in bands of strips of about [`BAND_CELLS`]
+    /// cells checked concurrently; the error is the one a single pass meets
+    /// first (finest level last, rows before columns), whatever the thread
+    /// count.
+    pub(crate) fn validate(&self, tree: &Tree, threads: usize) -> std::result::Result<(), String> {
         let shares = uniform_shares(tree);
         for (g, l) in self.levels.iter().enumerate() {
             if l.uniform.to_bits() != shares[g].to_bits() {
@@ -848,38 +867,75 @@ impl PrefixTables {
             }
         }
         // drop the means' mapped pages now and then (see `Dense::pace`)
+        let since = dense::Pace::default();
         let pace = || match (&self.own, tree.dense()) {
             (Some(own), _) => own.release(),
             (None, Some(d)) => d.release_all(),
             (None, None) => {}
         };
-        for g in 0..self.levels.len() {
-            let cells = self.cells(tree, g);
-            for (name, st) in [
-                ("row", &self.levels[g].rows),
-                ("column", &self.levels[g].cols),
-            ] {
-                if !st.matches(cells, &pace) {
-                    return Err(format!("level {g}'s {name} tables disagree with the means"));
+        // Every level's rows, then its columns, each family in bands of
+        // whole strips (a multiple of a checkpoint block where a band holds
+        // one): the order of one pass, strip by strip.
+        struct Band {
+            g: usize,
+            cols: bool,
+            strips: std::ops::Range<usize>,
+        }
+        let mut bands = Vec::new();
+        for (g, l) in self.levels.iter().enumerate() {
+            for (cols, st) in [(false, &l.rows), (true, &l.cols)] {
+                let mut per = (BAND_CELLS / st.along.cells()).max(1);
+                if per >= BLOCK_STRIPS {
+                    per -= per % BLOCK_STRIPS;
                 }
-                st.checkpoints.release();
-                st.totals.release();
-            }
-            // the level's means are done with too
-            match (&self.own, tree.dense()) {
-                (Some(own), _) => {
-                    let l = &self.levels[g].geometry;
-                    let b = 4 * self.channels;
-                    own.release_range(
-                        l.base() as usize * b,
-                        (l.base_after() - u64::from(l.base())) as usize * b,
-                    );
-                }
-                (None, Some(d)) => d.release_level(g as u8),
-                (None, None) => {}
+                let n = st.across.cells();
+                bands.extend((0..n).step_by(per).map(|r| Band {
+                    g,
+                    cols,
+                    strips: r..(r + per).min(n),
+                }));
             }
         }
-        Ok(())
+        crate::texture::parallel::first_failure(
+            threads,
+            bands.len(),
+            || (Vec::new(), Vec::new()),
+            |b, scratch| {
+                let Band { g, cols, strips } = &bands[b];
+                let (g, l) = (*g, &self.levels[*g]);
+                let (name, st) = if *cols {
+                    ("column", &l.cols)
+                } else {
+                    ("row", &l.rows)
+                };
+                let last = strips.end == st.across.cells();
+                if !st.matches(self.cells(tree, g), strips.clone(), &since, scratch, &pace) {
+                    return Err(format!("level {g}'s {name} tables disagree with the means"));
+                }
+                // the family's last band (by one thread; others may still
+                // fault a page back)
+                if last {
+                    st.checkpoints.release();
+                    st.totals.release();
+                }
+                // and the level's means are done with too
+                if last && *cols {
+                    match (&self.own, tree.dense()) {
+                        (Some(own), _) => {
+                            let b = 4 * self.channels;
+                            own.release_range(
+                                l.geometry.base() as usize * b,
+                                (l.geometry.base_after() - u64::from(l.geometry.base())) as usize
+                                    * b,
+                            );
+                        }
+                        (None, Some(d)) => d.release_level(g as u8),
+                        (None, None) => {}
+                    }
+                }
+                Ok(())
+            },
+        )
     }
 
     /// Drop mapped pages from the resident set (the next lookup faults back

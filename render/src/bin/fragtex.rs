@@ -6,13 +6,19 @@
 //!     --filter fragment|mip|bilinear|point|supersample:N --camera PATH
 //!     --light-samples N --dome-samples N
 //!     --region X0 Y0 X1 Y1 --time T --threads T --max-texture-memory-mb N
-//!     --stats FILE.json --quiet --trusted-scene --scene-timeout SECS --scene-memory MIB]
+//!     --open-threads N --stats FILE.json --quiet --trusted-scene
+//!     --scene-timeout SECS --scene-memory MIB]
 //! fragtex inspect SCENE --json [--camera PATH --time T --width W --height H
 //!     --trusted-scene --scene-timeout SECS --scene-memory MIB]
-//! fragtex pack INPUT -o OUT.ftree [--depth N --raw|--srgb]
-//! fragtex inspect FILE.ftree
-//! fragtex study [--quick] [--out docs/study] [--doc docs/study.md] ...
+//! fragtex pack INPUT -o OUT.ftree [--depth N --raw|--srgb --open-threads N]
+//! fragtex inspect FILE.ftree [--open-threads N]
+//! fragtex study [--quick] [--out docs/study] [--doc docs/study.md] [--open-threads N] ...
 //! ```
+//!
+//! `--open-threads N` is how many threads validate a `.ftree` file while
+//! it opens (`fragtex::packed::set_open_threads`): 0 is one per core, this
+//! command's default (it owns its process; the library's own default is
+//! 1), except that a render given `--threads T` opens on T.
 //!
 //! Scenes load in a child process under memory and time limits
 //! (`fragtex_render::scene::isolate`): this executable run with the hidden
@@ -115,6 +121,8 @@ enum Cmd {
         /// at least 4).
         #[arg(long, default_value_t = 1024)]
         max_texture_memory_mb: u64,
+        #[command(flatten)]
+        open: OpenArgs,
         /// Write render statistics as JSON.
         #[arg(long)]
         stats: Option<PathBuf>,
@@ -144,6 +152,8 @@ enum Cmd {
         /// Integer samples are sRGB-encoded (the default).
         #[arg(long)]
         srgb: bool,
+        #[command(flatten)]
+        open: OpenArgs,
     },
     /// Print what the scene loader understood, in world space; for a .ftree
     /// file, its header, counts and validation result (non-zero exit if bad).
@@ -166,7 +176,35 @@ enum Cmd {
         camera: Option<String>,
         #[command(flatten)]
         load: SceneLoadArgs,
+        #[command(flatten)]
+        open: OpenArgs,
     },
+}
+
+/// How `.ftree` files are opened.
+#[derive(clap::Args)]
+struct OpenArgs {
+    /// Threads that validate a .ftree file while it opens: 0 one per core,
+    /// at most 64 (the library's default is 1; this command's: render's
+    /// --threads when given, else 0).
+    #[arg(long, value_name = "N",
+          value_parser = clap::value_parser!(u32).range(0..=i64::from(fragtex::packed::MAX_OPEN_THREADS)))]
+    open_threads: Option<u32>,
+}
+
+impl OpenArgs {
+    /// Make the setting the process's (before anything opens a file):
+    /// `--open-threads`, else `threads` (a render's `--threads`, so a
+    /// render held to T threads, as the farm's workers are, opens files on
+    /// T too), else one per core.
+    fn apply(&self, threads: Option<usize>) {
+        let n = self.open_threads.unwrap_or_else(|| {
+            threads.map_or(0, |t| {
+                t.clamp(1, fragtex::packed::MAX_OPEN_THREADS as usize) as u32
+            })
+        });
+        fragtex::packed::set_open_threads(n);
+    }
 }
 
 /// How a USD scene is loaded (`fragtex_render::scene::isolate`).
@@ -272,6 +310,8 @@ struct StudyArgs {
     /// --oiio-host).
     #[arg(long, value_name = "N")]
     head_to_head_rounds: Option<u32>,
+    #[command(flatten)]
+    open: OpenArgs,
 }
 
 fn study(a: StudyArgs) -> Result<(), String> {
@@ -351,6 +391,11 @@ fn image_size(scene: &Scene, w: Option<u32>, h: Option<u32>) -> (u32, u32) {
 }
 
 fn run(cli: Cli) -> Result<(), String> {
+    match &cli.cmd {
+        Cmd::Render { open, threads, .. } => open.apply(*threads),
+        Cmd::Pack { open, .. } | Cmd::Inspect { open, .. } => open.apply(None),
+        Cmd::Study(a) => a.open.apply(None),
+    }
     match cli.cmd {
         Cmd::Study(a) => study(a),
         Cmd::Pack {
@@ -359,6 +404,7 @@ fn run(cli: Cli) -> Result<(), String> {
             depth,
             raw,
             srgb: _,
+            open: _,
         } => pack(&input, &output, depth, raw),
         Cmd::Inspect { scene, .. } if fragtex::packed::is_packed_path(&scene) => {
             inspect_packed(&scene)
@@ -406,6 +452,7 @@ fn run(cli: Cli) -> Result<(), String> {
             stats,
             quiet,
             load,
+            open: _,
         } => {
             let ext = output
                 .extension()
@@ -669,6 +716,7 @@ fn inspect_packed(path: &Path) -> Result<(), String> {
     let t0 = std::time::Instant::now();
     let result = packed::open(path);
     v["validate_s"] = json!(t0.elapsed().as_secs_f64());
+    v["open_threads"] = json!(packed::open_thread_count());
     match result {
         Ok(texture) => {
             let tree = texture.tree();

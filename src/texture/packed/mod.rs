@@ -25,16 +25,30 @@
 //! and the prefix tables recomputed from the means and compared bit for
 //! bit. A bad file is an [`Error::Decode`] with a one-line reason.
 //!
+//! # Threads
+//! Validation runs on the thread that opens the file unless the host asks
+//! for more ([`set_open_threads`], process-wide; C
+//! `fragtex_texture_cache_set_open_threads`; `fragtex --open-threads`): a
+//! library starts no threads of its own accord. With several, the
+//! checksums, the dense layout's texels and levels and the prefix tables
+//! are checked in contiguous chunks at once (`std::thread::scope`, threads
+//! started for the one open and joined before it returns); the record
+//! layout's walk stays on one thread (each block must follow the last
+//! one). The checks are the same and so is the error: the first failure in
+//! the order one thread checks, whatever the thread count.
+//!
 //! # Memory
 //! [`open`] maps the file read-only. Validation reads every page, in file
 //! order under sequential read-ahead (`MADV_SEQUENTIAL`: a file not in the
-//! page cache is read in large requests, not a page a fault); then the map
-//! is advised random (`MADV_RANDOM`), so a lookup's fault reads only its
-//! page. The pages validation has checked are dropped from the resident set as it goes
-//! (`MADV_DONTNEED`, harmless on a read-only file mapping: they fault back
-//! in from the page cache on the next access), so after opening a lookup
-//! makes resident only the pages it touches. Several processes opening the
-//! same file share its page cache.
+//! page cache is read in large requests, not a page a fault; several
+//! threads each read a neighbouring chunk, so the reads still move through
+//! the file together); then the map is advised random (`MADV_RANDOM`), so
+//! a lookup's fault reads only its page. The pages validation has checked
+//! are dropped from the resident set as it goes (`MADV_DONTNEED`, harmless
+//! on a read-only file mapping: they fault back in from the page cache on
+//! the next access; each thread drops them every 32 MiB it reads), so
+//! after opening a lookup makes resident only the pages it touches.
+//! Several processes opening the same file share its page cache.
 
 mod header;
 mod v1;
@@ -48,13 +62,56 @@ pub use v1::write as write_v1;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU32, Ordering::Relaxed};
 
 use crate::error::{Error, Result};
 use crate::texture::Texture;
 use crate::texture::dense::Dense;
+use crate::texture::parallel;
 use crate::texture::prefix_tables::{BLOCK_STRIPS, PrefixTables};
 use crate::texture::storage::{Mapped, Storage};
 use crate::texture::tree::{Source, Tree};
+
+/// Most threads one open validates a file on: [`set_open_threads`] caps
+/// what it is given here.
+pub const MAX_OPEN_THREADS: u32 = 64;
+
+/// The process's setting (see [`set_open_threads`]).
+static OPEN_THREADS: AtomicU32 = AtomicU32::new(1);
+
+/// Set how many threads validate a packed file while it opens, for the
+/// whole process (every [`open`], [`read`] and [`from_bytes`], and so every
+/// `.ftree` file the texture cache, a texture system or a render loads):
+/// `1` (the default) validates on the calling thread and starts none; `0`
+/// uses one thread per available core
+/// (`std::thread::available_parallelism`); `n` at most `n` threads. Values
+/// past [`MAX_OPEN_THREADS`] count as it. Opens already running keep the
+/// count they started with; the last value set wins.
+pub fn set_open_threads(n: u32) {
+    OPEN_THREADS.store(n.min(MAX_OPEN_THREADS), Relaxed);
+}
+
+/// The setting [`set_open_threads`] last made (`0`: all cores), 1 unless
+/// set.
+pub fn open_threads() -> u32 {
+    OPEN_THREADS.load(Relaxed)
+}
+
+/// The threads an open started now validates on: [`open_threads`] with
+/// `0` resolved to the available cores, `1..=`[`MAX_OPEN_THREADS`].
+pub fn open_thread_count() -> usize {
+    thread_count(open_threads())
+}
+
+/// Threads for a thread setting (`0`: the available cores), at least 1,
+/// at most [`MAX_OPEN_THREADS`].
+fn thread_count(setting: u32) -> usize {
+    let n = match setting {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n as usize,
+    };
+    n.clamp(1, MAX_OPEN_THREADS as usize)
+}
 
 fn decode_err(path: &Path, reason: impl std::fmt::Display) -> Error {
     Error::Decode {
@@ -149,15 +206,33 @@ pub fn save(texture: &Texture, encoding: Encoding, path: &Path) -> Result<()> {
 }
 
 /// Check a section's checksum over its bytes, releasing mapped pages as it
-/// goes.
-fn check_crc(s: &Section, storage: &Storage) -> std::result::Result<(), String> {
+/// goes; on `threads` threads, the bytes in 16 MiB chunks.
+fn check_crc(s: &Section, storage: &Storage, threads: usize) -> std::result::Result<(), String> {
     const CHUNK: usize = 16 << 20;
-    let mut crc = crc32fast::Hasher::new();
-    for (i, c) in storage.bytes().chunks(CHUNK).enumerate() {
-        crc.update(c);
-        storage.release_range(i * CHUNK, c.len());
-    }
-    let got = crc.finalize();
+    let bytes = storage.bytes();
+    let got = if threads <= 1 {
+        let mut crc = crc32fast::Hasher::new();
+        for (i, c) in bytes.chunks(CHUNK).enumerate() {
+            crc.update(c);
+            storage.release_range(i * CHUNK, c.len());
+        }
+        crc.finalize()
+    } else {
+        // each chunk's checksum alone, joined in file order: CRC-32 of a
+        // concatenation follows exactly from its parts' (and lengths)
+        let parts = parallel::map(threads, bytes.len().div_ceil(CHUNK), |i| {
+            let c = &bytes[i * CHUNK..bytes.len().min((i + 1) * CHUNK)];
+            let mut crc = crc32fast::Hasher::new();
+            crc.update(c);
+            storage.release_range(i * CHUNK, c.len());
+            crc
+        });
+        let mut crc = crc32fast::Hasher::new();
+        for p in &parts {
+            crc.combine(p);
+        }
+        crc.finalize()
+    };
     if got != s.crc {
         return Err(format!(
             "{} section checksum mismatch (stored {:08x}, computed {got:08x})",
@@ -169,8 +244,9 @@ fn check_crc(s: &Section, storage: &Storage) -> std::result::Result<(), String> 
 }
 
 /// Build and validate the texture a checked header describes, its sections
-/// read from `whole` (the file's bytes, owned or mapped).
-fn assemble(h: &Header, whole: &Storage) -> std::result::Result<Texture, String> {
+/// read from `whole` (the file's bytes, owned or mapped), on up to
+/// `threads` threads.
+fn assemble(h: &Header, whole: &Storage, threads: usize) -> std::result::Result<Texture, String> {
     // Alignment padding is zero, so that a file has one spelling.
     let mut end = HEADER_SIZE + h.sections.len() * header::SECTION_ENTRY;
     if h.version_major == 1 {
@@ -191,7 +267,7 @@ fn assemble(h: &Header, whole: &Storage) -> std::result::Result<Texture, String>
             return Ok(None);
         };
         let st = whole.slice(s.offset as usize, s.len as usize);
-        check_crc(s, &st)?;
+        check_crc(s, &st, threads)?;
         Ok(Some(st))
     };
     let records = part(SectionKind::Records)?;
@@ -220,7 +296,7 @@ fn assemble(h: &Header, whole: &Storage) -> std::result::Result<Texture, String>
         }
         (None, Some(m), Some(l)) => {
             let d = Dense::from_parts(h.width, h.height, h.channels, m, l)?;
-            d.validate()?;
+            d.validate(threads)?;
             Tree::from_dense(h.channels, h.width, h.height, d, Source::Raster)
                 .map_err(|e| e.to_string())?
         }
@@ -235,7 +311,7 @@ fn assemble(h: &Header, whole: &Storage) -> std::result::Result<Texture, String>
                 BLOCK_STRIPS
             };
             let p = PrefixTables::from_section(&tree, t, table_means, block)?;
-            p.validate(&tree)?;
+            p.validate(&tree, threads)?;
             p.release();
             Some(p)
         }
@@ -246,35 +322,52 @@ fn assemble(h: &Header, whole: &Storage) -> std::result::Result<Texture, String>
 
 /// Decode and validate a packed texture held in memory (the sections are
 /// copied once; nothing larger than `bytes` is allocated). `name` labels
-/// errors.
+/// errors. Validates on [`open_threads`] threads.
 pub fn from_bytes(bytes: &[u8], name: &Path) -> Result<(Texture, Header)> {
+    from_bytes_with_threads(bytes, name, open_threads())
+}
+
+/// [`from_bytes`] on `threads` threads (as [`set_open_threads`] counts
+/// them: `0` all cores), whatever the process's setting.
+pub fn from_bytes_with_threads(
+    bytes: &[u8],
+    name: &Path,
+    threads: u32,
+) -> Result<(Texture, Header)> {
     let h = Header::parse(bytes, bytes.len() as u64).map_err(|r| decode_err(name, r))?;
     let whole = Storage::Owned(bytes.to_vec());
-    let t = assemble(&h, &whole).map_err(|r| decode_err(name, r))?;
+    let t = assemble(&h, &whole, thread_count(threads)).map_err(|r| decode_err(name, r))?;
     Ok((t, h))
 }
 
 /// Open a packed texture file and validate it, reading everything in place
 /// from a read-only memory map (see the module docs for what resident
-/// memory that costs). The file must not be modified or truncated while
-/// the texture is alive (as with any memory-mapped file: a truncation
-/// would fault).
+/// memory that costs), on [`open_threads`] threads. The file must not be
+/// modified or truncated while the texture is alive (as with any
+/// memory-mapped file: a truncation would fault).
 pub fn open(path: &Path) -> Result<Texture> {
     open_with_header(path).map(|(t, _)| t)
 }
 
 /// [`open`], also returning the decoded header.
 pub fn open_with_header(path: &Path) -> Result<(Texture, Header)> {
-    open_map(path).map(|(t, h, _)| (t, h))
+    open_with_threads(path, open_threads())
+}
+
+/// [`open_with_header`] validating on `threads` threads (as
+/// [`set_open_threads`] counts them: `0` all cores), whatever the
+/// process's setting.
+pub fn open_with_threads(path: &Path, threads: u32) -> Result<(Texture, Header)> {
+    open_map(path, thread_count(threads)).map(|(t, h, _)| (t, h))
 }
 
 /// [`open`], also returning the whole file's map (for the texture cache to
 /// drop pages of).
 pub(crate) fn open_mapped(path: &Path) -> Result<(Texture, Mapped)> {
-    open_map(path).map(|(t, _, m)| (t, m))
+    open_map(path, open_thread_count()).map(|(t, _, m)| (t, m))
 }
 
-fn open_map(path: &Path) -> Result<(Texture, Header, Mapped)> {
+fn open_map(path: &Path, threads: usize) -> Result<(Texture, Header, Mapped)> {
     let io = |source| Error::Io {
         path: path.to_owned(),
         source,
@@ -295,18 +388,20 @@ fn open_map(path: &Path) -> Result<(Texture, Header, Mapped)> {
     let map = Arc::new(unsafe { memmap2::Mmap::map(&file) }.map_err(io)?);
     let h = Header::parse(&map, map.len() as u64).map_err(|r| decode_err(path, r))?;
     let mapped = Mapped::new(map, 0);
-    // validation reads every section in file order; lookups afterwards
-    // read a page here and there
+    // validation reads every section in file order (several threads each
+    // a neighbouring run of it); lookups afterwards read a page here and
+    // there
     mapped.advise_sequential();
     let whole = Storage::Mapped(mapped.clone());
-    let t = assemble(&h, &whole).map_err(|r| decode_err(path, r))?;
+    let t = assemble(&h, &whole, threads).map_err(|r| decode_err(path, r))?;
     whole.release();
     mapped.advise_random();
     Ok((t, h, mapped))
 }
 
-/// Read a packed file whole into memory (no map) and validate it: for
-/// hosts that cannot promise the file stays unchanged while in use.
+/// Read a packed file whole into memory (no map) and validate it (on
+/// [`open_threads`] threads): for hosts that cannot promise the file stays
+/// unchanged while in use.
 pub fn read(path: &Path) -> Result<(Texture, Header)> {
     let io = |source| Error::Io {
         path: PathBuf::from(path),
