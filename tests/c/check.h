@@ -51,6 +51,18 @@ static int check_failed = 0;
         }                                                                    \
     } while (0)
 
+/* Size of a file in bytes, -1 if it cannot be opened (the tests that
+ * write, truncate or damage files check it). */
+static inline long check_file_size(const char *path) {
+    FILE *f = fopen(path, "rb");
+    long n;
+    if (!f) return -1;
+    fseek(f, 0, SEEK_END);
+    n = ftell(f);
+    fclose(f);
+    return n;
+}
+
 static int check_report(void) {
     printf("%d passed, %d failed\n", check_passed, check_failed);
     return check_failed == 0 ? 0 : 1;

@@ -32,16 +32,6 @@ static int copy_flipped(const char *src, const char *dst, const long *flip, int 
     return 0;
 }
 
-static long file_size(const char *path) {
-    FILE *f = fopen(path, "rb");
-    long n;
-    if (!f) return -1;
-    fseek(f, 0, SEEK_END);
-    n = ftell(f);
-    fclose(f);
-    return n;
-}
-
 int main(int argc, char **argv) {
     enum { W = 300, H = 200 };
     static float px[W * H];
@@ -90,7 +80,7 @@ int main(int argc, char **argv) {
     }
 
     /* two bytes damaged: one message on 1 and on 4 threads */
-    size = file_size(path);
+    size = check_file_size(path);
     CHECK(size > 4096);
     flips[0] = size / 3;
     flips[1] = size - 9;

@@ -31,16 +31,6 @@ static int copy_damaged(const char *src, const char *dst, long keep, long flip) 
     return 0;
 }
 
-static long file_size(const char *path) {
-    FILE *f = fopen(path, "rb");
-    long n;
-    if (!f) return -1;
-    fseek(f, 0, SEEK_END);
-    n = ftell(f);
-    fclose(f);
-    return n;
-}
-
 int main(int argc, char **argv) {
     enum { W = 37, H = 23 };
     float px[W * H * 3];
@@ -81,7 +71,7 @@ int main(int argc, char **argv) {
     fragtex_tree_free(map);
 
     /* damaged copies: truncated at several lengths, one byte flipped */
-    size = file_size(path);
+    size = check_file_size(path);
     CHECK(size > 64);
     snprintf(bad, sizeof bad, "%s/bad.ftree", dir);
     {

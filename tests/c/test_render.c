@@ -295,16 +295,6 @@ static void test_lit(void) {
     fragtex_scene_free(s);
 }
 
-static int file_size(const char *path) {
-    FILE *f = fopen(path, "rb");
-    long n;
-    if (!f) return -1;
-    fseek(f, 0, SEEK_END);
-    n = ftell(f);
-    fclose(f);
-    return (int)n;
-}
-
 /* The curved objects scene: the curvature split (the default) probes the
  * parts on curved surfaces and splits those whose quad misplaces them;
  * `no_curvature_split` renders one quad a pixel with no probes. */
@@ -404,7 +394,7 @@ static void test_files(void) {
     stats_init(&st);
     CHECK_STATUS(fragtex_render_to_file(s, &o, png, &st), FRAGTEX_OK);
     CHECK(st.width == 8 && st.height == 6 && st.rays_shadow == 0);
-    CHECK(file_size(png) > 8);
+    CHECK(check_file_size(png) > 8);
     CHECK_STATUS(fragtex_render_to_file(s, &o, in_dir(fixtures, "render.bmp"), NULL),
                  FRAGTEX_ERR_INVALID_ARGUMENT);
     CHECK_STATUS(fragtex_render_to_file(s, &o, in_dir(fixtures, "no/such/dir/x.png"), NULL),
@@ -413,7 +403,7 @@ static void test_files(void) {
 
     CHECK_STATUS(fragtex_render(s, &o, px, 4 * 8 * 6, NULL), FRAGTEX_OK);
     CHECK_STATUS(fragtex_image_write(exr, px, 8, 6, 0), FRAGTEX_OK);
-    CHECK(file_size(exr) > 8);
+    CHECK(check_file_size(exr) > 8);
     CHECK_STATUS(fragtex_image_write(png, px, 8, 6, 16), FRAGTEX_OK);
     CHECK_STATUS(fragtex_image_write(png, px, 8, 6, 12), FRAGTEX_ERR_INVALID_ARGUMENT);
     CHECK_STATUS(fragtex_image_write(png, px, 0, 6, 8), FRAGTEX_ERR_BAD_SIZE);
