@@ -150,10 +150,9 @@ impl Parts {
 
     fn of(fp: &Footprint) -> Parts {
         let mut p = Parts {
-            polys: [Poly::EMPTY; 2],
-            count: 0,
             bbox: fp.bbox,
             area: fp.area,
+            ..Parts::EMPTY
         };
         for (i, poly) in fp.polys().iter().enumerate() {
             p.polys[i] = *poly;
